@@ -1,0 +1,247 @@
+"""Front cameras: a pinhole on a flat ground plane, rendered straight at observation size.
+
+Geometry (CONTRACTS.md): horizontal FOV 80 degrees, 1.3 m above the ground, pitched
+8 degrees down, ``left``/``right`` cameras 0.8 m to the side of ``center``. The focal
+length is ``f = (W / 2) / tan(fov / 2)`` with square pixels and the principal point
+at the image centre, so a ground point at lateral offset X and forward distance Z seen
+by a level camera lands at column ``W/2 + f X / Z`` and row ``H/2 + f h / Z``.
+
+Because the camera is rigid and the ground flat, each pixel's ground point in the car
+frame is fixed: it is computed once per camera shape (:class:`CameraRig`) and the
+render kernel only rotates it into the world and reads the distance field. Rows whose
+ground footprint is larger than ``aa_cell`` are supersampled (up to 4 x 4) so distant
+lane markings do not alias. On tracks with walls each sample is sphere-traced through
+the distance field to find the wall it hits first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit, prange
+
+from . import raster as R
+from .world import X, Y, YAW
+
+CAMERA_OFFSETS = {"left": -0.8, "center": 0.0, "right": 0.8}
+WALL_HEIGHT = 1.5
+MAX_SS = 4
+
+# palette rows
+ASPHALT, GRASS, WHITE, YELLOW, SKY_HIGH, SKY_LOW, WALL_A, WALL_B = range(8)
+NPALETTE = 8
+DEFAULT_PALETTE = np.array([
+    [92, 92, 96],     # asphalt
+    [62, 122, 52],    # grass
+    [235, 235, 235],  # white markings
+    [230, 190, 40],   # yellow centre line
+    [120, 170, 225],  # sky at the top
+    [200, 220, 240],  # sky at the horizon
+    [170, 60, 50],    # wall stripe A
+    [225, 225, 225],  # wall stripe B
+], dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    shape: tuple[int, int] = (80, 80)  # H x W
+    fov_deg: float = 80.0
+    height: float = 1.3
+    pitch_deg: float = 8.0
+    forward: float = 1.0  # metres ahead of the CG (on the hood)
+    aa_cell: float = R.CELL  # supersample rows whose footprint exceeds this (metres); 0 = off
+
+
+class CameraRig:
+    """Per-sample ray table of one camera shape: (H, W, MAX_SS**2, 4) float32.
+
+    A sample holds the unit horizontal direction in the car frame (forward, right),
+    the slope of the ray (rise per metre of horizontal travel) and the horizontal
+    distance at which it meets the ground (-1 for rays above the horizon).
+    """
+
+    def __init__(self, spec: CameraSpec):
+        h, w = spec.shape
+        if h < 8 or w < 8:
+            raise ValueError(f"camera shape {spec.shape} is too small (at least 8x8)")
+        self.spec = spec
+        self.f = (w / 2.0) / math.tan(math.radians(spec.fov_deg) / 2.0)
+        p = math.radians(spec.pitch_deg)
+        rows_ss = np.ones(h, dtype=np.int64)
+        if spec.aa_cell > 0:
+            for v in range(h):
+                rows_ss[v] = self._row_ss(v, p, spec)
+        self.rows_ss = rows_ss
+        self.counts = (rows_ss ** 2).astype(np.int64)
+        samples = np.zeros((h, w, MAX_SS * MAX_SS, 4), dtype=np.float32)
+        for v in range(h):
+            n = rows_ss[v]
+            sub = (np.arange(n) + 0.5) / n
+            uu = (np.arange(w)[:, None] + sub[None, :]).ravel()  # (w*n)
+            vv = v + sub
+            xc = (uu[:, None] - w / 2.0) / self.f  # (w*n, 1)
+            yc = (vv[None, :] - h / 2.0) / self.f  # (1, n)
+            dF = math.cos(p) - yc * math.sin(p)
+            dU = -math.sin(p) - yc * math.cos(p)
+            dR = xc + 0 * yc
+            horiz = np.sqrt(dF ** 2 + dR ** 2)
+            slope = dU / horiz
+            rg = np.where(dU < -1e-9, spec.height / np.maximum(-slope, 1e-12), -1.0)
+            rec = np.stack(np.broadcast_arrays(dF / horiz, dR / horiz, slope, rg), axis=-1)  # (w*n, n, 4)
+            rec = rec.reshape(w, n, n, 4).reshape(w, n * n, 4)
+            samples[v, :, : n * n] = rec
+        self.samples = samples
+
+    def _row_ss(self, v, p, spec) -> int:
+        h, w = spec.shape
+
+        def ground(vv):
+            yc = (vv - h / 2.0) / self.f
+            denom = math.sin(p) + yc * math.cos(p)
+            if denom <= 1e-9:
+                return math.inf
+            t = spec.height / denom
+            return t * (math.cos(p) - yc * math.sin(p))
+
+        z0, z1 = ground(v), ground(v + 1.0)
+        if math.isinf(z0) and math.isinf(z1):
+            return 1  # all sky
+        if math.isinf(z0):
+            return MAX_SS  # the horizon runs through this row
+        depth = z0 - z1
+        lateral = z0 / self.f
+        return int(min(MAX_SS, max(1, math.ceil(max(depth, lateral) / spec.aa_cell))))
+
+
+@lru_cache(maxsize=32)
+def rig(spec: CameraSpec) -> CameraRig:
+    return CameraRig(spec)
+
+
+@njit(cache=True, inline="always")
+def _ground(off, s, slot, mf, mi, pal, i):
+    """Colour of the ground at lateral offset `off` and arc length `s`."""
+    half = mf[slot, R.F_HALF]
+    a = abs(off)
+    if a > half:
+        return pal[i, GRASS, 0], pal[i, GRASS, 1], pal[i, GRASS, 2]
+    if half - 0.35 < a < half - 0.2:  # solid edge lines
+        return pal[i, WHITE, 0], pal[i, WHITE, 1], pal[i, WHITE, 2]
+    if a < 0.075 and (s % 6.0) < 3.0:  # dashed centre line
+        c = YELLOW if mi[slot, R.I_LANES] == 2 else WHITE
+        return pal[i, c, 0], pal[i, c, 1], pal[i, c, 2]
+    if mi[slot, R.I_CLOSED] != 0 and (s < 0.6 or s > mf[slot, R.F_LENGTH] - 0.6):  # start line
+        return pal[i, WHITE, 0], pal[i, WHITE, 1], pal[i, WHITE, 2]
+    return pal[i, ASPHALT, 0], pal[i, ASPHALT, 1], pal[i, ASPHALT, 2]
+
+
+@njit(cache=True, inline="always")
+def _sky(slope, pal, i):
+    t = min(max(slope * 3.0, 0.0), 1.0)
+    return (pal[i, SKY_LOW, 0] * (1 - t) + pal[i, SKY_HIGH, 0] * t,
+            pal[i, SKY_LOW, 1] * (1 - t) + pal[i, SKY_HIGH, 1] * t,
+            pal[i, SKY_LOW, 2] * (1 - t) + pal[i, SKY_HIGH, 2] * t)
+
+
+@njit(cache=True, parallel=True)
+def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts, pal,
+                  tiles, maps, mf, mi):
+    """out: (len(cars), n_cams, H, W, 3) uint8."""
+    nc = cars.shape[0]
+    ncam = cam_lat.shape[0]
+    h = samples.shape[0]
+    w = samples.shape[1]
+    for job in prange(nc * ncam * h):
+        j = job // (ncam * h)
+        c = (job // h) % ncam
+        v = job % h
+        i = cars[j]
+        slot = slots[i]
+        walls = mi[slot, R.I_WALLS] != 0
+        half = mf[slot, R.F_HALF]
+        cy, sy = math.cos(st[YAW, i]), math.sin(st[YAW, i])
+        px = st[X, i] + cam_fwd * cy + cam_lat[c] * sy
+        py = st[Y, i] + cam_fwd * sy - cam_lat[c] * cy
+        ns = counts[v]
+        inv = 1.0 / ns
+        for u in range(w):
+            r = 0.0
+            g = 0.0
+            b = 0.0
+            for k in range(ns):
+                hf = samples[v, u, k, 0]
+                hr = samples[v, u, k, 1]
+                slope = samples[v, u, k, 2]
+                rg = samples[v, u, k, 3]
+                dx = hf * cy + hr * sy
+                dy = hf * sy - hr * cy
+                if walls:
+                    # Sphere-trace to the first wall, up to the ground hit (or 80 m).
+                    tmax = rg if rg > 0.0 else 80.0
+                    t = 0.0
+                    hit = False
+                    s_hit = 0.0
+                    for _ in range(64):
+                        off, s_hit = R.sample(tiles, maps, mf, mi, slot, px + t * dx, py + t * dy)
+                        d = half - abs(off)
+                        if d < 0.02:
+                            hit = True
+                            break
+                        t += d
+                        if t >= tmax:
+                            break
+                    if hit:
+                        z = cam_h + slope * t
+                        if z <= WALL_HEIGHT:
+                            stripe = WALL_A if (s_hit % 4.0) < 2.0 else WALL_B
+                            shade = 1.0 / (1.0 + 0.01 * t)
+                            r += pal[i, stripe, 0] * shade
+                            g += pal[i, stripe, 1] * shade
+                            b += pal[i, stripe, 2] * shade
+                        else:
+                            cr, cg, cb = _sky(slope, pal, i)
+                            r += cr
+                            g += cg
+                            b += cb
+                        continue
+                if rg > 0.0:
+                    off, s = R.sample(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy)
+                    cr, cg, cb = _ground(off, s, slot, mf, mi, pal, i)
+                else:
+                    cr, cg, cb = _sky(slope, pal, i)
+                r += cr
+                g += cg
+                b += cb
+            out[j, c, v, u, 0] = np.uint8(min(r * inv + 0.5, 255.0))
+            out[j, c, v, u, 1] = np.uint8(min(g * inv + 0.5, 255.0))
+            out[j, c, v, u, 2] = np.uint8(min(b * inv + 0.5, 255.0))
+
+
+def random_palette(rng: np.random.Generator, strength: float = 1.0) -> np.ndarray:
+    """Domain randomisation: jitter every colour and the overall brightness."""
+    jitter = rng.uniform(-40.0, 40.0, size=DEFAULT_PALETTE.shape) * strength
+    bright = 1.0 + rng.uniform(-0.35, 0.35) * strength
+    return np.clip((DEFAULT_PALETTE + jitter) * bright, 0, 255).astype(np.float32)
+
+
+def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None, out=None) -> np.ndarray:
+    """Render cameras of the given cars: (n_cars, n_cams, H, W, 3) uint8."""
+    rg = rig(spec)
+    for name in cameras:
+        if name not in CAMERA_OFFSETS:
+            raise ValueError(f"unknown camera {name!r}; expected one of {', '.join(CAMERA_OFFSETS)}")
+    lat = np.array([CAMERA_OFFSETS[c] for c in cameras], dtype=np.float64)
+    cars = np.arange(world.n, dtype=np.int64) if cars is None else np.asarray(cars, dtype=np.int64)
+    if palette is None:
+        palette = np.broadcast_to(DEFAULT_PALETTE, (world.n,) + DEFAULT_PALETTE.shape)
+    palette = np.ascontiguousarray(palette, dtype=np.float32)
+    h, w = spec.shape
+    if out is None:
+        out = np.empty((len(cars), len(cameras), h, w, 3), dtype=np.uint8)
+    tiles, maps, mf, mi, _ = world.bank.arrays()
+    render_kernel(out, world.state, world.slots, cars, lat, spec.forward, spec.height, rg.samples,
+                  rg.counts, palette, tiles, maps, mf, mi)
+    return out

@@ -1,0 +1,61 @@
+"""Ray sensors: K distances to the road edge (or wall), by sphere tracing the distance field.
+
+Inside the road the distance to the nearest edge is ``half_width - |offset|``, an exact
+signed distance wherever the road's curvature radius exceeds its half width, so each
+sphere-tracing step can safely advance by it. Angles are relative to the car's heading,
+positive to the right; results are normalised to [0, 1] by the range.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from . import raster as R
+from .world import X, Y, YAW
+
+DEFAULT_N_RAYS = 12
+DEFAULT_RANGE = 50.0
+
+
+def default_angles(n: int = DEFAULT_N_RAYS) -> np.ndarray:
+    """n angles from -90 deg (left) to +90 deg (right), inclusive."""
+    return np.radians(np.linspace(-90.0, 90.0, n))
+
+
+@njit(cache=True)
+def trace(tiles, maps, mf, mi, slot, x, y, dx, dy, max_range):
+    """Distance from (x, y) along unit (dx, dy) to the road boundary, capped at max_range."""
+    half = mf[slot, R.F_HALF]
+    t = 0.0
+    for _ in range(96):
+        off, _ = R.sample(tiles, maps, mf, mi, slot, x + t * dx, y + t * dy)
+        d = half - abs(off)
+        if d < 1e-3:
+            return t if t < max_range else max_range
+        t += d
+        if t >= max_range:
+            return max_range
+    return t if t < max_range else max_range
+
+
+@njit(cache=True, parallel=True)
+def rays_kernel(out, st, slots, angles, max_range, tiles, maps, mf, mi):
+    for i in prange(st.shape[1]):
+        slot = slots[i]
+        for k in range(angles.shape[0]):
+            a = st[YAW, i] - angles[k]
+            out[i, k] = trace(tiles, maps, mf, mi, slot, st[X, i], st[Y, i],
+                              math.cos(a), math.sin(a), max_range) / max_range
+
+
+def cast(world, angles=None, max_range: float = DEFAULT_RANGE, out=None) -> np.ndarray:
+    """(N, K) float32 ray readings in [0, 1]."""
+    ang = default_angles() if angles is None else np.ascontiguousarray(angles, dtype=np.float64)
+    if out is None:
+        out = np.empty((world.n, len(ang)), dtype=np.float32)
+    tiles, maps, mf, mi, _ = world.bank.arrays()
+    rays_kernel(out, world.state, world.slots, ang, float(max_range), tiles, maps, mf, mi)
+    return out
