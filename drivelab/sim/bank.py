@@ -64,8 +64,8 @@ class TrackBank:
         if capacity < 1:
             raise ValueError("TrackBank capacity must be at least 1")
         self.capacity = capacity
-        self.tiles = _Pool((R.TILE, R.TILE, 2), np.float32, 256, fill=0)
-        self.maps = _Pool((), np.int32, 4096, fill=-1)
+        self.tiles = _Pool((R.APRON, R.APRON, 2), np.float32, 256, fill=0)
+        self.maps = _Pool((), np.int32, 4096, fill=0)
         self.lines = _Pool((4,), np.float64, 8192)
         self.mf = np.zeros((capacity, R.NF), dtype=np.float64)
         self.mi = np.zeros((capacity, R.NI), dtype=np.int64)

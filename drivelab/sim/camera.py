@@ -9,8 +9,8 @@ by a level camera lands at column ``W/2 + f X / Z`` and row ``H/2 + f h / Z``.
 Because the camera is rigid and the ground flat, each pixel's ground point in the car
 frame is fixed: it is computed once per camera shape (:class:`CameraRig`) and the
 render kernel only rotates it into the world and reads the distance field. Rows whose
-ground footprint is larger than ``aa_cell`` are supersampled (up to 4 x 4) so distant
-lane markings do not alias. On tracks with walls each sample is sphere-traced through
+ground footprint is larger than ``aa_cell`` are supersampled (up to 4 across by 4
+along, each axis by its own footprint) so distant lane markings do not alias. On tracks with walls each sample is sphere-traced through
 the distance field to find the wall it hits first.
 """
 
@@ -70,29 +70,27 @@ class CameraRig:
         self.spec = spec
         self.f = (w / 2.0) / math.tan(math.radians(spec.fov_deg) / 2.0)
         p = math.radians(spec.pitch_deg)
-        rows_ss = np.ones(h, dtype=np.int64)
+        ss = np.ones((h, 2), dtype=np.int64)  # per row: sub-samples across (u) and along (v)
         if spec.aa_cell > 0:
             for v in range(h):
-                rows_ss[v] = self._row_ss(v, p, spec)
-        self.rows_ss = rows_ss
-        self.counts = (rows_ss ** 2).astype(np.int64)
+                ss[v] = self._row_ss(v, p, spec)
+        self.rows_ss = ss
+        self.counts = (ss[:, 0] * ss[:, 1]).astype(np.int64)
         samples = np.zeros((h, w, MAX_SS * MAX_SS, 4), dtype=np.float32)
         for v in range(h):
-            n = rows_ss[v]
-            sub = (np.arange(n) + 0.5) / n
-            uu = (np.arange(w)[:, None] + sub[None, :]).ravel()  # (w*n)
-            vv = v + sub
-            xc = (uu[:, None] - w / 2.0) / self.f  # (w*n, 1)
-            yc = (vv[None, :] - h / 2.0) / self.f  # (1, n)
+            nu, nv = ss[v]
+            uu = (np.arange(w)[:, None] + ((np.arange(nu) + 0.5) / nu)[None, :]).ravel()  # (w*nu,)
+            vv = v + (np.arange(nv) + 0.5) / nv
+            xc = (uu[:, None] - w / 2.0) / self.f  # (w*nu, 1)
+            yc = (vv[None, :] - h / 2.0) / self.f  # (1, nv)
             dF = math.cos(p) - yc * math.sin(p)
             dU = -math.sin(p) - yc * math.cos(p)
             dR = xc + 0 * yc
             horiz = np.sqrt(dF ** 2 + dR ** 2)
             slope = dU / horiz
             rg = np.where(dU < -1e-9, spec.height / np.maximum(-slope, 1e-12), -1.0)
-            rec = np.stack(np.broadcast_arrays(dF / horiz, dR / horiz, slope, rg), axis=-1)  # (w*n, n, 4)
-            rec = rec.reshape(w, n, n, 4).reshape(w, n * n, 4)
-            samples[v, :, : n * n] = rec
+            rec = np.stack(np.broadcast_arrays(dF / horiz, dR / horiz, slope, rg), axis=-1)  # (w*nu, nv, 4)
+            samples[v, :, : nu * nv] = rec.reshape(w, nu * nv, 4)
         self.samples = samples
 
     def _row_ss(self, v, p, spec) -> int:
@@ -108,12 +106,14 @@ class CameraRig:
 
         z0, z1 = ground(v), ground(v + 1.0)
         if math.isinf(z0) and math.isinf(z1):
-            return 1  # all sky
+            return 1, 1  # all sky
         if math.isinf(z0):
-            return MAX_SS  # the horizon runs through this row
+            return 2, MAX_SS  # the horizon runs through this row
         depth = z0 - z1
         lateral = z0 / self.f
-        return int(min(MAX_SS, max(1, math.ceil(max(depth, lateral) / spec.aa_cell))))
+        n_u = int(min(MAX_SS, max(1, math.ceil(lateral / spec.aa_cell))))
+        n_v = int(min(MAX_SS, max(1, math.ceil(depth / spec.aa_cell))))
+        return n_u, n_v
 
 
 @lru_cache(maxsize=32)
@@ -122,20 +122,23 @@ def rig(spec: CameraSpec) -> CameraRig:
 
 
 @njit(cache=True, inline="always")
-def _ground(off, s, slot, mf, mi, pal, i):
-    """Colour of the ground at lateral offset `off` and arc length `s`."""
-    half = mf[slot, R.F_HALF]
+def _ground(off, s, half, lanes, closed, length):
+    """Palette row of the ground at lateral offset `off` and arc length `s`.
+
+    Written as selects with one return: branchy early returns cost more than the
+    lookup itself in this hot loop.
+    """
     a = abs(off)
-    if a > half:
-        return pal[i, GRASS, 0], pal[i, GRASS, 1], pal[i, GRASS, 2]
+    c = ASPHALT
+    if a < 0.075 and s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:  # dashed centre line
+        c = YELLOW if lanes == 2 else WHITE
+    if closed and (s < 0.6 or s > length - 0.6):  # start line
+        c = WHITE
     if half - 0.35 < a < half - 0.2:  # solid edge lines
-        return pal[i, WHITE, 0], pal[i, WHITE, 1], pal[i, WHITE, 2]
-    if a < 0.075 and (s % 6.0) < 3.0:  # dashed centre line
-        c = YELLOW if mi[slot, R.I_LANES] == 2 else WHITE
-        return pal[i, c, 0], pal[i, c, 1], pal[i, c, 2]
-    if mi[slot, R.I_CLOSED] != 0 and (s < 0.6 or s > mf[slot, R.F_LENGTH] - 0.6):  # start line
-        return pal[i, WHITE, 0], pal[i, WHITE, 1], pal[i, WHITE, 2]
-    return pal[i, ASPHALT, 0], pal[i, ASPHALT, 1], pal[i, ASPHALT, 2]
+        c = WHITE
+    if not (a <= half):  # off the road, or outside the band (NaN)
+        c = GRASS
+    return c
 
 
 @njit(cache=True, inline="always")
@@ -146,10 +149,39 @@ def _sky(slope, pal, i):
             pal[i, SKY_LOW, 2] * (1 - t) + pal[i, SKY_HIGH, 2] * t)
 
 
+@njit(cache=True, inline="always")
+def _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i, tiles, maps, mf, mi):
+    """Colour of one sample on a walled track: sphere-trace to the first wall first."""
+    tmax = rg if rg > 0.0 else 80.0
+    t = 0.0
+    hit = False
+    s_hit = 0.0
+    for _ in range(64):
+        off, s_hit = R.sample(tiles, maps, mf, mi, slot, px + t * dx, py + t * dy)
+        d = half - abs(off)
+        if not (d >= 0.02):  # at a wall, or outside the band (NaN)
+            hit = True
+            break
+        t += d
+        if t >= tmax:
+            break
+    if hit:
+        if cam_h + slope * t <= WALL_HEIGHT:
+            stripe = WALL_A if s_hit - 4.0 * math.floor(s_hit * 0.25) < 2.0 else WALL_B
+            shade = 1.0 / (1.0 + 0.01 * t)
+            return pal[i, stripe, 0] * shade, pal[i, stripe, 1] * shade, pal[i, stripe, 2] * shade
+        return _sky(slope, pal, i)
+    if rg > 0.0:
+        off, s = R.sample(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy)
+        col = _ground(off, s, half, mi[slot, R.I_LANES], mi[slot, R.I_CLOSED] != 0, mf[slot, R.F_LENGTH])
+        return pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
+    return _sky(slope, pal, i)
+
+
 @njit(cache=True, parallel=True)
 def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts, pal,
                   tiles, maps, mf, mi):
-    """out: (len(cars), n_cams, H, W, 3) uint8."""
+    """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row."""
     nc = cars.shape[0]
     ncam = cam_lat.shape[0]
     h = samples.shape[0]
@@ -162,6 +194,9 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts
         slot = slots[i]
         walls = mi[slot, R.I_WALLS] != 0
         half = mf[slot, R.F_HALF]
+        lanes = mi[slot, R.I_LANES]
+        closed = mi[slot, R.I_CLOSED] != 0
+        length = mf[slot, R.F_LENGTH]
         cy, sy = math.cos(st[YAW, i]), math.sin(st[YAW, i])
         px = st[X, i] + cam_fwd * cy + cam_lat[c] * sy
         py = st[Y, i] + cam_fwd * sy - cam_lat[c] * cy
@@ -179,37 +214,12 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts
                 dx = hf * cy + hr * sy
                 dy = hf * sy - hr * cy
                 if walls:
-                    # Sphere-trace to the first wall, up to the ground hit (or 80 m).
-                    tmax = rg if rg > 0.0 else 80.0
-                    t = 0.0
-                    hit = False
-                    s_hit = 0.0
-                    for _ in range(64):
-                        off, s_hit = R.sample(tiles, maps, mf, mi, slot, px + t * dx, py + t * dy)
-                        d = half - abs(off)
-                        if d < 0.02:
-                            hit = True
-                            break
-                        t += d
-                        if t >= tmax:
-                            break
-                    if hit:
-                        z = cam_h + slope * t
-                        if z <= WALL_HEIGHT:
-                            stripe = WALL_A if (s_hit % 4.0) < 2.0 else WALL_B
-                            shade = 1.0 / (1.0 + 0.01 * t)
-                            r += pal[i, stripe, 0] * shade
-                            g += pal[i, stripe, 1] * shade
-                            b += pal[i, stripe, 2] * shade
-                        else:
-                            cr, cg, cb = _sky(slope, pal, i)
-                            r += cr
-                            g += cg
-                            b += cb
-                        continue
-                if rg > 0.0:
+                    cr, cg, cb = _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i,
+                                                    tiles, maps, mf, mi)
+                elif rg > 0.0:
                     off, s = R.sample(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy)
-                    cr, cg, cb = _ground(off, s, slot, mf, mi, pal, i)
+                    col = _ground(off, s, half, lanes, closed, length)
+                    cr, cg, cb = pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
                 else:
                     cr, cg, cb = _sky(slope, pal, i)
                 r += cr

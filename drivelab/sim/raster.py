@@ -1,10 +1,12 @@
 """Track rasters: a distance field of signed lateral offset and arc length.
 
 Each track gets a sparse grid of ``CELL``-metre cells, stored in ``TILE`` x ``TILE``
-tiles that exist only in a band around the road. A cell holds two float32 channels:
+tiles that exist only in a band around the road. Each stored tile carries a one-cell
+apron (its right and bottom neighbours' first column and row), so the four corners of
+a bilinear lookup always sit in one tile and :func:`sample` has no branches. A cell holds two float32 channels:
 
 - channel 0: signed lateral offset from the centreline (metres, + right of travel);
-  ``BIG`` where the cell is outside the band;
+  NaN where the cell is outside the band;
 - channel 1: arc length of the nearest centreline point (metres).
 
 Camera, rays and projection all read this one field through :func:`sample`, with
@@ -13,9 +15,9 @@ and markings drawn from it stay crisp at any resolution.
 
 Bank layout (what every kernel receives):
 
-- ``tiles`` (P, TILE, TILE, 2) float32: the tile pool of all tracks in the bank;
+- ``tiles`` (P, APRON, APRON, 2) float32: the tile pool of all tracks in the bank;
 - ``maps`` (Q,) int32: per track a ``nty * ntx`` grid of tile numbers (local to the
-  track's first tile; -1 = no tile);
+  track's first tile; 0 = the track's shared 'outside' tile, all offsets NaN);
 - ``line`` (R, 4) float64: per track the centreline samples (x, y, heading, curvature);
 - ``mf`` (C, NF) float64 and ``mi`` (C, NI) int64: per-slot metadata, columns below.
 """
@@ -28,8 +30,9 @@ import numpy as np
 from numba import njit
 
 CELL = 0.5
-TILE = 16
-BIG = 1.0e4
+TILE = 16  # cells per tile (a power of two: index math is shifts and masks)
+TILE_SHIFT = 4
+APRON = TILE + 1  # stored cells per tile side: one extra row/column copied from the neighbours
 
 # mf columns
 F_OX, F_OY, F_LENGTH, F_HALF, F_LANE_CENTER, F_START, F_FINISH, F_DS, F_LANE_WIDTH = range(9)
@@ -57,15 +60,16 @@ def build_raster(points, ds, closed, band):
         for ty in range(ty0, ty1 + 1):
             for tx in range(tx0, tx1 + 1):
                 used[ty, tx] = True
-    tile_map = np.full(nty * ntx, -1, dtype=np.int32)
-    k = 0
+    # Tile 0 is an 'outside' tile (offset NaN): missing tiles point at it, so lookups never branch.
+    tile_map = np.zeros(nty * ntx, dtype=np.int32)
+    k = 1
     for ty in range(nty):
         for tx in range(ntx):
             if used[ty, tx]:
                 tile_map[ty * ntx + tx] = k
                 k += 1
-    tiles = np.zeros((k, TILE, TILE, 2), dtype=np.float32)
-    tiles[:, :, :, 0] = BIG
+    tiles = np.zeros((k, APRON, APRON, 2), dtype=np.float32)
+    tiles[:, :, :, 0] = np.nan
     best = np.full((k, TILE, TILE), np.inf)
     band2 = band * band
     nseg = n if closed else n - 1
@@ -95,7 +99,7 @@ def build_raster(points, ds, closed, band):
                     continue
                 tx = ix // TILE
                 tid = tile_map[ty * ntx + tx]
-                if tid < 0:
+                if tid == 0:
                     continue
                 ly, lx = iy - ty * TILE, ix - tx * TILE
                 if d2 < best[tid, ly, lx]:
@@ -104,73 +108,81 @@ def build_raster(points, ds, closed, band):
                     dist = math.sqrt(d2)
                     tiles[tid, ly, lx, 0] = -dist if cross > 0.0 else dist
                     tiles[tid, ly, lx, 1] = i * ds + t * seglen
+    # Aprons: copy the neighbours' first column / row / corner cell.
+    for ty in range(nty):
+        for tx in range(ntx):
+            tid = tile_map[ty * ntx + tx]
+            if tid == 0:
+                continue
+            right = tile_map[ty * ntx + tx + 1] if tx + 1 < ntx else 0
+            below = tile_map[(ty + 1) * ntx + tx] if ty + 1 < nty else 0
+            diag = tile_map[(ty + 1) * ntx + tx + 1] if (tx + 1 < ntx and ty + 1 < nty) else 0
+            for j in range(TILE):
+                for ch in range(2):
+                    tiles[tid, j, TILE, ch] = tiles[right, j, 0, ch]
+                    tiles[tid, TILE, j, ch] = tiles[below, 0, j, ch]
+            for ch in range(2):
+                tiles[tid, TILE, TILE, ch] = tiles[diag, 0, 0, ch]
     return ox, oy, ntx, nty, tile_map, tiles
 
 
 @njit(cache=True, inline="always")
-def _fetch(tiles, maps, mi, slot, ix, iy, ch):
-    ntx = mi[slot, I_NTX]
-    if ix < 0 or iy < 0:
-        return BIG
-    tx = ix // TILE
-    ty = iy // TILE
-    if tx >= ntx or ty >= mi[slot, I_NTY]:
-        return BIG
-    t = maps[mi[slot, I_MAP0] + ty * ntx + tx]
-    if t < 0:
-        return BIG
-    return tiles[mi[slot, I_TILE0] + t, iy - ty * TILE, ix - tx * TILE, ch]
+def _unwrap(v, ref, length):
+    half = 0.5 * length
+    if v - ref > half:
+        return v - length
+    if ref - v > half:
+        return v + length
+    return v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample(tiles, maps, mf, mi, slot, x, y):
-    """Bilinear (offset, s) at world point (x, y); offset is BIG outside the band."""
-    gx = (x - mf[slot, F_OX]) / CELL - 0.5
-    gy = (y - mf[slot, F_OY]) / CELL - 0.5
-    fx0 = math.floor(gx)
-    fy0 = math.floor(gy)
-    ix = int(fx0)
-    iy = int(fy0)
-    fx = gx - fx0
-    fy = gy - fy0
-    o00 = _fetch(tiles, maps, mi, slot, ix, iy, 0)
-    o10 = _fetch(tiles, maps, mi, slot, ix + 1, iy, 0)
-    o01 = _fetch(tiles, maps, mi, slot, ix, iy + 1, 0)
-    o11 = _fetch(tiles, maps, mi, slot, ix + 1, iy + 1, 0)
-    if o00 >= BIG or o10 >= BIG or o01 >= BIG or o11 >= BIG:
-        return BIG, 0.0
-    off = (o00 * (1 - fx) + o10 * fx) * (1 - fy) + (o01 * (1 - fx) + o11 * fx) * fy
-    s00 = _fetch(tiles, maps, mi, slot, ix, iy, 1)
-    s10 = _fetch(tiles, maps, mi, slot, ix + 1, iy, 1)
-    s01 = _fetch(tiles, maps, mi, slot, ix, iy + 1, 1)
-    s11 = _fetch(tiles, maps, mi, slot, ix + 1, iy + 1, 1)
+    """Bilinear (offset, s) at world point (x, y).
+
+    The offset is NaN wherever any corner lies outside the band (NaN spreads through
+    the blend, so no branch is needed), and every caller tests "inside" in a form that
+    NaN fails, e.g. ``not (abs(off) <= half)``. Points beyond the raster's bounding box
+    are clamped onto its border, which is outside the band.
+    """
+    ntx = mi[slot, I_NTX]
+    gx = min(max((x - mf[slot, F_OX]) * (1.0 / CELL) - 0.5, 0.0), ntx * TILE - 1.001)
+    gy = min(max((y - mf[slot, F_OY]) * (1.0 / CELL) - 0.5, 0.0), mi[slot, I_NTY] * TILE - 1.001)
+    ix = int(gx)
+    iy = int(gy)
+    fx = gx - ix
+    fy = gy - iy
+    lx = ix & (TILE - 1)
+    ly = iy & (TILE - 1)
+    b = mi[slot, I_TILE0] + maps[mi[slot, I_MAP0] + (iy >> TILE_SHIFT) * ntx + (ix >> TILE_SHIFT)]
+    o00 = tiles[b, ly, lx, 0]
+    o10 = tiles[b, ly, lx + 1, 0]
+    o01 = tiles[b, ly + 1, lx, 0]
+    o11 = tiles[b, ly + 1, lx + 1, 0]
+    s00 = tiles[b, ly, lx, 1]
+    s10 = tiles[b, ly, lx + 1, 1]
+    s01 = tiles[b, ly + 1, lx, 1]
+    s11 = tiles[b, ly + 1, lx + 1, 1]
+    a = o00 + (o10 - o00) * fx
+    off = a + (o01 + (o11 - o01) * fx - a) * fy
     if mi[slot, I_CLOSED]:
         # Unwrap across the start line so interpolation never averages 0 and L.
         length = mf[slot, F_LENGTH]
-        half = 0.5 * length
-        if s10 - s00 > half:
-            s10 -= length
-        elif s00 - s10 > half:
-            s10 += length
-        if s01 - s00 > half:
-            s01 -= length
-        elif s00 - s01 > half:
-            s01 += length
-        if s11 - s00 > half:
-            s11 -= length
-        elif s00 - s11 > half:
-            s11 += length
-    s = (s00 * (1 - fx) + s10 * fx) * (1 - fy) + (s01 * (1 - fx) + s11 * fx) * fy
-    if mi[slot, I_CLOSED]:
-        length = mf[slot, F_LENGTH]
+        s10 = _unwrap(s10, s00, length)
+        s01 = _unwrap(s01, s00, length)
+        s11 = _unwrap(s11, s00, length)
+        a = s00 + (s10 - s00) * fx
+        s = a + (s01 + (s11 - s01) * fx - a) * fy
         if s < 0.0:
             s += length
         elif s >= length:
             s -= length
-    return off, s
+        return off, s
+    a = s00 + (s10 - s00) * fx
+    return off, a + (s01 + (s11 - s01) * fx - a) * fy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def line_at(line, mf, mi, slot, s):
     """Centreline (x, y, heading, curvature) at arc length s, linearly interpolated."""
     n = mi[slot, I_NLINE]

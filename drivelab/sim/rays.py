@@ -33,7 +33,7 @@ def trace(tiles, maps, mf, mi, slot, x, y, dx, dy, max_range):
     for _ in range(96):
         off, _ = R.sample(tiles, maps, mf, mi, slot, x + t * dx, y + t * dy)
         d = half - abs(off)
-        if d < 1e-3:
+        if not (d >= 1e-3):  # at the edge, or outside the band (NaN)
             return t if t < max_range else max_range
         t += d
         if t >= max_range:

@@ -26,7 +26,7 @@ def _map_kernel(out, slot, x0, y1, m, tiles, maps, mf, mi):
             y = y1 - (r + 0.5) * m
             off, s = R.sample(tiles, maps, mf, mi, slot, x, y)
             a = abs(off)
-            if a > half:
+            if not (a <= half):
                 if walls and a < half + 1.0:
                     col = MAP_WALL
                 else:

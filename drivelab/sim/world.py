@@ -43,6 +43,7 @@ E_OFF_ROAD, E_COLLISION, E_CTE_LIMIT, E_LAP, E_CHECKPOINT, E_FINISH, E_INTERVENE
 NEVENT = 7
 
 TERMINATIONS = ("terminate", "intervene")
+OUTSIDE = 1.0e4  # offset and cte recorded for a car outside its track's raster band
 
 
 @njit(cache=True)
@@ -54,11 +55,11 @@ def _wrap(a):
 def project_car(st, i, slot, tiles, maps, mf, mi, line):
     """Fill the projection rows of car i from its position (offset, s, cte, ...)."""
     off, s = R.sample(tiles, maps, mf, mi, slot, st[X, i], st[Y, i])
-    if off >= R.BIG:
-        st[OFFSET, i] = R.BIG
+    if math.isnan(off):
+        st[OFFSET, i] = OUTSIDE
         st[S_VALID, i] = 0.0
-        st[CTE, i] = R.BIG
-        st[EDGE_DIST, i] = -R.BIG
+        st[CTE, i] = OUTSIDE
+        st[EDGE_DIST, i] = -OUTSIDE
         return
     st[S_VALID, i] = 1.0
     st[OFFSET, i] = off
@@ -227,7 +228,7 @@ def offset_at_kernel(out_cte, out_he, st, slots, forward, tiles, maps, mf, mi, l
         px = st[X, i] + forward * math.cos(st[YAW, i])
         py = st[Y, i] + forward * math.sin(st[YAW, i])
         off, s = R.sample(tiles, maps, mf, mi, slot, px, py)
-        if off >= R.BIG:
+        if math.isnan(off):
             out_cte[i] = st[CTE, i]
             out_he[i] = st[HEADING_ERROR, i]
             continue

@@ -1,0 +1,35 @@
+# drivelab: `make demo` and `make test` set up .venv from nothing, then run.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+OUT    ?= out/demo
+
+.PHONY: setup demo test test-slow bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# The constraints file pins the CPU build of torch on this kind of machine.
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev,bench]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
+	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 1400 \
+		--video $(OUT)/expert_road.mp4 --plot $(OUT)/expert_road.png
+	@echo "demo outputs in $(OUT)/"
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_sim.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,126 @@
+"""The ``drivelab`` command. Each subcommand is thin: it parses, calls the library, prints.
+
+Grammar (CONTRACTS.md): ``drivelab VERB [DRIVER] [--options]``; tracks with
+``--style S --track-seed N``; ``--seed`` is the run's own random seed; ``--json``
+prints one JSON object on stdout and nothing else there (progress goes to stderr).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+import drivelab
+
+app = typer.Typer(help="drivelab: learn to drive end to end.", no_args_is_help=True, add_completion=False)
+bench_app = typer.Typer(help="Benchmarks that print ratios against peers measured in the same run.",
+                        no_args_is_help=True)
+app.add_typer(bench_app, name="bench")
+err = Console(stderr=True)
+
+
+def _fail(msg: str) -> None:
+    err.print(f"[red]error:[/red] {msg}")
+    raise typer.Exit(2)
+
+
+@app.command()
+def tracks(style: str = typer.Option("road", help="road | circuit | ninety | waypoints"),
+           track_seed: int = typer.Option(0, help="which track of the style"),
+           waypoints: Optional[Path] = typer.Option(None, help="CSV of x,y (metres) for --style waypoints"),
+           out: Path = typer.Option(Path("track.png"), help="PNG to write")):
+    """Draw a track with its lanes, checkpoints, start and finish."""
+    from .eval.plots import plot_track
+    from .sim.bank import TrackBank
+    from .sim.tracks import TrackError
+
+    bank = TrackBank(capacity=1)
+    try:
+        slot = bank.slot(style, track_seed, {"path": str(waypoints)} if waypoints else None)
+    except TrackError as exc:
+        _fail(str(exc))
+    tr = bank.track(slot)
+    plot_track(bank, slot, out)
+    err.print(f"{tr.style} seed {tr.seed}: {tr.length:.0f} m, min radius "
+              f"{1 / max(abs(tr.curvature).max(), 1e-9):.1f} m -> {out}")
+
+
+@app.command()
+def drive(driver: str = typer.Argument("expert", help="expert | stanley | random"),
+          style: str = typer.Option("road", help="road | circuit | ninety"),
+          track_seed: int = typer.Option(2000, help="which track (2000-2019 are the test tracks)"),
+          steps: int = typer.Option(1200, help="steps of 0.05 s"),
+          termination: str = typer.Option("intervene", help="terminate | intervene"),
+          seed: int = typer.Option(0, help="the run's random seed"),
+          video: Optional[Path] = typer.Option(None, help="write an MP4 (GIF fallback) of the drive"),
+          plot: Optional[Path] = typer.Option(None, help="write a PNG of the track and the trajectory"),
+          json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+    """Drive a track and report distance, |cte|, laps, interventions."""
+    from rich.progress import Progress
+
+    from .drivers import builtin_driver
+
+    try:
+        drv = builtin_driver(driver, "continuous", seed=seed)
+    except ValueError as exc:
+        _fail(str(exc))
+    from .eval.drive import drive as run_drive
+
+    with Progress(console=err, transient=True) as bar:
+        task = bar.add_task(f"{driver} on {style} {track_seed}", total=steps)
+        try:
+            metrics, frames, traj = run_drive(drv, style, track_seed, steps, termination, seed,
+                                              record=video is not None,
+                                              progress=lambda k: bar.advance(task, k))
+        except ValueError as exc:
+            _fail(str(exc))
+    metrics = {"driver": driver, **metrics, "drivelab_version": drivelab.__version__}
+    if video is not None:
+        from .eval.video import write_video
+
+        metrics["video"] = str(write_video(frames, video))
+    if plot is not None:
+        from .eval.plots import plot_track
+        from .sim.bank import TrackBank
+
+        bank = TrackBank(capacity=1)
+        plot_track(bank, bank.slot(style, track_seed), plot, trajectory=traj,
+                   title=f"{driver} on {style} {track_seed}: {metrics['distance']:.0f} m, "
+                         f"{metrics['interventions']} interventions")
+        metrics["plot"] = str(plot)
+    if json_out:
+        sys.stdout.write(json.dumps(metrics) + "\n")
+        return
+    table = Table(title=f"{driver} on {style} track {track_seed} ({termination})")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key in ("steps", "distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished"):
+        val = metrics[key]
+        table.add_row(key, "-" if val is None else f"{val:.2f}" if isinstance(val, float) else str(val))
+    Console().print(table)
+    for key in ("video", "plot"):
+        if key in metrics:
+            err.print(f"{key}: {metrics[key]}")
+
+
+@bench_app.command("sim")
+def bench_sim(quick: bool = typer.Option(False, help="shorter timings (noisier)"),
+              json_out: Optional[Path] = typer.Option(None, "--json-out", help="also write the table as JSON")):
+    """Simulator throughput and reset cost, with ratios against gymnasium CarRacing-v3."""
+    import runpy
+
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_sim.py"
+    if not script.is_file():
+        _fail("the benchmarks live in the source checkout (benchmarks/bench_sim.py); run from a clone")
+    sys.argv = [str(script)] + (["--quick"] if quick else []) + (["--json-out", str(json_out)] if json_out else [])
+    runpy.run_path(str(script), run_name="__main__")
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,1 @@
+"""Evaluation: metrics, suites, reports, plots and videos."""

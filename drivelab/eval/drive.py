@@ -1,0 +1,53 @@
+"""One drive of one driver on one track: metrics, and optionally the video frames."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..envs.drive import DriveVectorEnv
+
+
+def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
+          seed: int = 0, record: bool = False, obs_mode="rays", camera_shape=(80, 80),
+          progress=None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+    """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
+
+    Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
+    (m), ``laps`` (None on open roads), ``interventions``, ``off_track`` (events),
+    ``finished``, ``steps``.
+    """
+    if steps < 1:
+        raise ValueError(f"steps must be at least 1, got {steps}")
+    env = DriveVectorEnv(1, style=style, obs_mode=obs_mode, action_mode=driver.action_mode,
+                         termination=termination, camera_shape=camera_shape,
+                         tracks=[track_seed], render_mode="rgb_array" if record else None, **env_kwargs)
+    obs, info = env.reset(seed=seed, options={"track_seed": track_seed})
+    driver.reset(1)
+    frames = [env.render()] if record else []
+    traj = [env.core.world.state[[0, 1], 0].copy()]
+    abs_cte, off_events, done_steps = [], 0, 0
+    for k in range(steps):
+        state = env.privileged() if driver.uses_privileged else None
+        obs, rew, term, trunc, info = env.step(driver.act(obs, state))
+        done_steps = k + 1
+        abs_cte.append(abs(float(info["cte"][0])))
+        off_events += int(info["off_track"][0])
+        traj.append(env.core.world.state[[0, 1], 0].copy())
+        if record:
+            frames.append(env.render())
+        if progress is not None:
+            progress(1)
+        if term[0] or trunc[0]:
+            break
+    closed = env.core.world.track(0).closed
+    metrics = {
+        "style": style, "track_seed": int(track_seed), "termination": termination, "seed": seed,
+        "steps": done_steps,
+        "distance": float(info["distance"][0]),
+        "mean_abs_cte": float(np.mean(abs_cte)),
+        "laps": int(info["laps"][0]) if closed else None,
+        "interventions": int(info["interventions"][0]),
+        "off_track": off_events,
+        "finished": bool(info["finished"][0]),
+    }
+    return metrics, frames, np.array(traj)

@@ -1,0 +1,60 @@
+"""Pictures of tracks and drives (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..sim.topdown import TrackMap
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None = None,
+               title: str | None = None, size: int = 900) -> Path:
+    """The track as the simulator sees it (road, edges, walls), its lane centre,
+    checkpoints every 10 m, start and finish, and optionally a driven trajectory."""
+    plt = _pyplot()
+    path = Path(path)
+    track = bank.track(slot)
+    tmap = TrackMap(bank, slot, size=size)
+    extent = (tmap.x0, tmap.x0 + tmap.m * size, tmap.y1 - tmap.m * size, tmap.y1)
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    ax.imshow(tmap.image, extent=extent, interpolation="bilinear")
+    lane = track.lane_centre_points()
+    closed = (lambda a: np.vstack([a, a[:1]])) if track.closed else (lambda a: a)
+    ax.plot(*closed(lane).T, "--", color="#e6be28", lw=0.8, label="lane centre")
+    k0 = int(round(track.start_s / track.ds))
+    k1 = len(lane) if track.finish_s is None else int(round(track.finish_s / track.ds)) + 1
+    step = max(int(round(10.0 / track.ds)), 1)
+    cps = lane[k0:k1:step]
+    ax.plot(cps[:, 0], cps[:, 1], ".", color="#1f77b4", ms=3, label=f"checkpoints ({len(cps)}, every 10 m)")
+    ax.plot(*lane[k0], "o", color="#2ca02c", ms=8, label="start")
+    if track.finish_s is not None:
+        ax.plot(*lane[min(k1 - 1, len(lane) - 1)], "s", color="#d62728", ms=8, label="finish")
+    if trajectory is not None and len(trajectory):
+        ax.plot(trajectory[:, 0], trajectory[:, 1], color="#ff7f0e", lw=1.2, label="driven")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    lanes = f"{track.lanes} lane{'s' if track.lanes > 1 else ''} of {track.lane_width:.1f} m"
+    ax.set_title(title or f"{track.style} seed {track.seed}: {track.length:.0f} m, {lanes}"
+                 + (", walls" if track.walls else ""))
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
