@@ -111,7 +111,7 @@ class DriveCore:
         self.track_seeds = np.zeros(self.n, dtype=np.int64)
         self.max_cte = np.ones(self.n)
         self.clipped = np.zeros(self.n, dtype=np.int64)
-        self.palette = np.ascontiguousarray(np.broadcast_to(cam.DEFAULT_PALETTE, (self.n,) + cam.DEFAULT_PALETTE.shape))
+        self.palette = np.repeat(cam.DEFAULT_PALETTE[None], self.n, axis=0)
 
     # -- spaces ---------------------------------------------------------------------
     def _camera_keys(self) -> list[str]:
@@ -127,9 +127,18 @@ class DriveCore:
             elif m == "rays":
                 parts["rays"] = spaces.Box(0.0, 1.0, (len(self.ray_angles),), dtype=np.float32)
             elif m == "proprio":
-                parts["proprio"] = spaces.Box(-np.inf, np.inf, (len(PROPRIO_FIELDS),), dtype=np.float32)
+                v = self.vehicle
+                yaw_max = v.max_speed * np.tan(v.max_steer) / v.wheelbase
+                acc_max = v.max_accel + v.max_brake + v.drag * v.max_speed
+                parts["proprio"] = spaces.Box(
+                    np.array([-v.max_reverse, -v.max_steer, -yaw_max, -acc_max], dtype=np.float32),
+                    np.array([v.max_speed, v.max_steer, yaw_max, acc_max], dtype=np.float32), dtype=np.float32)
             elif m == "state":
-                parts["state"] = spaces.Box(-np.inf, np.inf, (len(STATE_FIELDS),), dtype=np.float32)
+                v = self.vehicle
+                # cte is W.OUTSIDE for a car that left its track's raster (only seen as it ends)
+                parts["state"] = spaces.Box(
+                    np.array([-W.OUTSIDE, -np.pi, -10.0, -10.0, -10.0, -v.max_reverse], dtype=np.float32),
+                    np.array([W.OUTSIDE, np.pi, 10.0, 10.0, 10.0, v.max_speed], dtype=np.float32), dtype=np.float32)
         if len(parts) == 1:
             return next(iter(parts.values()))
         return spaces.Dict(parts)

@@ -130,8 +130,8 @@ def _ground(off, s, half, lanes, closed, length):
     """
     a = abs(off)
     c = ASPHALT
-    if a < 0.075 and s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:  # dashed centre line
-        c = YELLOW if lanes == 2 else WHITE
+    if lanes == 2 and a < 0.075 and s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:  # dashed lane divider
+        c = YELLOW
     if closed and (s < 0.6 or s > length - 0.6):  # start line
         c = WHITE
     if half - 0.35 < a < half - 0.2:  # solid edge lines

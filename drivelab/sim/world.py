@@ -104,6 +104,18 @@ def reset_kernel(st, ev, slots, idx, new_slots, start_s, start_speed, tiles, map
 
 
 @njit(cache=True, parallel=True)
+def pose_kernel(st, slots, idx, x, y, yaw, tiles, maps, mf, mi, line):
+    for j in prange(idx.shape[0]):
+        i = idx[j]
+        st[X, i] = x[j]
+        st[Y, i] = y[j]
+        st[YAW, i] = yaw[j]
+        project_car(st, i, slots[i], tiles, maps, mf, mi, line)
+        st[PREV_CTE, i] = st[CTE, i]
+        st[STEP_CTE, i] = st[CTE, i]
+
+
+@njit(cache=True, parallel=True)
 def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, maps, mf, mi, line):
     n = st.shape[1]
     dt = p[V.P_DT]
@@ -294,6 +306,12 @@ class World:
             np.broadcast_to(np.asarray(start_speed, dtype=np.float64), (len(idx),)).copy()
         reset_kernel(self.state, self.events, self.slots, idx, new_slots, s0, v0, *self.bank.arrays())
         self._placed[idx] = True
+
+    def set_pose(self, cars, x, y, yaw) -> None:
+        """Move cars to a pose (a teleport: progress, laps and distance are not counted)."""
+        idx = np.asarray(cars, dtype=np.int64).ravel()
+        as_arr = lambda v: np.broadcast_to(np.asarray(v, dtype=np.float64), (len(idx),)).copy()  # noqa: E731
+        pose_kernel(self.state, self.slots, idx, as_arr(x), as_arr(y), as_arr(yaw), *self.bank.arrays())
 
     def step(self, steer, throttle=None, hold_speed=None) -> np.ndarray:
         """Advance every car by one ``dt``. Returns the event array ``(NEVENT, N)``.

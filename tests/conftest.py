@@ -1,0 +1,24 @@
+import math
+
+import numpy as np
+import pytest
+
+
+def write_csv(path, pts, header=True):
+    lines = (["x,y"] if header else []) + [f"{x:.6f},{y:.6f}" for x, y in pts]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def circle_csv(tmp_path):
+    """A counter-clockwise circle of radius 50 m starting at angle 0."""
+    th = np.linspace(0, 2 * math.pi, 720, endpoint=False)
+    return write_csv(tmp_path / "circle.csv", np.stack([50 * np.cos(th), 50 * np.sin(th)], axis=1))
+
+
+@pytest.fixture
+def straight_csv(tmp_path):
+    """An open straight road along +x, 300 m long."""
+    xs = np.linspace(0, 300, 31)
+    return write_csv(tmp_path / "straight.csv", np.stack([xs, np.zeros_like(xs)], axis=1))

@@ -1,0 +1,252 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import drivelab
+from drivelab.drivers import PurePursuit
+from drivelab.envs import ENV_IDS
+from drivelab.envs.drive import DriveEnv, DriveVectorEnv
+from drivelab.envs.rewards import REWARDS, RewardInputs
+
+gym.register_envs(drivelab)
+
+OBS_MODES = ["camera", "rays", "proprio", "state", ["camera", "rays", "proprio"]]
+ACTION_MODES = ["continuous", "steer", "discrete", "neat"]
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS.values()))
+@pytest.mark.parametrize("obs_mode", OBS_MODES, ids=str)
+@pytest.mark.parametrize("action_mode", ACTION_MODES)
+def test_check_env(env_id, obs_mode, action_mode):
+    env = gym.make(env_id, obs_mode=obs_mode, action_mode=action_mode, camera_shape=(32, 40),
+                   render_mode="rgb_array")
+    check_env(env.unwrapped, skip_render_check=False)
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+
+
+def test_spaces_match_the_contract():
+    env = gym.make("drivelab/Road-v0", obs_mode=["camera", "rays", "proprio", "state"],
+                   cameras=("left", "center", "right"), camera_shape=(66, 200))
+    space = env.observation_space
+    assert set(space.spaces) == {"camera_left", "camera_center", "camera_right", "rays", "proprio", "state"}
+    assert space["camera_center"].shape == (66, 200, 3) and space["camera_center"].dtype == np.uint8
+    assert space["rays"].shape == (12,) and space["proprio"].shape == (4,) and space["state"].shape == (6,)
+    assert gym.make("drivelab/Road-v0", action_mode="discrete").action_space.n == 15
+    assert gym.make("drivelab/Road-v0", action_mode="neat").action_space.shape == (4,)
+    assert gym.make("drivelab/Road-v0").spec.max_episode_steps == 1200
+
+
+def test_make_vec_gives_the_native_vector_env():
+    venv = gym.make_vec("drivelab/Circuit-v0", num_envs=16, vectorization_mode="vector_entry_point",
+                        obs_mode="rays")
+    assert isinstance(venv.unwrapped, DriveVectorEnv)
+    obs, info = venv.reset(seed=0)
+    assert obs.shape == (16, 12) and obs.dtype == np.float32
+    obs2, rew, term, trunc, info = venv.step(venv.action_space.sample())
+    assert rew.shape == (16,) and term.dtype == bool and info["cte"].shape == (16,)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    assert venv.unwrapped.core.max_episode_steps == 1200
+
+
+def _rollout_single(env_id, seed, steps, **kw):
+    env = gym.make(env_id, **kw)
+    drv = PurePursuit(kw.get("action_mode", "continuous"))
+    obs, info = env.reset(seed=seed)
+    out = [(obs, info)]
+    for k in range(steps):
+        a = drv.act(None, env.unwrapped.privileged())[0]
+        if k % 7 == 0:
+            a = env.action_space.sample() * 0 + a  # same type, unchanged
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, info, r, term, trunc))
+        if term or trunc:
+            obs, info = env.reset()
+            out.append((obs, info))
+    return out
+
+
+def test_determinism_single_env_1000_steps():
+    kw = dict(obs_mode=["camera", "rays", "state"], camera_shape=(24, 32), termination="terminate",
+              domain_randomization=True)
+    a = _rollout_single("drivelab/Circuit-v0", 5, 1000, **kw)
+    b = _rollout_single("drivelab/Circuit-v0", 5, 1000, **kw)
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        for k in x[0]:
+            assert np.array_equal(x[0][k], y[0][k])
+        assert x[1] == y[1]
+        assert x[2:] == y[2:]
+
+
+def test_determinism_vector_env_1000_steps():
+    def run():
+        venv = DriveVectorEnv(6, style="ninety", obs_mode=["camera", "rays"], camera_shape=(16, 16),
+                              action_mode="neat")
+        venv.reset(seed=11)
+        rng = np.random.default_rng(0)
+        hist = []
+        for _ in range(1000):
+            obs, r, te, tr, info = venv.step(rng.random((6, 4)).astype(np.float32))
+            hist.append((obs["camera"].copy(), obs["rays"].copy(), r.copy(), te.copy(), info["progress"].copy()))
+        return hist
+
+    for x, y in zip(run(), run()):
+        for u, v in zip(x, y):
+            assert np.array_equal(u, v)
+
+
+def test_car_i_of_the_vector_env_is_a_single_env_seeded_seed_plus_i():
+    """Random actions so episodes end and the NEXT_STEP autoreset is exercised too."""
+    n, seed, steps = 3, 40, 400
+    kw = dict(style="road", obs_mode=["rays", "state"], termination="terminate", max_episode_steps=150)
+    venv = DriveVectorEnv(n, **kw)
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-0.4, 1.0, size=(steps, n, 2)).astype(np.float32)
+    vobs, _ = venv.reset(seed=seed)
+    vhist = [vobs["rays"].copy()]
+    for t in range(steps):
+        vobs, r, te, tr, info = venv.step(actions[t])
+        vhist.append(vobs["rays"].copy())
+    resets = 0
+    for i in range(n):
+        env = DriveEnv(**kw)
+        obs, _ = env.reset(seed=seed + i)
+        assert np.array_equal(obs["rays"], vhist[0][i])
+        done = False
+        for t in range(steps):
+            if done:
+                obs, _ = env.reset()  # the vector env resets on this step, ignoring the action
+                resets += 1
+                done = False
+            else:
+                obs, r, te, tr, _ = env.step(actions[t, i])
+                done = te or tr
+            assert np.array_equal(obs["rays"], vhist[t + 1][i]), (i, t)
+    assert resets > 0
+
+
+def test_intervene_puts_the_car_back_and_counts_once():
+    env = DriveVectorEnv(1, style="circuit", obs_mode="state", action_mode="steer", termination="intervene",
+                         tracks=[2001])
+    env.reset(seed=0)
+    events = 0
+    for _ in range(400):  # full right lock: it leaves the road again and again
+        obs, r, te, tr, info = env.step(np.ones((1, 1), np.float32))
+        if info["off_track"][0]:
+            events += 1
+            st = env.core.world.state
+            from drivelab.sim import world as W
+
+            assert abs(st[W.CTE, 0]) < 0.01 and abs(st[W.HEADING_ERROR, 0]) < 0.01
+            assert st[W.SPEED, 0] <= 8.0 + 1e-9
+        assert not te[0]
+    assert events >= 2
+    assert info["interventions"][0] == events
+
+
+def test_road_end_is_a_success():
+    env = DriveVectorEnv(1, style="road", obs_mode="state", tracks=[3])
+    drv = PurePursuit()
+    obs, _ = env.reset(seed=0)
+    for _ in range(4000):
+        obs, r, te, tr, info = env.step(drv.act(obs, env.privileged()))
+        if te[0]:
+            break
+    assert te[0] and info["finished"][0] and info["interventions"][0] == 0
+    assert info["progress"][0] >= 1000.0 - 1
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(obs_mode="lidar"), "unknown obs_mode 'lidar'"),
+    (dict(action_mode="fly"), "unknown action_mode 'fly'"),
+    (dict(reward="fun"), "unknown reward 'fun'"),
+    (dict(termination="never"), "unknown termination 'never'"),
+    (dict(cameras=("top",)), "unknown camera 'top'"),
+    (dict(tracks="circuit/val"), "circuit tracks but this env drives style 'road'"),
+    (dict(tracks="road/holdout"), "unknown split 'holdout'"),
+])
+def test_bad_arguments_are_clear_errors(kw, match):
+    with pytest.raises(ValueError, match=match):
+        DriveEnv(style="road", **kw)
+
+
+def test_unknown_style_is_a_clear_error():
+    with pytest.raises(ValueError, match="unknown style 'moon'"):
+        DriveVectorEnv(2, style="moon")
+
+
+def test_nan_action_names_the_car():
+    env = DriveVectorEnv(4, style="road", obs_mode="rays")
+    env.reset(seed=0)
+    a = np.zeros((4, 2), np.float32)
+    a[2, 0] = np.nan
+    with pytest.raises(ValueError, match="car 2"):
+        env.step(a)
+    d = DriveVectorEnv(2, style="road", obs_mode="rays", action_mode="discrete")
+    d.reset(seed=0)
+    with pytest.raises(ValueError, match="car 1 is 15"):
+        d.step(np.array([3, 15]))
+
+
+def test_out_of_range_actions_are_clipped_and_counted():
+    env = DriveEnv(style="road", obs_mode="rays")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([3.0, 0.5], np.float32))
+    assert info["clipped"] == 1
+    _, _, _, _, info = env.step(np.array([-3.0, 2.0], np.float32))
+    assert info["clipped"] == 3
+
+
+def test_observations_are_fresh_arrays():
+    env = DriveEnv(style="road", obs_mode=["camera", "rays"], camera_shape=(16, 16))
+    o1, _ = env.reset(seed=0)
+    o2, *_ = env.step(np.array([0.0, 1.0], np.float32))
+    o3, *_ = env.step(np.array([0.5, 1.0], np.float32))
+    assert not np.shares_memory(o2["rays"], o3["rays"]) and not np.shares_memory(o2["camera"], o3["camera"])
+
+
+def test_track_seed_option_pins_the_track():
+    env = DriveEnv(style="circuit", obs_mode="rays")
+    _, info = env.reset(seed=0, options={"track_seed": 1234})
+    assert info["track_seed"] == 1234 and info["laps"] == 0
+    _, info = env.reset(seed=0)
+    assert 0 <= info["track_seed"] < 1000
+    assert DriveEnv(style="road", obs_mode="rays").reset(seed=0)[1]["laps"] is None
+
+
+def test_render_shows_camera_and_map_with_the_trajectory():
+    env = gym.make("drivelab/Circuit-v0", obs_mode="rays", render_mode="rgb_array", termination="intervene")
+    env.reset(seed=0)
+    first = env.render()
+    drv = PurePursuit()
+    for _ in range(100):
+        env.step(drv.act(None, env.unwrapped.privileged())[0])
+    frame = env.render()
+    assert frame.shape == (240, 560, 3) and frame.dtype == np.uint8
+    trail = np.all(frame[:, 320:] == (255, 200, 0), axis=-1)
+    assert trail.sum() > trail.size * 0 and trail.sum() > np.all(first[:, 320:] == (255, 200, 0), axis=-1).sum()
+
+
+def _inputs(**kw):
+    n = 3
+    base = dict(cte=np.array([0.0, 0.875, -2.0]), prev_cte=np.array([0.5, 0.5, -2.0]), max_cte=1.75,
+                speed=np.full(n, 8.0), heading_error=np.zeros(n), progress_delta=np.array([0.4, 0.4, 0.0]),
+                checkpoints=np.array([0.0, 1.0, 0.0]), off_road=np.array([False, False, True]),
+                collision=np.zeros(n, bool), edge_dist=np.array([3.5, 2.6, -0.1]), half_width=np.full(n, 3.5),
+                steer_delta=np.array([0.0, 0.1, 0.0]))
+    base.update(kw)
+    return RewardInputs(**base)
+
+
+def test_rewards_closed_forms():
+    r = _inputs()
+    assert REWARDS["cte"](r) == pytest.approx([1.0, 0.5, 0.0])
+    assert REWARDS["cte_delta"](r) == pytest.approx([0.5, -0.375, 0.0])
+    assert REWARDS["donkey"](r) == pytest.approx([8.0, 4.0, -1.0])
+    assert REWARDS["donkey"](_inputs(collision=np.array([True, False, False])))[0] == -2.0
+    assert REWARDS["checkpoints"](r) == pytest.approx([0.04, 1.04, -1.0])
+    assert REWARDS["safe"](r) == pytest.approx([0.04 + 0.05, 1.04 + 0.05 * 2.6 / 3.5 - 0.005, -1.0])

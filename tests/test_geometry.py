@@ -1,0 +1,118 @@
+"""The projection, rays and camera against closed-form answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drivelab.sim import camera as cam
+from drivelab.sim import rays
+from drivelab.sim.bank import TrackBank
+from drivelab.sim.world import CTE, HEADING_ERROR, LAPS, PROGRESS, S, World
+
+
+def _world(path, n=1, **kw):
+    w = World(n, TrackBank(4), **kw)
+    w.reset(np.arange(n), [("waypoints", 0, {"path": str(path)})] * n)
+    return w
+
+
+@pytest.mark.parametrize("d", [-3.0, -1.0, 0.0, 0.7, 2.5])
+@pytest.mark.parametrize("theta", [0.3, 1.7, 3.0, 5.5])
+def test_circle_cte_and_progress(circle_csv, d, theta):
+    """On a CCW circle of radius R, a car at radius R + d is d right of centre, at s = R*theta."""
+    w = _world(circle_csv)
+    r = 50.0 + d
+    w.set_pose([0], r * math.cos(theta), r * math.sin(theta), theta + math.pi / 2)
+    assert w.state[CTE, 0] == pytest.approx(d, abs=0.02)
+    assert w.state[S, 0] == pytest.approx(50.0 * theta, abs=0.1)
+    assert w.state[HEADING_ERROR, 0] == pytest.approx(0.0, abs=0.01)
+
+
+def test_heading_error_sign(circle_csv):
+    w = _world(circle_csv)
+    w.set_pose([0], 50.0, 0.0, math.pi / 2 - 0.2)  # rotated clockwise: pointing right of the lane
+    assert w.state[HEADING_ERROR, 0] == pytest.approx(0.2, abs=0.01)
+
+
+@pytest.mark.parametrize("offset", [-2.0, 0.0, 1.5])
+def test_rays_in_a_straight_corridor(tmp_path, offset):
+    from conftest import write_csv
+
+    path = write_csv(tmp_path / "corridor.csv", [(x, 0.0) for x in np.linspace(0, 300, 31)])
+    w = _world(path)
+    # Heading +x, so "right" is -y: a car `offset` metres right of the centreline is at y = -offset.
+    w.set_pose([0], 100.0, -offset, 0.0)
+    half = w.track(0).half_width
+    angles = np.radians([-90, -60, -30, -10, 0, 10, 30, 60, 90])
+    got = rays.cast(w, angles, 50.0)[0] * 50.0
+    want = []
+    for a in angles:
+        lat = math.sin(a)  # metres right per metre along the ray
+        if abs(lat) < 1e-9:
+            want.append(50.0)
+        else:
+            edge = half - offset if lat > 0 else half + offset
+            want.append(min(edge / abs(lat), 50.0))
+    assert got == pytest.approx(want, abs=0.05)
+
+
+def test_pinhole_projection_of_the_edge_lines(straight_csv):
+    """Level camera: a ground point at lateral X and depth Z lands at (cx + f X / Z, cy + f h / Z)."""
+    w = _world(straight_csv)
+    w.set_pose([0], 100.0, 0.0, 0.0)
+    spec = cam.CameraSpec(shape=(160, 320), pitch_deg=0.0, aa_cell=0.0)
+    img = cam.render(w, spec)[0, 0].astype(int)
+    h_img, w_img = spec.shape
+    f = (w_img / 2) / math.tan(math.radians(spec.fov_deg) / 2)
+    half = w.track(0).half_width
+    white = cam.DEFAULT_PALETTE[cam.WHITE]
+    asphalt = cam.DEFAULT_PALETTE[cam.ASPHALT]
+    for v in (100, 115, 130):  # rows where both edge lines are in view
+        z = f * spec.height / (v + 0.5 - h_img / 2)  # depth of this row's ground points
+        for side in (-1, 1):
+            x_line = side * (half - 0.275)  # centre of the 0.15 m edge line
+            u = w_img / 2 + f * x_line / z - 0.5
+            assert 0 <= u < w_img
+            assert np.abs(img[v, int(round(u))] - white).max() < 2, (v, side)
+            u_in = w_img / 2 + f * (x_line - side * 0.8) / z - 0.5
+            assert np.abs(img[v, int(round(u_in))] - asphalt).max() < 2, (v, side)
+
+
+def test_pitched_camera_row_of_the_horizon(straight_csv):
+    w = _world(straight_csv)
+    w.set_pose([0], 100.0, 0.0, 0.0)
+    spec = cam.CameraSpec(shape=(80, 80), aa_cell=0.0)
+    img = cam.render(w, spec)[0, 0].astype(int)
+    f = 40 / math.tan(math.radians(40))
+    horizon = 40 - f * math.tan(math.radians(spec.pitch_deg))  # rows above it are sky
+    sky_row = int(math.floor(horizon)) - 2
+    ground_row = int(math.ceil(horizon)) + 2
+    assert img[sky_row, 40, 2] > img[sky_row, 40, 1]  # blue sky
+    assert img[ground_row, 0, 1] > img[ground_row, 0, 0]  # grass at the side
+    # bottom-centre pixel is asphalt when centred
+    assert np.abs(img[-1, 40] - cam.DEFAULT_PALETTE[cam.ASPHALT]).max() < 2
+
+
+def test_antialiasing_blends_far_rows(straight_csv):
+    w = _world(straight_csv)
+    w.set_pose([0], 100.0, 0.0, 0.0)
+    aa = cam.render(w, cam.CameraSpec(shape=(64, 64)))[0, 0]
+    rig = cam.rig(cam.CameraSpec(shape=(64, 64)))
+    assert rig.counts.max() > 1 and rig.counts[-1] == 1  # far rows supersampled, near rows not
+    far = int(np.flatnonzero(rig.counts > 1)[-1])
+    palette = {tuple(c) for c in cam.DEFAULT_PALETTE.astype(np.uint8)}
+    blended = [tuple(p) for p in aa[far] if tuple(p) not in palette]
+    assert blended, "supersampled rows should contain blended colours at the lines"
+
+
+def test_a_lap_counts_exactly_once(circle_csv):
+    """Cross the start line forward, back up across it, cross again: one lap."""
+    w = _world(circle_csv, termination="intervene")
+    length = w.track(0).length
+    w.set_pose([0], 50 * math.cos(-0.02), 50 * math.sin(-0.02), math.pi / 2 - 0.02)
+    w.state[PROGRESS, 0] = length - 1.0  # as if nearly a lap had been driven
+    for throttle in (1.0,) * 15 + (-1.0,) * 40 + (1.0,) * 40:
+        w.step(np.zeros(1), np.array([throttle]))
+    assert w.state[PROGRESS, 0] > length
+    assert w.state[LAPS, 0] == 1
