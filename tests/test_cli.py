@@ -1,0 +1,61 @@
+"""The drivelab command as a user runs it: a real subprocess, stdout and stderr apart."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+
+def run(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_drive_json_prints_one_object_and_nothing_else(tmp_path):
+    video = tmp_path / "drive.mp4"
+    proc = run("drive", "expert", "--style", "circuit", "--track-seed", "2002", "--steps", "120",
+               "--video", str(video), "--json")
+    out = json.loads(proc.stdout)  # the whole of stdout is one JSON object
+    for key in ("distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished", "steps"):
+        assert key in out
+    assert out["steps"] == 120 and out["interventions"] == 0 and out["laps"] == 0
+    assert out["distance"] > 30
+    written = out["video"]
+    assert written.endswith((".mp4", ".gif"))
+    import imageio.v3 as iio
+
+    frames = iio.imread(written)
+    assert frames.shape[0] >= 100 and frames.shape[-1] == 3
+
+
+def test_drive_table_and_road_laps_are_null(tmp_path):
+    proc = run("drive", "random", "--style", "road", "--steps", "50", "--termination", "terminate", "--json")
+    out = json.loads(proc.stdout)
+    assert out["laps"] is None
+    proc = run("drive", "stanley", "--style", "ninety", "--track-seed", "3", "--steps", "50")
+    assert "interventions" in proc.stdout
+
+
+def test_tracks_writes_a_picture(tmp_path):
+    out = tmp_path / "track.png"
+    run("tracks", "--style", "ninety", "--track-seed", "4", "--out", str(out))
+    import imageio.v3 as iio
+
+    img = iio.imread(out)
+    assert img.shape[0] > 300 and img.shape[1] > 300
+    assert len(np.unique(img.reshape(-1, img.shape[-1]), axis=0)) > 10
+
+
+def test_bad_input_gets_a_clear_error(tmp_path):
+    proc = run("drive", "pilot", "--style", "road", check=False)
+    assert proc.returncode == 2 and "unknown driver 'pilot'" in proc.stderr and proc.stdout == ""
+    proc = run("tracks", "--style", "moon", "--out", str(tmp_path / "x.png"), check=False)
+    assert proc.returncode == 2 and "unknown track style 'moon'" in proc.stderr
+    bad = tmp_path / "bad.csv"
+    bad.write_text("0,0\n10,0\nten,5\n")
+    proc = run("tracks", "--style", "waypoints", "--waypoints", str(bad), "--out", str(tmp_path / "y.png"),
+               check=False)
+    assert proc.returncode == 2 and "line 3" in proc.stderr
