@@ -40,7 +40,11 @@ def action_space(mode: str) -> spaces.Space:
 
 
 def to_controls(mode: str, actions, n: int, target_speed: float):
-    """Batched actions -> (steer, throttle, hold_speed, n_clipped), each of shape (n,)."""
+    """Batched actions -> (steer, throttle, hold_speed, n_clipped) for :meth:`World.step`.
+
+    ``throttle`` is None where the speed is held, ``hold_speed`` None where the
+    throttle drives; ``n_clipped`` counts clipped components per car.
+    """
     a = np.asarray(actions)
     if mode == "discrete":
         a = a.reshape(n)
@@ -56,23 +60,22 @@ def to_controls(mode: str, actions, n: int, target_speed: float):
         if out.any():
             car = int(np.flatnonzero(out)[0])
             raise ValueError(f"action for car {car} is {int(a[car])}, not a bin index in 0..{N_STEER_BINS - 1}")
-        steer = STEER_BINS[a]
-        return steer, np.zeros(n), np.full(n, target_speed), np.zeros(n, dtype=np.int64)
+        return STEER_BINS[a], None, target_speed, 0
     width = {"continuous": 2, "steer": 1, "neat": 4}[mode]
     a = a.astype(np.float64, copy=False).reshape(n, width)
-    nan = np.isnan(a).any(axis=1)
-    if nan.any():
-        raise ValueError(f"action for car {int(np.flatnonzero(nan)[0])} is NaN: {a[np.flatnonzero(nan)[0]].tolist()}")
+    if np.isnan(a.sum()):
+        car = int(np.flatnonzero(np.isnan(a).any(axis=1))[0])
+        raise ValueError(f"action for car {car} is NaN: {a[car].tolist()}")
     lo, hi = (0.0, 1.0) if mode == "neat" else (-1.0, 1.0)
     clipped = ((a < lo) | (a > hi)).sum(axis=1)
     a = np.clip(a, lo, hi)
     if mode == "continuous":
-        return a[:, 0], a[:, 1], np.full(n, np.nan), clipped
+        return a[:, 0], a[:, 1], None, clipped
     if mode == "steer":
-        return a[:, 0], np.zeros(n), np.full(n, target_speed), clipped
+        return a[:, 0], None, target_speed, clipped
     gas = (a[:, 0] > 0.5).astype(np.float64)
     rev = (a[:, 1] > 0.5).astype(np.float64)
-    return a[:, 3] - a[:, 2], gas - rev, np.full(n, np.nan), clipped
+    return a[:, 3] - a[:, 2], gas - rev, None, clipped
 
 
 def from_controls(mode: str, steer, throttle):

@@ -110,6 +110,8 @@ class DriveCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self.track_seeds = np.zeros(self.n, dtype=np.int64)
         self.max_cte = np.ones(self.n)
+        self.half_width = np.ones(self.n)
+        self.closed = np.zeros(self.n, dtype=bool)
         self.clipped = np.zeros(self.n, dtype=np.int64)
         self.palette = np.repeat(cam.DEFAULT_PALETTE[None], self.n, axis=0)
 
@@ -184,6 +186,8 @@ class DriveCore:
         for i in idx:
             tr = self.world.track(i)
             self.max_cte[i] = self.max_cte_override if self.max_cte_override is not None else tr.default_max_cte
+            self.half_width[i] = tr.half_width
+            self.closed[i] = tr.closed
         self.clipped[idx] = 0
 
     # -- step -----------------------------------------------------------------------
@@ -195,7 +199,7 @@ class DriveCore:
         prev_steer = st[W.STEER].copy()
         ev = self.world.step(steer, throttle, hold)
         self.clipped += clipped
-        half = self.world.bank.mf[self.world.slots, cam.R.F_HALF]
+        half = self.half_width
         limit = half + 4.0
         inputs = RewardInputs(
             cte=np.clip(st[W.STEP_CTE], -limit, limit),
@@ -243,7 +247,7 @@ class DriveCore:
 
     def info_arrays(self, ev=None) -> dict[str, np.ndarray]:
         st = self.world.state
-        closed = self.world.bank.mi[self.world.slots, cam.R.I_CLOSED] != 0
+        closed = self.closed
         off = np.zeros(self.n, dtype=bool) if ev is None else \
             (ev[W.E_OFF_ROAD] | ev[W.E_COLLISION] | ev[W.E_CTE_LIMIT]).astype(bool)
         return {

@@ -20,6 +20,7 @@ from .drive import DriveCore
 class DriveSB3VecEnv(VecEnv):
     def __init__(self, num_envs: int = 8, style: str = "road", seed: int | None = None, **kwargs):
         self.core = DriveCore(num_envs, style, **kwargs)
+        self.render_mode = None
         super().__init__(num_envs, self.core.single_observation_space, self.core.single_action_space)
         self._seed = seed
         self._actions = None

@@ -122,22 +122,23 @@ def rig(spec: CameraSpec) -> CameraRig:
 
 
 @njit(cache=True, inline="always")
-def _ground(off, s, half, lanes, closed, length):
-    """Palette row of the ground at lateral offset `off` and arc length `s`.
+def _ground(tiles, maps, mf, mi, slot, x, y, half, lanes):
+    """Palette row of the ground at world point (x, y).
 
-    Written as selects with one return: branchy early returns cost more than the
-    lookup itself in this hot loop.
+    Written as selects with one return (branchy early returns cost more than the
+    lookup itself in this hot loop); the arc length, needed only for the dashes of the
+    lane divider, is looked up only near it.
     """
-    a = abs(off)
+    a = abs(R.sample_offset(tiles, maps, mf, mi, slot, x, y))
     c = ASPHALT
-    if lanes == 2 and a < 0.075 and s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:  # dashed lane divider
-        c = YELLOW
-    if closed and (s < 0.6 or s > length - 0.6):  # start line
-        c = WHITE
     if half - 0.35 < a < half - 0.2:  # solid edge lines
         c = WHITE
     if not (a <= half):  # off the road, or outside the band (NaN)
         c = GRASS
+    if lanes == 2 and a < 0.075:  # dashed lane divider: 3 m dash, 3 m gap
+        _, s = R.sample(tiles, maps, mf, mi, slot, x, y)
+        if s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:
+            c = YELLOW
     return c
 
 
@@ -172,8 +173,7 @@ def _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i, til
             return pal[i, stripe, 0] * shade, pal[i, stripe, 1] * shade, pal[i, stripe, 2] * shade
         return _sky(slope, pal, i)
     if rg > 0.0:
-        off, s = R.sample(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy)
-        col = _ground(off, s, half, mi[slot, R.I_LANES], mi[slot, R.I_CLOSED] != 0, mf[slot, R.F_LENGTH])
+        col = _ground(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy, half, mi[slot, R.I_LANES])
         return pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
     return _sky(slope, pal, i)
 
@@ -195,8 +195,6 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts
         walls = mi[slot, R.I_WALLS] != 0
         half = mf[slot, R.F_HALF]
         lanes = mi[slot, R.I_LANES]
-        closed = mi[slot, R.I_CLOSED] != 0
-        length = mf[slot, R.F_LENGTH]
         cy, sy = math.cos(st[YAW, i]), math.sin(st[YAW, i])
         px = st[X, i] + cam_fwd * cy + cam_lat[c] * sy
         py = st[Y, i] + cam_fwd * sy - cam_lat[c] * cy
@@ -217,8 +215,7 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts
                     cr, cg, cb = _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i,
                                                     tiles, maps, mf, mi)
                 elif rg > 0.0:
-                    off, s = R.sample(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy)
-                    col = _ground(off, s, half, lanes, closed, length)
+                    col = _ground(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy, half, lanes)
                     cr, cg, cb = pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
                 else:
                     cr, cg, cb = _sky(slope, pal, i)

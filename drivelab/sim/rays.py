@@ -31,8 +31,7 @@ def trace(tiles, maps, mf, mi, slot, x, y, dx, dy, max_range):
     half = mf[slot, R.F_HALF]
     t = 0.0
     for _ in range(96):
-        off, _ = R.sample(tiles, maps, mf, mi, slot, x + t * dx, y + t * dy)
-        d = half - abs(off)
+        d = half - abs(R.sample_offset(tiles, maps, mf, mi, slot, x + t * dx, y + t * dy))
         if not (d >= 1e-3):  # at the edge, or outside the band (NaN)
             return t if t < max_range else max_range
         t += d

@@ -274,6 +274,7 @@ class World:
         self.slots = np.zeros(self.n, dtype=np.int64)
         self._placed = np.zeros(self.n, dtype=bool)
         self._nan_hold = np.full(self.n, np.nan)
+        self._hold = np.empty(self.n)
         self._zeros = np.zeros(self.n)
 
     # -- episodes -----------------------------------------------------------------
@@ -324,12 +325,17 @@ class World:
             raise RuntimeError(f"cars {missing[:8].tolist()} were never reset; call World.reset first")
         steer = np.ascontiguousarray(steer, dtype=np.float64).reshape(self.n)
         throttle = self._zeros if throttle is None else np.ascontiguousarray(throttle, dtype=np.float64).reshape(self.n)
-        hold = self._nan_hold if hold_speed is None else \
-            np.ascontiguousarray(np.broadcast_to(hold_speed, (self.n,)), dtype=np.float64)
+        if hold_speed is None:
+            hold = self._nan_hold
+        elif np.ndim(hold_speed) == 0:
+            hold = self._hold
+            hold.fill(hold_speed)
+        else:
+            hold = np.ascontiguousarray(hold_speed, dtype=np.float64).reshape(self.n)
         for name, arr in (("steer", steer), ("throttle", throttle)):
-            bad = np.flatnonzero(~np.isfinite(arr))
-            if len(bad):
-                raise ValueError(f"{name} command for car {int(bad[0])} is {arr[bad[0]]} (not a finite number)")
+            if not np.isfinite(arr).all():
+                bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+                raise ValueError(f"{name} command for car {bad} is {arr[bad]} (not a finite number)")
         step_kernel(self.state, self.events, self.slots, steer, throttle, hold, self.params, *self.bank.arrays())
         return self.events
 
