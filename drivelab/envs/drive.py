@@ -289,7 +289,29 @@ def _info_at(info: dict[str, np.ndarray], i: int, closed: bool) -> dict[str, Any
     return out
 
 
-class DriveEnv(gym.Env):
+class _Shared:
+    """What the single and the vector env do alike: frames of car 0, the expert's view."""
+
+    core: DriveCore
+    render_mode: str | None
+    _frames = None
+
+    def render(self):
+        """Car 0's camera view beside a top-down map with its trajectory, (240, 560, 3) uint8."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._frames is None:
+            from .render import FrameRenderer
+            self._frames = FrameRenderer(self.core, car=0)
+            self._frames.reset()
+        return self._frames.frame()
+
+    def privileged(self) -> dict[str, np.ndarray]:
+        """The privileged per-car projection (for experts): see :meth:`DriveCore.privileged`."""
+        return self.core.privileged()
+
+
+class DriveEnv(_Shared, gym.Env):
     """A car on a procedurally generated track, seen through a camera or ray sensors.
 
     ## Description
@@ -369,17 +391,6 @@ class DriveEnv(gym.Env):
             self._frames.record()
         return self._unbatch(self.core.observe()), float(rewards[0]), bool(term[0]), bool(trunc[0]), self._info(ev)
 
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._frames is None:
-            from .render import FrameRenderer
-            self._frames = FrameRenderer(self.core, car=0)
-            self._frames.reset()
-        return self._frames.frame()
-
-    def privileged(self) -> dict[str, np.ndarray]:
-        return self.core.privileged()
 
     def _unbatch(self, obs):
         if isinstance(obs, dict):
@@ -391,7 +402,7 @@ class DriveEnv(gym.Env):
         return _info_at(self.core.info_arrays(ev), 0, closed)
 
 
-class DriveVectorEnv(VectorEnv):
+class DriveVectorEnv(_Shared, VectorEnv):
     """``num_envs`` cars in one World: car i behaves exactly like ``DriveEnv`` reset with
     ``seed + i``. Next-step autoreset: the step after an episode ends resets that car
     (its action is ignored, reward 0). Arguments and spaces as :class:`DriveEnv`."""
@@ -445,17 +456,6 @@ class DriveVectorEnv(VectorEnv):
             self._frames.record()
         return self.core.observe(), rewards, term, trunc, self._infos(ev)
 
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        if self._frames is None:
-            from .render import FrameRenderer
-            self._frames = FrameRenderer(self.core, car=0)
-            self._frames.reset()
-        return self._frames.frame()
-
-    def privileged(self) -> dict[str, np.ndarray]:
-        return self.core.privileged()
 
     def _infos(self, ev) -> dict[str, np.ndarray]:
         info = self.core.info_arrays(ev)

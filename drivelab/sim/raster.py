@@ -137,19 +137,22 @@ def _unwrap(v, ref, length):
 
 
 @njit(cache=True, inline="always")
-def sample_offset(tiles, maps, mf, mi, slot, x, y):
-    """Only the bilinear offset at (x, y) (NaN outside the band): half the loads of
-    :func:`sample`, for the camera's ground and the rays, which rarely need s."""
+def _cell(maps, mf, mi, slot, x, y):
+    """Tile, cell within it and bilinear weights of world point (x, y)."""
     ntx = mi[slot, I_NTX]
     gx = min(max((x - mf[slot, F_OX]) * (1.0 / CELL) - 0.5, 0.0), ntx * TILE - 1.001)
     gy = min(max((y - mf[slot, F_OY]) * (1.0 / CELL) - 0.5, 0.0), mi[slot, I_NTY] * TILE - 1.001)
     ix = int(gx)
     iy = int(gy)
-    fx = gx - ix
-    fy = gy - iy
-    lx = ix & (TILE - 1)
-    ly = iy & (TILE - 1)
     b = mi[slot, I_TILE0] + maps[mi[slot, I_MAP0] + (iy >> TILE_SHIFT) * ntx + (ix >> TILE_SHIFT)]
+    return b, ix & (TILE - 1), iy & (TILE - 1), gx - ix, gy - iy
+
+
+@njit(cache=True, inline="always")
+def sample_offset(tiles, maps, mf, mi, slot, x, y):
+    """Only the bilinear offset at (x, y) (NaN outside the band): half the loads of
+    :func:`sample`, for the camera's ground and the rays, which rarely need s."""
+    b, lx, ly, fx, fy = _cell(maps, mf, mi, slot, x, y)
     a = tiles[b, ly, lx, 0] + (tiles[b, ly, lx + 1, 0] - tiles[b, ly, lx, 0]) * fx
     c = tiles[b, ly + 1, lx, 0] + (tiles[b, ly + 1, lx + 1, 0] - tiles[b, ly + 1, lx, 0]) * fx
     return a + (c - a) * fy
@@ -164,16 +167,7 @@ def sample(tiles, maps, mf, mi, slot, x, y):
     NaN fails, e.g. ``not (abs(off) <= half)``. Points beyond the raster's bounding box
     are clamped onto its border, which is outside the band.
     """
-    ntx = mi[slot, I_NTX]
-    gx = min(max((x - mf[slot, F_OX]) * (1.0 / CELL) - 0.5, 0.0), ntx * TILE - 1.001)
-    gy = min(max((y - mf[slot, F_OY]) * (1.0 / CELL) - 0.5, 0.0), mi[slot, I_NTY] * TILE - 1.001)
-    ix = int(gx)
-    iy = int(gy)
-    fx = gx - ix
-    fy = gy - iy
-    lx = ix & (TILE - 1)
-    ly = iy & (TILE - 1)
-    b = mi[slot, I_TILE0] + maps[mi[slot, I_MAP0] + (iy >> TILE_SHIFT) * ntx + (ix >> TILE_SHIFT)]
+    b, lx, ly, fx, fy = _cell(maps, mf, mi, slot, x, y)
     o00 = tiles[b, ly, lx, 0]
     o10 = tiles[b, ly, lx + 1, 0]
     o01 = tiles[b, ly + 1, lx, 0]
