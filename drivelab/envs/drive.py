@@ -278,6 +278,8 @@ class DriveCore:
             "lane_dists": LANE_DISTS, "lane_xy": xy, "lane_curvature": k,
             "front_cte": front_cte, "front_heading_error": front_he,
             "edge_dist": st[W.EDGE_DIST].copy(),
+            "next_checkpoint": st[W.CHECKPOINTS] + 1.0,  # index; checkpoints are every 10 m of progress
+            "to_next_checkpoint": (st[W.CHECKPOINTS] + 1.0) * 10.0 - st[W.PROGRESS],
             "target_speed": np.full(self.n, self.target_speed),
         }
 
