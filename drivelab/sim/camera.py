@@ -56,11 +56,13 @@ class CameraSpec:
 
 
 class CameraRig:
-    """Per-sample ray table of one camera shape: (H, W, MAX_SS**2, 4) float32.
+    """Per-sample ray table of one camera shape, packed: ``samples`` (S, 4) float32.
 
-    A sample holds the unit horizontal direction in the car frame (forward, right),
-    the slope of the ray (rise per metre of horizontal travel) and the horizontal
-    distance at which it meets the ground (-1 for rays above the horizon).
+    Row v's samples start at ``row_start[v]``, ``counts[v]`` per pixel, pixel after
+    pixel (a compact table stays in cache while every car reads it). A sample holds the
+    unit horizontal direction in the car frame (forward, right), the slope of the ray
+    (rise per metre of horizontal travel) and the horizontal distance at which it meets
+    the ground (-1 for rays above the horizon).
     """
 
     def __init__(self, spec: CameraSpec):
@@ -76,7 +78,7 @@ class CameraRig:
                 ss[v] = self._row_ss(v, p, spec)
         self.rows_ss = ss
         self.counts = (ss[:, 0] * ss[:, 1]).astype(np.int64)
-        samples = np.zeros((h, w, MAX_SS * MAX_SS, 4), dtype=np.float32)
+        rows = []
         for v in range(h):
             nu, nv = ss[v]
             uu = (np.arange(w)[:, None] + ((np.arange(nu) + 0.5) / nu)[None, :]).ravel()  # (w*nu,)
@@ -90,8 +92,10 @@ class CameraRig:
             slope = dU / horiz
             rg = np.where(dU < -1e-9, spec.height / np.maximum(-slope, 1e-12), -1.0)
             rec = np.stack(np.broadcast_arrays(dF / horiz, dR / horiz, slope, rg), axis=-1)  # (w*nu, nv, 4)
-            samples[v, :, : nu * nv] = rec.reshape(w, nu * nv, 4)
-        self.samples = samples
+            rows.append(rec.reshape(w * nu * nv, 4))
+        self.samples = np.ascontiguousarray(np.concatenate(rows), dtype=np.float32)
+        self.row_start = np.concatenate([[0], np.cumsum(self.counts * w)[:-1]]).astype(np.int64)
+        self.width = w
 
     def _row_ss(self, v, p, spec) -> int:
         h, w = spec.shape
@@ -179,13 +183,13 @@ def _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i, til
 
 
 @njit(cache=True, parallel=True)
-def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts, pal,
+def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_start, counts, pal,
                   tiles, maps, mf, mi):
     """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row."""
     nc = cars.shape[0]
     ncam = cam_lat.shape[0]
-    h = samples.shape[0]
-    w = samples.shape[1]
+    h = out.shape[2]
+    w = out.shape[3]
     for job in prange(nc * ncam * h):
         j = job // (ncam * h)
         c = (job // h) % ncam
@@ -204,11 +208,12 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, counts
             r = 0.0
             g = 0.0
             b = 0.0
-            for k in range(ns):
-                hf = samples[v, u, k, 0]
-                hr = samples[v, u, k, 1]
-                slope = samples[v, u, k, 2]
-                rg = samples[v, u, k, 3]
+            base = row_start[v] + u * ns
+            for k in range(base, base + ns):
+                hf = samples[k, 0]
+                hr = samples[k, 1]
+                slope = samples[k, 2]
+                rg = samples[k, 3]
                 dx = hf * cy + hr * sy
                 dy = hf * sy - hr * cy
                 if walls:
@@ -250,5 +255,5 @@ def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None
         out = np.empty((len(cars), len(cameras), h, w, 3), dtype=np.uint8)
     tiles, maps, mf, mi, _ = world.bank.arrays()
     render_kernel(out, world.state, world.slots, cars, lat, spec.forward, spec.height, rg.samples,
-                  rg.counts, palette, tiles, maps, mf, mi)
+                  rg.row_start, rg.counts, palette, tiles, maps, mf, mi)
     return out
