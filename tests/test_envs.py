@@ -227,8 +227,10 @@ def test_render_shows_camera_and_map_with_the_trajectory():
         env.step(drv.act(None, env.unwrapped.privileged())[0])
     frame = env.render()
     assert frame.shape == (240, 560, 3) and frame.dtype == np.uint8
-    trail = np.all(frame[:, 320:] == (255, 200, 0), axis=-1)
-    assert trail.sum() > trail.size * 0 and trail.sum() > np.all(first[:, 320:] == (255, 200, 0), axis=-1).sum()
+    from drivelab.sim.topdown import TRAIL
+
+    trail = np.all(frame[:, 320:] == TRAIL, axis=-1).sum()
+    assert trail > 20 and trail > np.all(first[:, 320:] == TRAIL, axis=-1).sum()
 
 
 def _inputs(**kw):

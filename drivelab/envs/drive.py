@@ -302,11 +302,13 @@ class _Shared:
         """Car 0's camera view beside a top-down map with its trajectory, (240, 560, 3) uint8."""
         if self.render_mode != "rgb_array":
             return None
-        if self._frames is None:
+        return self._frames.frame()
+
+    def _make_frames(self) -> None:
+        # Record car 0's trajectory from the first reset on, so frames show the whole drive.
+        if self.render_mode == "rgb_array":
             from .render import FrameRenderer
             self._frames = FrameRenderer(self.core, car=0)
-            self._frames.reset()
-        return self._frames.frame()
 
     def privileged(self) -> dict[str, np.ndarray]:
         """The privileged per-car projection (for experts): see :meth:`DriveCore.privileged`."""
@@ -376,7 +378,7 @@ class DriveEnv(_Shared, gym.Env):
         self.render_mode = render_mode
         self.observation_space = self.core.single_observation_space
         self.action_space = self.core.single_action_space
-        self._frames = None
+        self._make_frames()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -422,7 +424,7 @@ class DriveVectorEnv(_Shared, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
-        self._frames = None
+        self._make_frames()
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
         super().reset(seed=seed)

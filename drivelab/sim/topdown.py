@@ -13,6 +13,7 @@ MAP_ROAD = (92, 92, 96)
 MAP_GRASS = (62, 122, 52)
 MAP_WALL = (150, 50, 40)
 MAP_LINE = (235, 235, 235)
+TRAIL = (255, 140, 0)
 
 
 @njit(cache=True, parallel=True)
@@ -73,8 +74,10 @@ class TrackMap:
         if len(trajectory):
             rc = self.to_pixels(trajectory)
             ok = (rc[:, 0] >= 0) & (rc[:, 0] < self.size) & (rc[:, 1] >= 0) & (rc[:, 1] < self.size)
-            col = np.array([255, 200, 0], dtype=np.uint8) if colours is None else colours[ok]
-            img[rc[ok, 0], rc[ok, 1]] = col
+            col = np.array(TRAIL, dtype=np.uint8) if colours is None else colours[ok]
+            r, c = rc[ok, 0], rc[ok, 1]
+            for dr, dc in ((0, 0), (1, 0), (0, 1), (1, 1)):  # 2 px wide, visible on a thin road
+                img[np.minimum(r + dr, self.size - 1), np.minimum(c + dc, self.size - 1)] = col
         if marks is not None and len(marks):
             for r, c in self.to_pixels(marks):
                 img[max(r - 2, 0):r + 3, max(c - 2, 0):c + 3] = (255, 0, 255)
