@@ -252,3 +252,27 @@ def test_rewards_closed_forms():
     assert REWARDS["donkey"](_inputs(collision=np.array([True, False, False])))[0] == -2.0
     assert REWARDS["checkpoints"](r) == pytest.approx([0.04, 1.04, -1.0])
     assert REWARDS["safe"](r) == pytest.approx([0.04 + 0.05, 1.04 + 0.05 * 2.6 / 3.5 - 0.005, -1.0])
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    from drivelab.sim import set_num_threads
+    import numba
+
+    def run():
+        venv = DriveVectorEnv(8, style="circuit", obs_mode=["camera", "rays"], camera_shape=(24, 24))
+        venv.reset(seed=3)
+        drv = PurePursuit()
+        obs = None
+        for _ in range(200):
+            obs, *_ = venv.step(drv.act(obs, venv.privileged()))
+        return obs
+
+    before = numba.get_num_threads()
+    try:
+        set_num_threads(1)
+        one = run()
+        set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = run()
+    finally:
+        set_num_threads(before)
+    assert np.array_equal(one["camera"], many["camera"]) and np.array_equal(one["rays"], many["rays"])
