@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
-	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 1400 \
+	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 3000 \
 		--video $(OUT)/expert_road.mp4 --plot $(OUT)/expert_road.png
 	@echo "demo outputs in $(OUT)/"
 
