@@ -19,7 +19,7 @@ from ..sim import camera as cam
 from ..sim import rays as rays_mod
 from ..sim import world as W
 from ..sim.bank import TrackBank
-from ..sim.tracks import STYLES, TRACK_SETS, TrackError
+from ..sim.tracks import CHECKPOINT_SPACING, STYLES, TRACK_SETS, TrackError
 from ..sim.vehicle import VehicleParams
 from . import actions as A
 from .rewards import RewardInputs, get_reward
@@ -278,8 +278,8 @@ class DriveCore:
             "lane_dists": LANE_DISTS, "lane_xy": xy, "lane_curvature": k,
             "front_cte": front_cte, "front_heading_error": front_he,
             "edge_dist": st[W.EDGE_DIST].copy(),
-            "next_checkpoint": st[W.CHECKPOINTS] + 1.0,  # index; checkpoints are every 10 m of progress
-            "to_next_checkpoint": (st[W.CHECKPOINTS] + 1.0) * 10.0 - st[W.PROGRESS],
+            "next_checkpoint": st[W.CHECKPOINTS] + 1.0,  # index; one checkpoint every 10 m of progress
+            "to_next_checkpoint": (st[W.CHECKPOINTS] + 1.0) * CHECKPOINT_SPACING - st[W.PROGRESS],
             "target_speed": np.full(self.n, self.target_speed),
         }
 

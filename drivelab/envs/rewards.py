@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CHECKPOINT_SPACING = 10.0
+from ..sim.tracks import CHECKPOINT_SPACING
 
 
 @dataclass

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..envs.drive import DriveVectorEnv
+from ..sim.world import X, Y
 
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
@@ -24,7 +25,7 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     obs, info = env.reset(seed=seed, options={"track_seed": track_seed})
     driver.reset(1)
     frames = [env.render()] if record else []
-    traj = [env.core.world.state[[0, 1], 0].copy()]
+    traj = [env.core.world.state[[X, Y], 0].copy()]
     abs_cte, off_events, done_steps = [], 0, 0
     for k in range(steps):
         state = env.privileged() if driver.uses_privileged else None
@@ -32,7 +33,7 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         done_steps = k + 1
         abs_cte.append(abs(float(info["cte"][0])))
         off_events += int(info["off_track"][0])
-        traj.append(env.core.world.state[[0, 1], 0].copy())
+        traj.append(env.core.world.state[[X, Y], 0].copy())
         if record:
             frames.append(env.render())
         if progress is not None:

@@ -104,16 +104,6 @@ class Track:
     def key(self) -> tuple:
         return (self.style, self.seed, self.params)
 
-    @property
-    def n_checkpoints(self) -> int:
-        span = self.length if self.closed else (self.finish_s - self.start_s)
-        return int(span // CHECKPOINT_SPACING)
-
-    def edges(self) -> tuple[np.ndarray, np.ndarray]:
-        """Left and right road edges as polylines (for plots)."""
-        right = np.stack([np.sin(self.heading), -np.cos(self.heading)], axis=1)
-        return self.points - self.half_width * right, self.points + self.half_width * right
-
     def lane_centre_points(self) -> np.ndarray:
         right = np.stack([np.sin(self.heading), -np.cos(self.heading)], axis=1)
         return self.points + self.lane_center * right

@@ -30,6 +30,7 @@ from numba import njit, prange
 from . import raster as R
 from . import vehicle as V
 from .bank import TrackBank
+from .tracks import CHECKPOINT_SPACING
 
 # state rows
 (X, Y, YAW, SPEED, STEER, INTEG, YAW_RATE, ACCEL, OFFSET, S, CTE, HEADING_ERROR,
@@ -179,7 +180,7 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
         else:
             st[S, i] = s_prev
         st[STEP_CTE, i] = st[CTE, i]
-        cp = math.floor(st[PROGRESS, i] / 10.0)
+        cp = math.floor(st[PROGRESS, i] / CHECKPOINT_SPACING)
         if cp > st[CHECKPOINTS, i]:
             ev[E_CHECKPOINT, i] = int(cp - st[CHECKPOINTS, i])
             st[CHECKPOINTS, i] = cp
@@ -340,9 +341,6 @@ class World:
         return self.events
 
     # -- views --------------------------------------------------------------------
-    def __getitem__(self, field: int) -> np.ndarray:
-        return self.state[field]
-
     def track(self, car: int):
         return self.bank.track(int(self.slots[car]))
 
