@@ -60,13 +60,22 @@ def _car_racing_action(t: int) -> np.ndarray:
     return np.array([0.3 * np.sin(0.05 * t), 0.3, 0.0], np.float32)
 
 
-def bench_car_racing(min_time: float) -> float | None:
+def _car_racing(workers: int | None = None):
+    """CarRacing-v3, single or in an AsyncVectorEnv; None (with a note) without box2d."""
     try:
         import gymnasium as gym
 
-        env = gym.make("CarRacing-v3")
-    except Exception as exc:  # noqa: BLE001 - box2d is an optional extra
+        if workers is None:
+            return gym.make("CarRacing-v3")
+        return gym.make_vec("CarRacing-v3", num_envs=workers, vectorization_mode="async")
+    except Exception as exc:  # noqa: BLE001 - box2d is the optional 'bench' extra
         print(f"  CarRacing-v3 unavailable ({exc}); install the 'bench' extra")
+        return None
+
+
+def bench_car_racing(min_time: float) -> float | None:
+    env = _car_racing()
+    if env is None:
         return None
     env.reset(seed=0)
     t = [0]
@@ -81,12 +90,8 @@ def bench_car_racing(min_time: float) -> float | None:
 
 
 def bench_car_racing_async(min_time: float, workers: int = 2) -> float | None:
-    try:
-        import gymnasium as gym
-
-        venv = gym.make_vec("CarRacing-v3", num_envs=workers, vectorization_mode="async")
-    except Exception as exc:  # noqa: BLE001
-        print(f"  CarRacing-v3 AsyncVectorEnv unavailable ({exc})")
+    venv = _car_racing(workers)
+    if venv is None:
         return None
     venv.reset(seed=0)
     t = [0]
@@ -101,11 +106,8 @@ def bench_car_racing_async(min_time: float, workers: int = 2) -> float | None:
 
 
 def bench_car_racing_reset(min_time: float) -> float | None:
-    try:
-        import gymnasium as gym
-
-        env = gym.make("CarRacing-v3")
-    except Exception:  # noqa: BLE001
+    env = _car_racing()
+    if env is None:
         return None
     seed = [0]
 

@@ -56,3 +56,11 @@ def test_experts_speak_every_action_mode():
 def test_experts_need_the_privileged_state():
     with pytest.raises(ValueError, match="privileged"):
         PurePursuit().act(np.zeros((1, 6)), None)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("style", ["road", "circuit", "ninety"])
+def test_pure_pursuit_on_200_training_tracks(style):
+    seeds = list(range(20, 220))
+    done, interventions, _ = drive_all(PurePursuit(), style, seeds)
+    assert done.all() and interventions.sum() == 0, dict(zip(seeds, interventions.tolist()))
