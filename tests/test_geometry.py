@@ -116,3 +116,18 @@ def test_a_lap_counts_exactly_once(circle_csv):
         w.step(np.zeros(1), np.array([throttle]))
     assert w.state[PROGRESS, 0] > length
     assert w.state[LAPS, 0] == 1
+
+
+@pytest.mark.parametrize("style", ["road", "circuit"])
+@pytest.mark.parametrize("shape", [(64, 64), (120, 160)])
+def test_scanline_renderer_matches_the_ray_by_ray_reference(style, shape):
+    w = World(6, TrackBank(8), termination="intervene")
+    w.reset(np.arange(6), [(style, s) for s in (2000, 2001, 2002, 2003, 2004, 2005)],
+            start_s=np.array([30.0, 120.0, 250.0, 400.0, 75.0, 333.0]))
+    w.set_pose(np.arange(6), w.state[0] + 0.4, w.state[1] - 0.3, w.state[2] + 0.05)
+    spec = cam.CameraSpec(shape=shape)
+    fast = cam.render(w, spec, ("left", "center")).astype(int)
+    ref = cam.render(w, spec, ("left", "center"), scanline=False).astype(int)
+    diff = np.abs(fast - ref).max(axis=-1)
+    assert (diff > 3).mean() < 0.002  # a few pixels right on a line's edge may flip
+    assert np.mean(diff) < 0.2

@@ -96,6 +96,24 @@ class CameraRig:
         self.samples = np.ascontiguousarray(np.concatenate(rows), dtype=np.float32)
         self.row_start = np.concatenate([[0], np.cumsum(self.counts * w)[:-1]]).astype(np.int64)
         self.width = w
+        # Scanlines for tracks without walls: on a flat ground a sub-row of samples is a
+        # straight line of evenly spaced points in the car frame, at forward distance F,
+        # lateral R0 + m * dR for the m-th of its w * nu samples (F < 0: above the horizon,
+        # with the ray's slope for the sky's colour).
+        lines = np.zeros((h, MAX_SS, 4))
+        for v in range(h):
+            nu, nv = ss[v]
+            for j in range(nv):
+                yc = (v + (j + 0.5) / nv - h / 2.0) / self.f
+                denom = math.sin(p) + yc * math.cos(p)
+                d_f = math.cos(p) - yc * math.sin(p)
+                sky_slope = (-math.sin(p) - yc * math.cos(p)) / d_f  # the sky's shade depends on the row only
+                if denom > 1e-9:
+                    t = spec.height / denom
+                    lines[v, j] = (t * d_f, t / self.f * (0.5 / nu - w / 2.0), t / (self.f * nu), sky_slope)
+                else:
+                    lines[v, j] = (-1.0, 0.0, 0.0, sky_slope)
+        self.lines = lines
 
     def _row_ss(self, v, p, spec) -> int:
         h, w = spec.shape
@@ -155,7 +173,7 @@ def _sky(slope, pal, i):
 
 
 @njit(cache=True, inline="always")
-def _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i, tiles, maps, mf, mi):
+def _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, pal, i, tiles, maps, mf, mi):
     """Colour of one sample on a walled track: sphere-trace to the first wall first."""
     tmax = rg if rg > 0.0 else 80.0
     t = 0.0
@@ -175,17 +193,22 @@ def _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i, til
             stripe = WALL_A if s_hit - 4.0 * math.floor(s_hit * 0.25) < 2.0 else WALL_B
             shade = 1.0 / (1.0 + 0.01 * t)
             return pal[i, stripe, 0] * shade, pal[i, stripe, 1] * shade, pal[i, stripe, 2] * shade
-        return _sky(slope, pal, i)
+        return _sky(sky_slope, pal, i)
     if rg > 0.0:
         col = _ground(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy, half, mi[slot, R.I_LANES])
         return pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
-    return _sky(slope, pal, i)
+    return _sky(sky_slope, pal, i)
 
 
 @njit(cache=True, parallel=True)
-def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_start, counts, pal,
-                  tiles, maps, mf, mi):
-    """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row."""
+def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_start, counts, rows_ss, lines,
+                  pal, tiles, maps, mf, mi, scanline):
+    """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row.
+
+    Tracks without walls are drawn by scanlines (fast); tracks with walls, or any
+    track with ``scanline=False`` (the reference the tests compare against), ray by
+    ray from the per-sample table.
+    """
     nc = cars.shape[0]
     ncam = cam_lat.shape[0]
     h = out.shape[2]
@@ -204,6 +227,10 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_st
         py = st[Y, i] + cam_fwd * sy - cam_lat[c] * cy
         ns = counts[v]
         inv = 1.0 / ns
+        if scanline and not walls:
+            _scan_row(out, j, c, v, i, slot, px, py, cy, sy, lines, rows_ss[v, 0], rows_ss[v, 1], w, pal,
+                      tiles, maps, mf, mi, half, lanes)
+            continue
         for u in range(w):
             r = 0.0
             g = 0.0
@@ -216,20 +243,122 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_st
                 rg = samples[k, 3]
                 dx = hf * cy + hr * sy
                 dy = hf * sy - hr * cy
+                sky_slope = lines[v, (k - base) % rows_ss[v, 1], 3]
                 if walls:
-                    cr, cg, cb = _shade_wall_sample(px, py, dx, dy, slope, rg, cam_h, half, slot, pal, i,
+                    cr, cg, cb = _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, pal, i,
                                                     tiles, maps, mf, mi)
                 elif rg > 0.0:
                     col = _ground(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy, half, lanes)
                     cr, cg, cb = pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
                 else:
-                    cr, cg, cb = _sky(slope, pal, i)
+                    cr, cg, cb = _sky(sky_slope, pal, i)
                 r += cr
                 g += cg
                 b += cb
             out[j, c, v, u, 0] = np.uint8(min(r * inv + 0.5, 255.0))
             out[j, c, v, u, 1] = np.uint8(min(g * inv + 0.5, 255.0))
             out[j, c, v, u, 2] = np.uint8(min(b * inv + 0.5, 255.0))
+
+
+FIX = 1 << 20  # fixed-point scale of grid coordinates along a scanline
+
+
+@njit(cache=True, inline="always")
+def _scan_row(out, j, c, v, i, slot, px, py, cy, sy, lines, nu, nv, w, pal, tiles, maps, mf, mi, half, lanes):
+    """One image row of a track without walls, walked as nv scanlines of w * nu samples.
+
+    Along a scanline the grid coordinates advance by a constant step, so they are
+    carried in fixed point (no float-to-int conversion per sample) and the tile is
+    looked up again only when the line crosses into the next one.
+    """
+    m_total = w * nu
+    acc = np.zeros((w, 3)) if nu * nv > 1 else np.zeros((1, 3))
+    ntx = mi[slot, R.I_NTX]
+    nty = mi[slot, R.I_NTY]
+    tile0 = mi[slot, R.I_TILE0]
+    map0 = mi[slot, R.I_MAP0]
+    ox = mf[slot, R.F_OX]
+    oy = mf[slot, R.F_OY]
+    gmax_x = ntx * R.TILE - 1.01
+    gmax_y = nty * R.TILE - 1.01
+    for jj in range(nv):
+        fwd = lines[v, jj, 0]
+        if fwd < 0.0:  # sky
+            cr, cg, cb = _sky(lines[v, jj, 3], pal, i)
+            if nu * nv == 1:
+                for u in range(w):
+                    out[j, c, v, u, 0] = np.uint8(min(cr + 0.5, 255.0))
+                    out[j, c, v, u, 1] = np.uint8(min(cg + 0.5, 255.0))
+                    out[j, c, v, u, 2] = np.uint8(min(cb + 0.5, 255.0))
+            else:
+                for u in range(w):
+                    acc[u, 0] += cr * nu
+                    acc[u, 1] += cg * nu
+                    acc[u, 2] += cb * nu
+            continue
+        r0 = lines[v, jj, 1]
+        dr = lines[v, jj, 2]
+        x0 = px + fwd * cy + r0 * sy
+        y0 = py + fwd * sy - r0 * cy
+        sx = dr * sy
+        sy_ = -dr * cy
+        gx0 = (x0 - ox) * (1.0 / R.CELL) - 0.5
+        gy0 = (y0 - oy) * (1.0 / R.CELL) - 0.5
+        dgx = sx * (1.0 / R.CELL)
+        dgy = sy_ * (1.0 / R.CELL)
+        gx1 = gx0 + (m_total - 1) * dgx
+        gy1 = gy0 + (m_total - 1) * dgy
+        inside = (min(gx0, gx1) >= 0.01 and max(gx0, gx1) <= gmax_x
+                  and min(gy0, gy1) >= 0.01 and max(gy0, gy1) <= gmax_y)
+        fx_i = np.int64(gx0 * FIX + 0.5)
+        fy_i = np.int64(gy0 * FIX + 0.5)
+        dfx = np.int64(round(dgx * FIX))
+        dfy = np.int64(round(dgy * FIX))
+        last_key = -1
+        b = 0
+        for m in range(m_total):
+            if inside:
+                ix = fx_i >> 20
+                iy = fy_i >> 20
+                fx = (fx_i & (FIX - 1)) * (1.0 / FIX)
+                fy = (fy_i & (FIX - 1)) * (1.0 / FIX)
+                key = (iy >> R.TILE_SHIFT) * ntx + (ix >> R.TILE_SHIFT)
+                if key != last_key:
+                    b = tile0 + maps[map0 + key]
+                    last_key = key
+                lx = ix & (R.TILE - 1)
+                ly = iy & (R.TILE - 1)
+                o0 = tiles[b, ly, lx, 0] + (tiles[b, ly, lx + 1, 0] - tiles[b, ly, lx, 0]) * fx
+                o1 = tiles[b, ly + 1, lx, 0] + (tiles[b, ly + 1, lx + 1, 0] - tiles[b, ly + 1, lx, 0]) * fx
+                a = abs(o0 + (o1 - o0) * fy)
+                fx_i += dfx
+                fy_i += dfy
+            else:
+                a = abs(R.sample_offset(tiles, maps, mf, mi, slot, x0 + m * sx, y0 + m * sy_))
+            col = ASPHALT
+            if half - 0.35 < a < half - 0.2:  # solid edge lines
+                col = WHITE
+            if not (a <= half):  # off the road, or outside the band (NaN)
+                col = GRASS
+            if lanes == 2 and a < 0.075:  # dashed lane divider: 3 m dash, 3 m gap
+                _, s = R.sample(tiles, maps, mf, mi, slot, x0 + m * sx, y0 + m * sy_)
+                if s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:
+                    col = YELLOW
+            if nu * nv == 1:
+                out[j, c, v, m, 0] = np.uint8(pal[i, col, 0] + 0.5)
+                out[j, c, v, m, 1] = np.uint8(pal[i, col, 1] + 0.5)
+                out[j, c, v, m, 2] = np.uint8(pal[i, col, 2] + 0.5)
+            else:
+                u = m // nu
+                acc[u, 0] += pal[i, col, 0]
+                acc[u, 1] += pal[i, col, 1]
+                acc[u, 2] += pal[i, col, 2]
+    if nu * nv > 1:
+        inv = 1.0 / (nu * nv)
+        for u in range(w):
+            out[j, c, v, u, 0] = np.uint8(min(acc[u, 0] * inv + 0.5, 255.0))
+            out[j, c, v, u, 1] = np.uint8(min(acc[u, 1] * inv + 0.5, 255.0))
+            out[j, c, v, u, 2] = np.uint8(min(acc[u, 2] * inv + 0.5, 255.0))
 
 
 def random_palette(rng: np.random.Generator, strength: float = 1.0) -> np.ndarray:
@@ -239,7 +368,8 @@ def random_palette(rng: np.random.Generator, strength: float = 1.0) -> np.ndarra
     return np.clip((DEFAULT_PALETTE + jitter) * bright, 0, 255).astype(np.float32)
 
 
-def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None, out=None) -> np.ndarray:
+def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None, out=None,
+           scanline: bool = True) -> np.ndarray:
     """Render cameras of the given cars: (n_cars, n_cams, H, W, 3) uint8."""
     rg = rig(spec)
     for name in cameras:
@@ -255,5 +385,5 @@ def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None
         out = np.empty((len(cars), len(cameras), h, w, 3), dtype=np.uint8)
     tiles, maps, mf, mi, _ = world.bank.arrays()
     render_kernel(out, world.state, world.slots, cars, lat, spec.forward, spec.height, rg.samples,
-                  rg.row_start, rg.counts, palette, tiles, maps, mf, mi)
+                  rg.row_start, rg.counts, rg.rows_ss, rg.lines, palette, tiles, maps, mf, mi, scanline)
     return out
