@@ -7,11 +7,15 @@ at the image centre, so a ground point at lateral offset X and forward distance 
 by a level camera lands at column ``W/2 + f X / Z`` and row ``H/2 + f h / Z``.
 
 Because the camera is rigid and the ground flat, each pixel's ground point in the car
-frame is fixed: it is computed once per camera shape (:class:`CameraRig`) and the
-render kernel only rotates it into the world and reads the distance field. Rows whose
-ground footprint is larger than ``aa_cell`` are supersampled (up to 4 across by 4
-along, each axis by its own footprint) so distant lane markings do not alias. On tracks with walls each sample is sphere-traced through
-the distance field to find the wall it hits first.
+frame is fixed and computed once per camera shape (:class:`CameraRig`). Better still,
+the samples of one image row lie on a straight line on the ground, evenly spaced: the
+render kernel walks that line across the track's distance field in fixed point and
+reads one bilinear offset per sample. Rows whose ground footprint is larger than
+``aa_cell`` are supersampled (up to 4 across by 4 along, each axis by its own
+footprint) so distant lane markings do not alias. On tracks with walls each sample is
+instead sphere-traced through the distance field to the first wall it meets (the same
+ray-by-ray path, ``scanline=False``, is the reference the scanline walk is tested
+against).
 """
 
 from __future__ import annotations
