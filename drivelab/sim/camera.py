@@ -330,11 +330,7 @@ def _scan_row(out, j, c, v, i, slot, px, py, cy, sy, lines, nu, nv, w, pal, tile
                 if key != last_key:
                     b = tile0 + maps[map0 + key]
                     last_key = key
-                lx = ix & (R.TILE - 1)
-                ly = iy & (R.TILE - 1)
-                o0 = tiles[b, ly, lx, 0] + (tiles[b, ly, lx + 1, 0] - tiles[b, ly, lx, 0]) * fx
-                o1 = tiles[b, ly + 1, lx, 0] + (tiles[b, ly + 1, lx + 1, 0] - tiles[b, ly + 1, lx, 0]) * fx
-                a = abs(o0 + (o1 - o0) * fy)
+                a = abs(R.tile_offset(tiles, b, ix & (R.TILE - 1), iy & (R.TILE - 1), fx, fy))
                 fx_i += dfx
                 fy_i += dfy
             else:

@@ -149,13 +149,19 @@ def _cell(maps, mf, mi, slot, x, y):
 
 
 @njit(cache=True, inline="always")
+def tile_offset(tiles, b, lx, ly, fx, fy):
+    """Bilinear offset inside tile b at cell (lx, ly) with weights (fx, fy)."""
+    a = tiles[b, ly, lx, 0] + (tiles[b, ly, lx + 1, 0] - tiles[b, ly, lx, 0]) * fx
+    c = tiles[b, ly + 1, lx, 0] + (tiles[b, ly + 1, lx + 1, 0] - tiles[b, ly + 1, lx, 0]) * fx
+    return a + (c - a) * fy
+
+
+@njit(cache=True, inline="always")
 def sample_offset(tiles, maps, mf, mi, slot, x, y):
     """Only the bilinear offset at (x, y) (NaN outside the band): half the loads of
     :func:`sample`, for the camera's ground and the rays, which rarely need s."""
     b, lx, ly, fx, fy = _cell(maps, mf, mi, slot, x, y)
-    a = tiles[b, ly, lx, 0] + (tiles[b, ly, lx + 1, 0] - tiles[b, ly, lx, 0]) * fx
-    c = tiles[b, ly + 1, lx, 0] + (tiles[b, ly + 1, lx + 1, 0] - tiles[b, ly + 1, lx, 0]) * fx
-    return a + (c - a) * fy
+    return tile_offset(tiles, b, lx, ly, fx, fy)
 
 
 @njit(cache=True, inline="always")
