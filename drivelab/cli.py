@@ -53,9 +53,10 @@ def tracks(style: str = typer.Option("road", help="road | circuit | ninety | way
 
 @app.command()
 def drive(driver: str = typer.Argument("expert", help="expert | stanley | random"),
-          style: str = typer.Option("road", help="road | circuit | ninety"),
+          style: str = typer.Option("road", help="road | circuit | ninety | waypoints"),
           track_seed: int = typer.Option(2000, help="which track (2000-2019 are the test tracks)"),
           steps: int = typer.Option(1200, help="steps of 0.05 s"),
+          waypoints: Optional[Path] = typer.Option(None, help="CSV of x,y (metres) for --style waypoints"),
           termination: str = typer.Option("intervene", help="terminate | intervene"),
           seed: int = typer.Option(0, help="the run's random seed"),
           video: Optional[Path] = typer.Option(None, help="write an MP4 (GIF fallback) of the drive"),
@@ -77,7 +78,8 @@ def drive(driver: str = typer.Argument("expert", help="expert | stanley | random
         try:
             metrics, frames, traj = run_drive(drv, style, track_seed, steps, termination, seed,
                                               record=video is not None,
-                                              progress=lambda k: bar.advance(task, k))
+                                              progress=lambda k: bar.advance(task, k),
+                                              track_params={"path": str(waypoints)} if waypoints else None)
         except ValueError as exc:
             _fail(str(exc))
     metrics = {"driver": driver, **metrics, "drivelab_version": drivelab.__version__}
@@ -90,7 +92,8 @@ def drive(driver: str = typer.Argument("expert", help="expert | stanley | random
         from .sim.bank import TrackBank
 
         bank = TrackBank(capacity=1)
-        plot_track(bank, bank.slot(style, track_seed), plot, trajectory=traj,
+        slot = bank.slot(style, track_seed, {"path": str(waypoints)} if waypoints else None)
+        plot_track(bank, slot, plot, trajectory=traj,
                    title=f"{driver} on {style} {track_seed}: {metrics['distance']:.0f} m, "
                          f"{metrics['interventions']} interventions")
         metrics["plot"] = str(plot)

@@ -59,3 +59,16 @@ def test_bad_input_gets_a_clear_error(tmp_path):
     proc = run("tracks", "--style", "waypoints", "--waypoints", str(bad), "--out", str(tmp_path / "y.png"),
                check=False)
     assert proc.returncode == 2 and "line 3" in proc.stderr
+
+
+def test_drive_a_user_track(tmp_path):
+    import math
+
+    th = np.linspace(0, 2 * math.pi, 60, endpoint=False)
+    csv = tmp_path / "oval.csv"
+    csv.write_text("x,y\n" + "\n".join(f"{80 * math.cos(t):.3f},{40 * math.sin(t):.3f}" for t in th) + "\n")
+    proc = run("drive", "expert", "--style", "waypoints", "--waypoints", str(csv), "--steps", "300", "--json",
+               "--plot", str(tmp_path / "oval.png"))
+    out = json.loads(proc.stdout)
+    assert out["interventions"] == 0 and out["distance"] > 100 and out["laps"] == 0
+    assert (tmp_path / "oval.png").stat().st_size > 10_000

@@ -10,7 +10,7 @@ from ..sim.world import X, Y
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
           seed: int = 0, record: bool = False, obs_mode="rays", camera_shape=(80, 80),
-          progress=None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+          progress=None, track_params: dict | None = None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
@@ -21,7 +21,8 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         raise ValueError(f"steps must be at least 1, got {steps}")
     env = DriveVectorEnv(1, style=style, obs_mode=obs_mode, action_mode=driver.action_mode,
                          termination=termination, camera_shape=camera_shape,
-                         tracks=[track_seed], render_mode="rgb_array" if record else None, **env_kwargs)
+                         tracks=[track_seed], track_params=track_params,
+                         render_mode="rgb_array" if record else None, **env_kwargs)
     obs, info = env.reset(seed=seed, options={"track_seed": track_seed})
     driver.reset(1)
     frames = [env.render()] if record else []
