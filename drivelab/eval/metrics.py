@@ -1,0 +1,85 @@
+"""Driving metrics, defined once for every method and every table.
+
+All functions take plain per-step or per-episode numbers (so a gymnasium user can feed
+them the ``info`` of any run) and return plain floats; ``None`` where a metric is not
+defined (no laps on an open road, no time driven). Time is simulated time: steps x dt.
+
+- MLHP, mid-lane hit percentage (seed 001 Eq. 3): ``sum_t max(0, 1 - |cte_t| / max_cte) / T``,
+  always with Eq. 1 and the suite's ``max_cte``, whatever the training reward.
+- Eval (seed 001 Eq. 5): ``distance * MLHP``.
+- interventions per lap and mean lap time (seed 002 Table 1); interventions per km
+  (open roads); interventions per 5 minutes of driving (seed 002 Table 5, endurance).
+- autonomy (PilotNet): ``1 - interventions * 6 s / elapsed``, clipped at 0.
+- crash rate: the fraction of episodes that ended by leaving the road or hitting a wall.
+- progress relative to the expert: the driver's progress / the expert's on the same episode.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..sim.vehicle import DT
+
+INTERVENTION_PENALTY_S = 6.0  # PilotNet's cost of one intervention, in seconds
+ENDURANCE_WINDOW_S = 300.0  # seed 002 counts interventions per 5 minutes
+
+
+def mlhp(cte: Sequence[float], max_cte: float) -> float | None:
+    """Mid-lane hit percentage (a fraction in [0, 1]) of one episode's cte trace."""
+    if max_cte <= 0:
+        raise ValueError(f"max_cte must be positive, got {max_cte}")
+    c = np.abs(np.asarray(cte, dtype=np.float64))
+    if c.size == 0:
+        return None
+    return float(np.maximum(0.0, 1.0 - c / max_cte).mean())
+
+
+def eval_score(distance: float, mlhp_value: float | None) -> float | None:
+    """Seed 001's Eval = distance covered (m) x MLHP."""
+    return None if mlhp_value is None else float(distance) * float(mlhp_value)
+
+
+def interventions_per_lap(interventions: int, laps: float) -> float | None:
+    return None if laps is None or laps <= 0 else interventions / laps
+
+
+def lap_time(steps: int, laps: float, dt: float = DT) -> float | None:
+    """Mean seconds per completed lap."""
+    return None if laps is None or laps <= 0 else steps * dt / laps
+
+
+def interventions_per_km(interventions: int, distance_m: float) -> float | None:
+    return None if distance_m <= 0 else interventions / (distance_m / 1000.0)
+
+
+def interventions_per_5min(interventions: int, steps: int, dt: float = DT) -> float | None:
+    elapsed = steps * dt
+    return None if elapsed <= 0 else interventions * ENDURANCE_WINDOW_S / elapsed
+
+
+def autonomy(interventions: int, steps: int, dt: float = DT) -> float | None:
+    """PilotNet's autonomy: 1 - interventions x 6 s / elapsed time, at least 0."""
+    elapsed = steps * dt
+    if elapsed <= 0:
+        return None
+    return max(0.0, 1.0 - interventions * INTERVENTION_PENALTY_S / elapsed)
+
+
+def crash_rate(crashed: Sequence[bool]) -> float | None:
+    c = np.asarray(crashed, dtype=bool)
+    return None if c.size == 0 else float(c.mean())
+
+
+def relative_progress(progress: float, expert_progress: float) -> float | None:
+    """The driver's progress as a fraction of the expert's on the same episode."""
+    return None if expert_progress <= 0 else float(progress) / float(expert_progress)
+
+
+def summarize(values: Sequence[float | None]) -> dict[str, float | None]:
+    """mean, std, best, worst of the defined values (None when none is defined)."""
+    v = np.array([x for x in values if x is not None], dtype=np.float64)
+    if v.size == 0:
+        return {"mean": None, "std": None, "best": None, "worst": None}
+    return {"mean": float(v.mean()), "std": float(v.std()), "best": float(v.max()), "worst": float(v.min())}
