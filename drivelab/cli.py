@@ -112,6 +112,93 @@ def drive(driver: str = typer.Argument("expert", help="expert | stanley | random
             err.print(f"{key}: {metrics[key]}")
 
 
+SUMMARY_ROWS = (("mlhp_mean", "Avg. MLHP", "pct"), ("mlhp_best", "Best MLHP", "pct"), ("eval_mean", "Avg. Eval", "num"),
+                ("eval_best", "Best Eval", "num"), ("distance_mean", "distance (m)", "num"),
+                ("laps_mean", "laps", "num2"), ("finished_fraction", "finished", "pct"),
+                ("interventions_per_lap", "interventions / lap", "num2"),
+                ("interventions_per_km", "interventions / km", "num2"),
+                ("interventions_per_5min", "interventions / 5 min", "num2"), ("autonomy", "autonomy", "pct"),
+                ("crash_rate", "crash rate", "pct"), ("lap_time_mean", "lap time (s)", "num"))
+
+
+def _fmt(value, kind: str) -> str:
+    if value is None:
+        return "-"
+    return f"{100 * value:.1f} %" if kind == "pct" else f"{value:.2f}" if kind == "num2" else f"{value:.1f}"
+
+
+@app.command("eval")
+def eval_cmd(driver: str = typer.Argument(..., help="a driver file, a run directory, or expert | stanley | random"),
+             suite: str = typer.Option("road/test", help="a suite name, e.g. road/test, seed001, seed002-laps"),
+             seed: int = typer.Option(0, help="the run's random seed"),
+             out: Optional[Path] = typer.Option(None, help="write results.csv/json, table.md, track PNGs, videos"),
+             videos: bool = typer.Option(True, help="with --out: MP4s of the best and the worst episode"),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+    """Evaluate a driver on a track suite: MLHP, Eval, laps, interventions, autonomy."""
+    from rich.progress import Progress
+
+    from .drivers.saved import DriverFileError, load_driver
+    from .eval.evaluate import evaluate
+    from .eval.suites import get_suite
+
+    try:
+        the_suite = get_suite(suite)
+        drv = load_driver(driver, seed=seed)
+    except (ValueError, DriverFileError) as exc:
+        _fail(str(exc))
+    cap = max(e.max_steps for e in the_suite.episodes)
+    with Progress(console=err, transient=True) as bar:
+        task = bar.add_task(f"{driver} on {suite}", total=cap)
+        result = evaluate(drv, the_suite, name=driver, seed=seed, progress=lambda k: bar.advance(task, k))
+    data = result.to_json()
+    if out is not None:
+        from .eval.report import write_report
+
+        written = write_report(result, out, driver=drv, videos=videos)
+        data["files"] = {k: str(v) for k, v in written.items()}
+    if json_out:
+        sys.stdout.write(json.dumps(data) + "\n")
+        return
+    table = Table(title=f"{driver} on {suite} (v{the_suite.version}, {the_suite.n_episodes} episodes)")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, label, kind in SUMMARY_ROWS:
+        table.add_row(label, _fmt(data["summary"][key], kind))
+    Console().print(table)
+    if out is not None:
+        err.print(f"report in {out}/")
+
+
+@app.command()
+def compare(runs: list[Path] = typer.Argument(..., help="evaluation folders (eval --out DIR) or results.json files"),
+            out: Optional[Path] = typer.Option(None, help="write table.md and one bar plot per metric")):
+    """Several evaluations side by side: one table, one bar plot per metric."""
+    results = []
+    for run in runs:
+        path = run / "results.json" if run.is_dir() else run
+        try:
+            results.append(json.loads(path.read_text()))
+        except FileNotFoundError:
+            _fail(f"{path}: not found (run drivelab eval ... --out {run} first)")
+        except json.JSONDecodeError as exc:
+            _fail(f"{path}: not valid JSON ({exc})")
+    table = Table(title="comparison")
+    table.add_column("metric")
+    for r in results:
+        table.add_column(f"{r['driver']}\n{r['suite']}", justify="right")
+    for key, label, kind in SUMMARY_ROWS:
+        table.add_row(label, *[_fmt(r["summary"].get(key), kind) for r in results])
+    Console().print(table)
+    if out is not None:
+        from .eval.plots import bar_plots
+        from .eval.report import markdown_table
+
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "table.md").write_text(markdown_table(results))
+        for p in bar_plots(results, [(k, label) for k, label, _ in SUMMARY_ROWS], out):
+            err.print(f"wrote {p}")
+
+
 @bench_app.command("sim")
 def bench_sim(quick: bool = typer.Option(False, help="shorter timings (noisier)"),
               json_out: Optional[Path] = typer.Option(None, "--json-out", help="also write the table as JSON")):

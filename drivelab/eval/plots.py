@@ -20,9 +20,11 @@ def _pyplot():
 
 
 def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None = None,
-               title: str | None = None, size: int = 900) -> Path:
+               title: str | None = None, size: int = 900, cte: np.ndarray | None = None,
+               marks: np.ndarray | None = None) -> Path:
     """The track as the simulator sees it (road, edges, walls), its lane centre,
-    checkpoints every 10 m, start and finish, and optionally a driven trajectory."""
+    checkpoints every 10 m, start and finish, and optionally a driven trajectory
+    (coloured by |cte| when given) with intervention marks."""
     plt = _pyplot()
     path = Path(path)
     track = bank.track(slot)
@@ -41,8 +43,15 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     ax.plot(*lane[k0], "o", color="#2ca02c", ms=8, label="start")
     if track.finish_s is not None:
         ax.plot(*lane[min(k1 - 1, len(lane) - 1)], "s", color="#d62728", ms=8, label="finish")
-    if trajectory is not None and len(trajectory):
+    if trajectory is not None and len(trajectory) and cte is not None:
+        sc = ax.scatter(trajectory[:, 0], trajectory[:, 1], c=np.abs(cte), s=2, cmap="plasma",
+                        vmin=0.0, vmax=max(float(np.abs(cte).max()), 0.5), zorder=4)
+        fig.colorbar(sc, ax=ax, shrink=0.7, label="|cte| (m)")
+    elif trajectory is not None and len(trajectory):
         ax.plot(trajectory[:, 0], trajectory[:, 1], color="#ff7f0e", lw=1.2, label="driven")
+    if marks is not None and len(marks):
+        ax.plot(marks[:, 0], marks[:, 1], "x", color="#e41a1c", ms=8, mew=2,
+                label=f"interventions ({len(marks)})", zorder=6)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
     ax.set_xlabel("x (m)")
@@ -58,3 +67,25 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     plt.close(fig)
     os.replace(tmp, path)
     return path
+
+
+def bar_plots(results: list[dict], metrics: list[tuple[str, str]], out: str | Path) -> list[Path]:
+    """One bar chart per metric defined in at least one of the results."""
+    plt = _pyplot()
+    out = Path(out)
+    labels = [f"{r['driver']}\n{r['suite']}" for r in results]
+    written = []
+    for key, title in metrics:
+        values = [r["summary"].get(key) for r in results]
+        if all(v is None for v in values):
+            continue
+        fig, ax = plt.subplots(figsize=(max(4, 1.4 * len(results)), 3.5), dpi=100)
+        ax.bar(range(len(results)), [0 if v is None else v for v in values], color="#4c72b0")
+        ax.set_xticks(range(len(results)), labels, fontsize=8)
+        ax.set_title(title)
+        fig.tight_layout()
+        path = out / f"compare_{key}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written

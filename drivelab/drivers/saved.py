@@ -1,0 +1,82 @@
+"""Driver files: one ``driver.pt``, loadable with ``torch.load(weights_only=True)``.
+
+``{"format": "drivelab-driver", "version": 1, "kind": "torch" | "builtin" | ...,
+"config": {...JSON-able...}, "state": {tensors}}``. Wherever a DRIVER is asked for, a
+driver file, a run directory holding ``driver.pt``, or a built-in name is accepted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import torch
+
+from . import BUILTIN, builtin_driver
+
+FORMAT = "drivelab-driver"
+VERSION = 1
+
+
+class DriverFileError(ValueError):
+    """A driver file is missing, corrupt, or of another format or version."""
+
+
+def _kinds():
+    from .policy import TorchDriver
+
+    return {"torch": TorchDriver}
+
+
+def save_driver(driver, path: str | Path) -> Path:
+    """Write a driver file atomically (temp file, then rename)."""
+    path = Path(path)
+    if getattr(driver, "builtin_name", None):
+        kind, config, state = "builtin", {"name": driver.builtin_name, "action_mode": driver.action_mode}, {}
+    else:
+        kind = next((k for k, cls in _kinds().items() if isinstance(driver, cls)), None)
+        if kind is None:
+            raise TypeError(f"cannot save a {type(driver).__name__}: not a driver kind drivelab knows")
+        config, state = driver.config(), driver.state()
+    json.dumps(config)  # the config must stay JSON-able
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save({"format": FORMAT, "version": VERSION, "kind": kind, "config": config, "state": state}, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0):
+    """A driver from a built-in name, a driver file, or a run directory."""
+    name = str(spec)
+    if name in BUILTIN and not Path(name).exists():
+        drv = builtin_driver(name, action_mode, seed=seed)
+        drv.builtin_name = name
+        return drv
+    path = Path(spec)
+    if path.is_dir():
+        path = path / "driver.pt"
+    if not path.is_file():
+        raise DriverFileError(f"{path}: no such driver file (and {name!r} is not a built-in driver: "
+                              f"{', '.join(sorted(BUILTIN))})")
+    try:
+        payload = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure is a corrupt file
+        raise DriverFileError(f"{path}: not a readable driver file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise DriverFileError(f"{path}: not a drivelab driver file (format {payload.get('format') if isinstance(payload, dict) else type(payload).__name__!r})")
+    if payload.get("version") != VERSION:
+        raise DriverFileError(f"{path}: driver file version {payload.get('version')!r}, this drivelab reads version {VERSION}")
+    kind, config = payload.get("kind"), payload.get("config", {})
+    if kind == "builtin":
+        drv = builtin_driver(config["name"], config.get("action_mode", action_mode), seed=seed)
+        drv.builtin_name = config["name"]
+        return drv
+    kinds = _kinds()
+    if kind not in kinds:
+        raise DriverFileError(f"{path}: unknown driver kind {kind!r}; this drivelab knows {', '.join(['builtin', *kinds])}")
+    try:
+        return kinds[kind].from_file(config, payload.get("state", {}))
+    except (KeyError, ValueError, RuntimeError) as exc:
+        raise DriverFileError(f"{path}: driver config or state does not fit its kind {kind!r}: {exc}") from None

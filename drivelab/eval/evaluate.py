@@ -1,0 +1,136 @@
+"""Closed-loop evaluation: every episode of a suite runs batched in one World.
+
+``evaluate(driver, suite)`` puts one car per episode on its track, steps them together
+until each episode ends (terminated, its laps done, the road's end, or its step cap),
+and turns what happened into per-episode rows and a summary with the metrics of
+:mod:`drivelab.eval.metrics`. The same driver and suite always give the same numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import drivelab
+
+from ..envs.drive import DriveCore
+from ..sim import world as W
+from . import metrics as M
+from .suites import Suite
+
+
+@dataclass
+class EvaluationResult:
+    suite: Suite
+    driver: str
+    seed: int
+    episodes: list[dict]
+    summary: dict
+    trajectories: list[dict] = field(default_factory=list, repr=False)  # x, y, |cte|, intervention points
+
+    def to_json(self) -> dict:
+        return {
+            "suite": self.suite.name, "suite_version": self.suite.version, "driver": self.driver,
+            "drivelab_version": drivelab.__version__, "seed": self.seed,
+            "n_episodes": self.suite.n_episodes, "track_seeds": self.suite.track_seeds,
+            "episodes": self.episodes, "summary": self.summary,
+        }
+
+
+def _driver_env_kwargs(driver) -> dict:
+    """What the driver observes: its own obs mode, camera and action mode."""
+    kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
+    for key in ("camera_shape", "cameras"):
+        if hasattr(driver, key):
+            kw[key] = getattr(driver, key)
+    return kw
+
+
+def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
+             keep_trajectories: bool = True) -> EvaluationResult:
+    """Run every episode of `suite` with `driver`; `progress(k)` is called per step."""
+    eps = suite.episodes
+    first = eps[0]
+    for e in eps:
+        if (e.termination, e.cte_limit, e.target_speed, e.style) != \
+                (first.termination, first.cte_limit, first.target_speed, first.style):
+            raise ValueError(f"suite {suite.name}: episodes differ in termination, cte_limit, speed or style")
+    n = len(eps)
+    core = DriveCore(n, first.style, termination=first.termination, cte_limit=first.cte_limit,
+                     target_speed=first.target_speed, tracks=sorted({e.track_seed for e in eps}),
+                     **_driver_env_kwargs(driver))
+    core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [e.track_seed for e in eps]})
+    driver.reset(n)
+    st = core.world.state
+    max_cte = np.array([e.max_cte for e in eps])
+    max_steps = np.array([e.max_steps for e in eps])
+    laps_goal = np.array([e.laps if e.laps is not None else np.inf for e in eps], dtype=np.float64)
+    live = np.ones(n, dtype=bool)
+    crashed = np.zeros(n, dtype=bool)
+    eq1_sum = np.zeros(n)
+    traj = [[] for _ in range(n)] if keep_trajectories else None
+    marks = [[] for _ in range(n)] if keep_trajectories else None
+    obs = core.observe()
+    while live.any():
+        state = core.privileged() if getattr(driver, "uses_privileged", False) else None
+        _, terminated, _, ev = core.step(driver.act(obs, state))
+        cte = np.abs(st[W.STEP_CTE])
+        eq1_sum[live] += np.maximum(0.0, 1.0 - cte[live] / max_cte[live])
+        if keep_trajectories:
+            for i in np.flatnonzero(live):
+                traj[i].append((st[W.X, i], st[W.Y, i], min(cte[i], 99.0)))
+                if ev[W.E_INTERVENED, i]:
+                    marks[i].append((st[W.X, i], st[W.Y, i]))
+        crashed |= live & terminated & (st[W.FINISHED] == 0)
+        ended = live & (terminated | (st[W.LAPS] >= laps_goal) | (st[W.STEPS] >= max_steps))
+        st[W.DONE, ended] = 1.0  # freeze finished episodes in place
+        live &= ~ended
+        if progress is not None:
+            progress(1)
+        obs = core.observe()
+    rows = []
+    for i, e in enumerate(eps):
+        steps = int(st[W.STEPS, i])
+        closed = bool(core.closed[i])
+        laps = int(st[W.LAPS, i]) if closed else None
+        m = eq1_sum[i] / steps if steps else None
+        rows.append({
+            "track_seed": e.track_seed, "steps": steps, "distance": float(st[W.DISTANCE, i]),
+            "progress": float(st[W.PROGRESS, i]), "mlhp": m, "eval": M.eval_score(st[W.DISTANCE, i], m),
+            "laps": laps, "lap_time": M.lap_time(steps, laps) if closed else None,
+            "interventions": int(st[W.INTERVENTIONS, i]), "finished": bool(st[W.FINISHED, i]),
+            "crashed": bool(crashed[i]), "checkpoints": int(st[W.CHECKPOINTS, i]),
+        })
+    result = EvaluationResult(suite, name or type(driver).__name__, seed, rows, _summary(rows, suite))
+    if keep_trajectories:
+        result.trajectories = [{"xy_cte": np.array(t).reshape(-1, 3), "interventions": np.array(mk).reshape(-1, 2)}
+                               for t, mk in zip(traj, marks)]
+    return result
+
+
+def _summary(rows: list[dict], suite: Suite) -> dict:
+    first = suite.episodes[0]
+    intervene = first.termination == "intervene"
+    open_road = rows[0]["laps"] is None
+    steps = sum(r["steps"] for r in rows)
+    interventions = sum(r["interventions"] for r in rows)
+    distance = sum(r["distance"] for r in rows)
+    laps = None if open_road else sum(r["laps"] for r in rows)
+    ml = M.summarize([r["mlhp"] for r in rows])
+    ev = M.summarize([r["eval"] for r in rows])
+    return {
+        "mlhp_mean": ml["mean"], "mlhp_std": ml["std"], "mlhp_best": ml["best"], "mlhp_worst": ml["worst"],
+        "eval_mean": ev["mean"], "eval_std": ev["std"], "eval_best": ev["best"], "eval_worst": ev["worst"],
+        "distance_mean": float(np.mean([r["distance"] for r in rows])),
+        "laps_mean": None if open_road else float(np.mean([r["laps"] for r in rows])),
+        "finished_fraction": float(np.mean([r["finished"] for r in rows])) if open_road else None,
+        "interventions": interventions if intervene else None,
+        "interventions_per_lap": M.interventions_per_lap(interventions, laps) if intervene and not open_road else None,
+        "lap_time_mean": M.lap_time(steps, laps) if not open_road else None,
+        "interventions_per_km": M.interventions_per_km(interventions, distance) if intervene and open_road else None,
+        "interventions_per_5min": M.interventions_per_5min(interventions, steps) if intervene else None,
+        "autonomy": M.autonomy(interventions, steps) if intervene else None,
+        "crash_rate": None if intervene else M.crash_rate([r["crashed"] for r in rows]),
+        "checkpoints_mean": float(np.mean([r["checkpoints"] for r in rows])),
+    }

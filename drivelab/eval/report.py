@@ -1,0 +1,107 @@
+"""Reports of an evaluation: CSV, JSON, a seed-001-style markdown table, pictures, videos."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .evaluate import EvaluationResult
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.1f} %"
+
+
+def num(x, fmt="{:.1f}") -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def markdown_table(results: list[dict]) -> str:
+    """Seed 001 Table 1's shape: one row per driver, MLHP as percentages."""
+    lines = ["| Driver | Suite | Avg. MLHP | Best MLHP | Avg. Eval | Best Eval | Laps | Interv./lap | Autonomy |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        s = r["summary"]
+        lines.append(f"| {r['driver']} | {r['suite']} v{r['suite_version']} | {pct(s['mlhp_mean'])} | "
+                     f"{pct(s['mlhp_best'])} | {num(s['eval_mean'])} | {num(s['eval_best'])} | "
+                     f"{num(s['laps_mean'], '{:.2f}')} | {num(s['interventions_per_lap'], '{:.2f}')} | "
+                     f"{pct(s['autonomy'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(result: EvaluationResult, out: str | Path, driver=None, videos: bool = True) -> dict[str, Path]:
+    """results.csv, results.json, table.md, a PNG per track and videos of the best and
+    worst episode (by Eval) into `out`. Returns what was written."""
+    from ..sim.bank import TrackBank
+    from .plots import plot_track
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written: dict[str, Path] = {}
+    data = result.to_json()
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(result.episodes[0]))
+    writer.writeheader()
+    writer.writerows(result.episodes)
+    for name, text in (("results.csv", buf.getvalue()), ("results.json", json.dumps(data, indent=2) + "\n"),
+                       ("table.md", markdown_table([data]))):
+        _atomic_write(out / name, text)
+        written[name] = out / name
+    bank = TrackBank(capacity=4)
+    style = result.suite.episodes[0].style
+    by_track: dict[int, list[int]] = {}
+    for i, e in enumerate(result.suite.episodes):
+        by_track.setdefault(e.track_seed, []).append(i)
+    for seed, idx in by_track.items():
+        if not result.trajectories:
+            break
+        xyc = np.concatenate([result.trajectories[i]["xy_cte"] for i in idx])
+        marks = np.concatenate([result.trajectories[i]["interventions"] for i in idx])
+        rows = [result.episodes[i] for i in idx]
+        title = (f"{result.driver} on {style} {seed}: {np.mean([r['distance'] for r in rows]):.0f} m, "
+                 f"MLHP {pct(np.mean([r['mlhp'] or 0 for r in rows]))}, "
+                 f"{sum(r['interventions'] for r in rows)} interventions")
+        name = f"track_{style}_{seed}.png"
+        written[name] = plot_track(bank, bank.slot(style, seed), out / name, trajectory=xyc[:, :2],
+                                   cte=xyc[:, 2], marks=marks, title=title)
+    if videos and driver is not None:
+        from .video import write_video
+
+        evals = [r["eval"] if r["eval"] is not None else -1.0 for r in result.episodes]
+        for label, i in (("best", int(np.argmax(evals))), ("worst", int(np.argmin(evals)))):
+            frames = record_episode(driver, result, i)
+            written[f"{label}.mp4"] = write_video(frames, out / f"{label}_episode.mp4")
+    return written
+
+
+def record_episode(driver, result: EvaluationResult, i: int, max_frames: int = 3000) -> list[np.ndarray]:
+    """Re-drive episode i of an evaluation (same seed, same track) and keep its frames."""
+    from ..envs.drive import DriveVectorEnv
+    from .evaluate import _driver_env_kwargs
+
+    e = result.suite.episodes[i]
+    env = DriveVectorEnv(1, style=e.style, termination=e.termination, cte_limit=e.cte_limit,
+                         target_speed=e.target_speed, tracks=[e.track_seed], render_mode="rgb_array",
+                         **_driver_env_kwargs(driver))
+    obs, _ = env.reset(seed=result.seed + i, options={"track_seed": e.track_seed})
+    driver.reset(1)
+    frames = [env.render()]
+    steps = min(result.episodes[i]["steps"], max_frames)
+    for _ in range(steps):
+        state = env.privileged() if getattr(driver, "uses_privileged", False) else None
+        obs, _, term, trunc, _ = env.step(driver.act(obs, state))
+        frames.append(env.render())
+        if term[0]:
+            break
+    return frames
