@@ -26,7 +26,7 @@ err = Console(stderr=True)
 
 
 def _fail(msg: str) -> None:
-    err.print(f"[red]error:[/red] {msg}")
+    sys.stderr.write(f"error: {msg}\n")  # plain, unwrapped: people grep for it
     raise typer.Exit(2)
 
 

@@ -1,0 +1,156 @@
+"""The evaluator, driver files, reports and the eval / compare commands."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab.drivers import PurePursuit, RandomDriver
+from drivelab.drivers.policy import TorchDriver
+from drivelab.drivers.saved import DriverFileError, load_driver, save_driver
+from drivelab.envs.drive import DriveVectorEnv
+from drivelab.eval.evaluate import evaluate
+from drivelab.eval.suites import get_suite
+
+
+@pytest.mark.parametrize("suite", ["road/test", "circuit/test", "ninety/test"])
+def test_the_expert_needs_no_intervention_on_any_test_suite(suite):
+    result = evaluate(PurePursuit(), get_suite(suite), keep_trajectories=False)
+    s = result.summary
+    assert s["interventions"] == 0 and s["autonomy"] == 1.0
+    if suite == "road/test":
+        assert s["finished_fraction"] == 1.0 and s["interventions_per_km"] == 0.0 and s["laps_mean"] is None
+    else:
+        assert s["laps_mean"] == 3.0 and s["interventions_per_lap"] == 0.0
+    assert s["mlhp_mean"] > 0.9 and s["crash_rate"] is None
+
+
+def test_evaluation_is_deterministic_and_rows_are_consistent():
+    a = evaluate(RandomDriver("steer", seed=3), get_suite("seed001"), keep_trajectories=False)
+    b = evaluate(RandomDriver("steer", seed=3), get_suite("seed001"), keep_trajectories=False)
+    assert a.to_json() == b.to_json()
+    rows = a.episodes
+    assert len(rows) == 20 and all(r["eval"] == pytest.approx(r["distance"] * r["mlhp"]) for r in rows)
+    assert a.summary["crash_rate"] == np.mean([r["crashed"] for r in rows]) > 0.5  # random steering leaves the road
+    assert a.summary["mlhp_best"] == max(r["mlhp"] for r in rows)
+
+
+def test_terminated_episodes_match_a_single_env():
+    """Episode 0 of the batched evaluation equals the same car driven alone."""
+    suite = get_suite("seed001")
+    result = evaluate(PurePursuit("steer"), suite, seed=7, keep_trajectories=False)
+    e = suite.episodes[0]
+    env = DriveVectorEnv(1, style="road", obs_mode="state", action_mode="steer", termination="terminate",
+                         cte_limit=e.cte_limit, tracks=[e.track_seed])
+    obs, _ = env.reset(seed=7, options={"track_seed": e.track_seed})
+    drv = PurePursuit("steer")
+    for _ in range(e.max_steps):
+        obs, r, te, tr, info = env.step(drv.act(obs, env.privileged()))
+        if te[0]:
+            break
+    assert result.episodes[0]["distance"] == pytest.approx(info["distance"][0], abs=1e-9)
+
+
+def _torch_driver():
+    torch.manual_seed(0)
+    return TorchDriver({"name": "mlp", "sizes": [12, 16, 1]}, obs_mode="rays", action_mode="steer")
+
+
+def test_driver_file_round_trip_gives_identical_actions(tmp_path):
+    drv = _torch_driver()
+    path = save_driver(drv, tmp_path / "run" / "driver.pt")
+    payload = torch.load(path, weights_only=True)
+    assert payload["format"] == "drivelab-driver" and payload["version"] == 1 and payload["kind"] == "torch"
+    again = load_driver(tmp_path / "run")  # a run directory is accepted too
+    obs = np.random.default_rng(0).random((5, 12)).astype(np.float32)
+    assert np.array_equal(drv.act(obs), again.act(obs))
+    a = evaluate(drv, get_suite("road/val"), keep_trajectories=False)
+    b = evaluate(again, get_suite("road/val"), keep_trajectories=False)
+    assert a.summary == b.summary
+
+
+def test_builtin_driver_files_and_names(tmp_path):
+    assert isinstance(load_driver("expert"), PurePursuit)
+    path = save_driver(load_driver("stanley"), tmp_path / "stanley.pt")
+    assert type(load_driver(path)).__name__ == "Stanley"
+
+
+def test_bad_driver_files_are_clear_errors(tmp_path):
+    with pytest.raises(DriverFileError, match="no such driver file"):
+        load_driver(tmp_path / "missing.pt")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a torch file")
+    with pytest.raises(DriverFileError, match="corrupt.pt: not a readable driver file"):
+        load_driver(corrupt)
+    other = tmp_path / "other.pt"
+    torch.save({"format": "something-else"}, other)
+    with pytest.raises(DriverFileError, match="not a drivelab driver file"):
+        load_driver(other)
+    future = tmp_path / "future.pt"
+    torch.save({"format": "drivelab-driver", "version": 99, "kind": "torch", "config": {}, "state": {}}, future)
+    with pytest.raises(DriverFileError, match="version 99"):
+        load_driver(future)
+    wrong = tmp_path / "wrong.pt"
+    torch.save({"format": "drivelab-driver", "version": 1, "kind": "torch",
+                "config": {"model": {"name": "mlp", "sizes": [12, 8, 1]}, "obs_mode": "rays", "action_mode": "steer"},
+                "state": _torch_driver().state()}, wrong)
+    with pytest.raises(DriverFileError, match="does not fit"):
+        load_driver(wrong)
+
+
+def _cli(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_eval_json_and_report_files(tmp_path):
+    out = tmp_path / "ev"
+    proc = _cli("eval", "expert", "--suite", "seed002-laps", "--out", str(out), "--json")
+    data = json.loads(proc.stdout)  # one object, nothing else on stdout
+    for key in ("suite", "suite_version", "driver", "drivelab_version", "n_episodes", "episodes", "summary"):
+        assert key in data
+    assert data["n_episodes"] == 25 and len(data["episodes"]) == 25
+    for key in ("mlhp_mean", "mlhp_best", "eval_mean", "eval_best", "distance_mean", "laps_mean",
+                "finished_fraction", "interventions_per_lap", "interventions_per_km", "interventions_per_5min",
+                "crash_rate", "autonomy"):
+        assert key in data["summary"]
+    assert 0 < data["summary"]["mlhp_mean"] <= 1  # fractions are fractions
+    assert data["summary"]["interventions_per_km"] is None  # not defined on closed tracks
+    assert data["summary"]["interventions_per_lap"] == 0.0 and data["summary"]["laps_mean"] == 1.0
+    assert {"results.csv", "results.json", "table.md"} <= {p.name for p in out.iterdir()}
+    assert "Avg. MLHP" in (out / "table.md").read_text()
+    import imageio.v3 as iio
+
+    assert len(list(out.glob("track_circuit_*.png"))) == 5  # one per track
+    png = iio.imread(out / "track_circuit_2000.png")
+    assert png.shape[0] > 500 and png.shape[1] > 500
+    # the trajectory is drawn in the colour map where the car went: many non-map colours
+    colours = {tuple(c) for c in png.reshape(-1, png.shape[-1])[:, :3]}
+    assert len(colours) > 200
+    videos = [p for p in out.iterdir() if p.name.startswith(("best_episode", "worst_episode"))]
+    assert len(videos) == 2 and all(p.stat().st_size > 10_000 for p in videos)
+
+
+def test_compare_two_evaluations(tmp_path):
+    for name in ("expert", "stanley"):
+        result = evaluate(load_driver(name), get_suite("road/val"), name=name, keep_trajectories=False)
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(result.to_json()))
+    proc = _cli("compare", str(tmp_path / "expert"), str(tmp_path / "stanley"), "--out", str(tmp_path / "cmp"))
+    assert "expert" in proc.stdout and "stanley" in proc.stdout
+    assert (tmp_path / "cmp" / "compare_mlhp_mean.png").stat().st_size > 5_000
+    assert (tmp_path / "cmp" / "table.md").read_text().count("\n") == 4
+
+
+def test_eval_bad_input(tmp_path):
+    proc = _cli("eval", "expert", "--suite", "nope", check=False)
+    assert proc.returncode == 2 and "unknown suite 'nope'" in proc.stderr and proc.stdout == ""
+    proc = _cli("eval", str(tmp_path / "none.pt"), "--suite", "road/val", check=False)
+    assert proc.returncode == 2 and "no such driver file" in proc.stderr
+    proc = _cli("compare", str(tmp_path / "nothing"), check=False)
+    assert proc.returncode == 2 and "not found" in proc.stderr
