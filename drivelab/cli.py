@@ -118,7 +118,8 @@ SUMMARY_ROWS = (("mlhp_mean", "Avg. MLHP", "pct"), ("mlhp_best", "Best MLHP", "p
                 ("interventions_per_lap", "interventions / lap", "num2"),
                 ("interventions_per_km", "interventions / km", "num2"),
                 ("interventions_per_5min", "interventions / 5 min", "num2"), ("autonomy", "autonomy", "pct"),
-                ("crash_rate", "crash rate", "pct"), ("lap_time_mean", "lap time (s)", "num"))
+                ("crash_rate", "crash rate", "pct"), ("lap_time_mean", "lap time (s)", "num"),
+                ("progress_vs_expert", "progress vs expert", "pct"))
 
 
 def _fmt(value, kind: str) -> str:
@@ -146,10 +147,16 @@ def eval_cmd(driver: str = typer.Argument(..., help="a driver file, a run direct
         drv = load_driver(driver, seed=seed)
     except (ValueError, DriverFileError) as exc:
         _fail(str(exc))
+    from .drivers import PurePursuit
+
     cap = max(e.max_steps for e in the_suite.episodes)
     with Progress(console=err, transient=True) as bar:
+        task = bar.add_task(f"expert on {suite} (the reference)", total=cap)
+        reference = evaluate(PurePursuit(), the_suite, seed=seed, keep_trajectories=False,
+                             progress=lambda k: bar.advance(task, k))
         task = bar.add_task(f"{driver} on {suite}", total=cap)
-        result = evaluate(drv, the_suite, name=driver, seed=seed, progress=lambda k: bar.advance(task, k))
+        result = evaluate(drv, the_suite, name=driver, seed=seed, progress=lambda k: bar.advance(task, k),
+                          expert=reference)
     data = result.to_json()
     if out is not None:
         from .eval.report import write_report

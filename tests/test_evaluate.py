@@ -36,6 +36,11 @@ def test_evaluation_is_deterministic_and_rows_are_consistent():
     assert len(rows) == 20 and all(r["eval"] == pytest.approx(r["distance"] * r["mlhp"]) for r in rows)
     assert a.summary["crash_rate"] == np.mean([r["crashed"] for r in rows]) > 0.5  # random steering leaves the road
     assert a.summary["mlhp_best"] == max(r["mlhp"] for r in rows)
+    ref = evaluate(PurePursuit(), get_suite("seed001"), keep_trajectories=False)
+    c = evaluate(RandomDriver("steer", seed=3), get_suite("seed001"), keep_trajectories=False, expert=ref)
+    assert all(r["progress_vs_expert"] == pytest.approx(r["progress"] / e["progress"])
+               for r, e in zip(c.episodes, ref.episodes))
+    assert c.summary["progress_vs_expert"] < 0.5
 
 
 def test_terminated_episodes_match_a_single_env():
@@ -122,6 +127,7 @@ def test_eval_json_and_report_files(tmp_path):
     assert 0 < data["summary"]["mlhp_mean"] <= 1  # fractions are fractions
     assert data["summary"]["interventions_per_km"] is None  # not defined on closed tracks
     assert data["summary"]["interventions_per_lap"] == 0.0 and data["summary"]["laps_mean"] == 1.0
+    assert data["summary"]["progress_vs_expert"] == pytest.approx(1.0)  # the expert against itself
     assert {"results.csv", "results.json", "table.md"} <= {p.name for p in out.iterdir()}
     assert "Avg. MLHP" in (out / "table.md").read_text()
     import imageio.v3 as iio

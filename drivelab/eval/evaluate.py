@@ -48,8 +48,12 @@ def _driver_env_kwargs(driver) -> dict:
 
 
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
-             keep_trajectories: bool = True) -> EvaluationResult:
-    """Run every episode of `suite` with `driver`; `progress(k)` is called per step."""
+             keep_trajectories: bool = True, expert: EvaluationResult | None = None) -> EvaluationResult:
+    """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
+
+    With ``expert`` (an evaluation of the expert on the same suite) each episode also
+    reports its progress relative to the expert's on the same episode.
+    """
     eps = suite.episodes
     first = eps[0]
     for e in eps:
@@ -101,6 +105,8 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
             "laps": laps, "lap_time": M.lap_time(steps, laps) if closed else None,
             "interventions": int(st[W.INTERVENTIONS, i]), "finished": bool(st[W.FINISHED, i]),
             "crashed": bool(crashed[i]), "checkpoints": int(st[W.CHECKPOINTS, i]),
+            "progress_vs_expert": None if expert is None else
+            M.relative_progress(st[W.PROGRESS, i], expert.episodes[i]["progress"]),
         })
     result = EvaluationResult(suite, name or type(driver).__name__, seed, rows, _summary(rows, suite))
     if keep_trajectories:
@@ -133,4 +139,5 @@ def _summary(rows: list[dict], suite: Suite) -> dict:
         "autonomy": M.autonomy(interventions, steps) if intervene else None,
         "crash_rate": None if intervene else M.crash_rate([r["crashed"] for r in rows]),
         "checkpoints_mean": float(np.mean([r["checkpoints"] for r in rows])),
+        "progress_vs_expert": M.summarize([r["progress_vs_expert"] for r in rows])["mean"],
     }
