@@ -20,6 +20,7 @@ demo: $(STAMP)
 	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
 	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 3000 \
 		--video $(OUT)/expert_road.mp4 --plot $(OUT)/expert_road.png
+	$(PY) -m drivelab.cli eval expert --suite seed001 --out $(OUT)/eval_expert_seed001
 	@echo "demo outputs in $(OUT)/"
 
 test: $(STAMP)
