@@ -1,4 +1,6 @@
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -22,3 +24,11 @@ def straight_csv(tmp_path):
     """An open straight road along +x, 300 m long."""
     xs = np.linspace(0, 300, 31)
     return write_csv(tmp_path / "straight.csv", np.stack([xs, np.zeros_like(xs)], axis=1))
+
+
+def cli(*args, check=True):
+    """Run the drivelab command as a user does: a real subprocess, stdout and stderr apart."""
+    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc

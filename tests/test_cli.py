@@ -1,22 +1,14 @@
 """The drivelab command as a user runs it: a real subprocess, stdout and stderr apart."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
-
-
-def run(*args, check=True):
-    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-    return proc
+from conftest import cli
 
 
 def test_drive_json_prints_one_object_and_nothing_else(tmp_path):
     video = tmp_path / "drive.mp4"
-    proc = run("drive", "expert", "--style", "circuit", "--track-seed", "2002", "--steps", "120",
+    proc = cli("drive", "expert", "--style", "circuit", "--track-seed", "2002", "--steps", "120",
                "--video", str(video), "--json")
     out = json.loads(proc.stdout)  # the whole of stdout is one JSON object
     for key in ("distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished", "steps"):
@@ -32,16 +24,16 @@ def test_drive_json_prints_one_object_and_nothing_else(tmp_path):
 
 
 def test_drive_table_and_road_laps_are_null(tmp_path):
-    proc = run("drive", "random", "--style", "road", "--steps", "50", "--termination", "terminate", "--json")
+    proc = cli("drive", "random", "--style", "road", "--steps", "50", "--termination", "terminate", "--json")
     out = json.loads(proc.stdout)
     assert out["laps"] is None
-    proc = run("drive", "stanley", "--style", "ninety", "--track-seed", "3", "--steps", "50")
+    proc = cli("drive", "stanley", "--style", "ninety", "--track-seed", "3", "--steps", "50")
     assert "interventions" in proc.stdout
 
 
 def test_tracks_writes_a_picture(tmp_path):
     out = tmp_path / "track.png"
-    run("tracks", "--style", "ninety", "--track-seed", "4", "--out", str(out))
+    cli("tracks", "--style", "ninety", "--track-seed", "4", "--out", str(out))
     import imageio.v3 as iio
 
     img = iio.imread(out)
@@ -50,13 +42,13 @@ def test_tracks_writes_a_picture(tmp_path):
 
 
 def test_bad_input_gets_a_clear_error(tmp_path):
-    proc = run("drive", "pilot", "--style", "road", check=False)
+    proc = cli("drive", "pilot", "--style", "road", check=False)
     assert proc.returncode == 2 and "unknown driver 'pilot'" in proc.stderr and proc.stdout == ""
-    proc = run("tracks", "--style", "moon", "--out", str(tmp_path / "x.png"), check=False)
+    proc = cli("tracks", "--style", "moon", "--out", str(tmp_path / "x.png"), check=False)
     assert proc.returncode == 2 and "unknown track style 'moon'" in proc.stderr
     bad = tmp_path / "bad.csv"
     bad.write_text("0,0\n10,0\nten,5\n")
-    proc = run("tracks", "--style", "waypoints", "--waypoints", str(bad), "--out", str(tmp_path / "y.png"),
+    proc = cli("tracks", "--style", "waypoints", "--waypoints", str(bad), "--out", str(tmp_path / "y.png"),
                check=False)
     assert proc.returncode == 2 and "line 3" in proc.stderr
 
@@ -67,7 +59,7 @@ def test_drive_a_user_track(tmp_path):
     th = np.linspace(0, 2 * math.pi, 60, endpoint=False)
     csv = tmp_path / "oval.csv"
     csv.write_text("x,y\n" + "\n".join(f"{80 * math.cos(t):.3f},{40 * math.sin(t):.3f}" for t in th) + "\n")
-    proc = run("drive", "expert", "--style", "waypoints", "--waypoints", str(csv), "--steps", "300", "--json",
+    proc = cli("drive", "expert", "--style", "waypoints", "--waypoints", str(csv), "--steps", "300", "--json",
                "--plot", str(tmp_path / "oval.png"))
     out = json.loads(proc.stdout)
     assert out["interventions"] == 0 and out["distance"] > 100 and out["laps"] == 0

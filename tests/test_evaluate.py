@@ -1,8 +1,6 @@
 """The evaluator, driver files, reports and the eval / compare commands."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,6 +12,7 @@ from drivelab.drivers.saved import DriverFileError, load_driver, save_driver
 from drivelab.envs.drive import DriveVectorEnv
 from drivelab.eval.evaluate import evaluate
 from drivelab.eval.suites import get_suite
+from conftest import cli
 
 
 @pytest.mark.parametrize("suite", ["road/test", "circuit/test", "ninety/test"])
@@ -106,16 +105,9 @@ def test_bad_driver_files_are_clear_errors(tmp_path):
         load_driver(wrong)
 
 
-def _cli(*args, check=True):
-    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
-    if check:
-        assert proc.returncode == 0, proc.stderr
-    return proc
-
-
 def test_eval_json_and_report_files(tmp_path):
     out = tmp_path / "ev"
-    proc = _cli("eval", "expert", "--suite", "seed002-laps", "--out", str(out), "--json")
+    proc = cli("eval", "expert", "--suite", "seed002-laps", "--out", str(out), "--json")
     data = json.loads(proc.stdout)  # one object, nothing else on stdout
     for key in ("suite", "suite_version", "driver", "drivelab_version", "n_episodes", "episodes", "summary"):
         assert key in data
@@ -147,16 +139,16 @@ def test_compare_two_evaluations(tmp_path):
         result = evaluate(load_driver(name), get_suite("road/val"), name=name, keep_trajectories=False)
         (tmp_path / name).mkdir()
         (tmp_path / name / "results.json").write_text(json.dumps(result.to_json()))
-    proc = _cli("compare", str(tmp_path / "expert"), str(tmp_path / "stanley"), "--out", str(tmp_path / "cmp"))
+    proc = cli("compare", str(tmp_path / "expert"), str(tmp_path / "stanley"), "--out", str(tmp_path / "cmp"))
     assert "expert" in proc.stdout and "stanley" in proc.stdout
     assert (tmp_path / "cmp" / "compare_mlhp_mean.png").stat().st_size > 5_000
     assert (tmp_path / "cmp" / "table.md").read_text().count("\n") == 4
 
 
 def test_eval_bad_input(tmp_path):
-    proc = _cli("eval", "expert", "--suite", "nope", check=False)
+    proc = cli("eval", "expert", "--suite", "nope", check=False)
     assert proc.returncode == 2 and "unknown suite 'nope'" in proc.stderr and proc.stdout == ""
-    proc = _cli("eval", str(tmp_path / "none.pt"), "--suite", "road/val", check=False)
+    proc = cli("eval", str(tmp_path / "none.pt"), "--suite", "road/val", check=False)
     assert proc.returncode == 2 and "no such driver file" in proc.stderr
-    proc = _cli("compare", str(tmp_path / "nothing"), check=False)
+    proc = cli("compare", str(tmp_path / "nothing"), check=False)
     assert proc.returncode == 2 and "not found" in proc.stderr

@@ -148,14 +148,13 @@ def rig(spec: CameraSpec) -> CameraRig:
 
 
 @njit(cache=True, inline="always")
-def _ground(tiles, maps, mf, mi, slot, x, y, half, lanes):
-    """Palette row of the ground at world point (x, y).
+def _ground_colour(a, half, lanes, tiles, maps, mf, mi, slot, x, y):
+    """Palette row of the ground at world point (x, y), |offset| a from the centreline.
 
     Written as selects with one return (branchy early returns cost more than the
     lookup itself in this hot loop); the arc length, needed only for the dashes of the
     lane divider, is looked up only near it.
     """
-    a = abs(R.sample_offset(tiles, maps, mf, mi, slot, x, y))
     c = ASPHALT
     if half - 0.35 < a < half - 0.2:  # solid edge lines
         c = WHITE
@@ -166,6 +165,12 @@ def _ground(tiles, maps, mf, mi, slot, x, y, half, lanes):
         if s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:
             c = YELLOW
     return c
+
+
+@njit(cache=True, inline="always")
+def _ground(tiles, maps, mf, mi, slot, x, y, half, lanes):
+    a = abs(R.sample_offset(tiles, maps, mf, mi, slot, x, y))
+    return _ground_colour(a, half, lanes, tiles, maps, mf, mi, slot, x, y)
 
 
 @njit(cache=True, inline="always")
@@ -335,15 +340,7 @@ def _scan_row(out, j, c, v, i, slot, px, py, cy, sy, lines, nu, nv, w, pal, tile
                 fy_i += dfy
             else:
                 a = abs(R.sample_offset(tiles, maps, mf, mi, slot, x0 + m * sx, y0 + m * sy_))
-            col = ASPHALT
-            if half - 0.35 < a < half - 0.2:  # solid edge lines
-                col = WHITE
-            if not (a <= half):  # off the road, or outside the band (NaN)
-                col = GRASS
-            if lanes == 2 and a < 0.075:  # dashed lane divider: 3 m dash, 3 m gap
-                _, s = R.sample(tiles, maps, mf, mi, slot, x0 + m * sx, y0 + m * sy_)
-                if s - 6.0 * math.floor(s * (1.0 / 6.0)) < 3.0:
-                    col = YELLOW
+            col = _ground_colour(a, half, lanes, tiles, maps, mf, mi, slot, x0 + m * sx, y0 + m * sy_)
             if nu * nv == 1:
                 out[j, c, v, m, 0] = np.uint8(pal[i, col, 0] + 0.5)
                 out[j, c, v, m, 1] = np.uint8(pal[i, col, 1] + 0.5)
