@@ -152,3 +152,27 @@ def test_eval_bad_input(tmp_path):
     assert proc.returncode == 2 and "no such driver file" in proc.stderr
     proc = cli("compare", str(tmp_path / "nothing"), check=False)
     assert proc.returncode == 2 and "not found" in proc.stderr
+
+
+def test_track_picture_draws_the_trajectory_where_the_car_went(tmp_path):
+    import imageio.v3 as iio
+
+    from drivelab.eval.plots import plot_track
+    from drivelab.sim.bank import TrackBank
+    from drivelab.sim.topdown import MAP_GRASS, MAP_ROAD
+
+    result = evaluate(PurePursuit(), get_suite("seed003"))
+    xyc = result.trajectories[0]["xy_cte"]
+    bank = TrackBank(2)
+    pixels = []
+    path = plot_track(bank, bank.slot("ninety", 2000), tmp_path / "t.png", trajectory=xyc[:, :2],
+                      cte=xyc[:, 2], pixels_out=pixels)
+    img = iio.imread(path)[..., :3].astype(int)
+    assert img.shape[0] >= 600 and img.shape[1] >= 600
+    rows, cols = np.array(pixels)[::25].T
+    on_path = img[rows, cols]
+    background = np.array([MAP_ROAD, MAP_GRASS])
+    differs = np.abs(on_path[:, None, :] - background[None]).max(axis=-1).min(axis=1) > 30
+    assert differs.mean() > 0.9  # the coloured trajectory covers the map where the car drove
+    # and away from the track the picture is plain map
+    assert np.abs(img[img.shape[0] // 2, 5:40] - img[img.shape[0] // 2, 5]).max() < 5

@@ -21,10 +21,11 @@ def _pyplot():
 
 def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None = None,
                title: str | None = None, size: int = 900, cte: np.ndarray | None = None,
-               marks: np.ndarray | None = None) -> Path:
+               marks: np.ndarray | None = None, pixels_out: list | None = None) -> Path:
     """The track as the simulator sees it (road, edges, walls), its lane centre,
     checkpoints every 10 m, start and finish, and optionally a driven trajectory
-    (coloured by |cte| when given) with intervention marks."""
+    (coloured by |cte| when given) with intervention marks. With ``pixels_out`` (a
+    list), the (row, column) of every trajectory point in the written PNG is appended."""
     plt = _pyplot()
     path = Path(path)
     track = bank.track(slot)
@@ -61,6 +62,11 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
                  + (", walls" if track.walls else ""))
     ax.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
+    if pixels_out is not None and trajectory is not None and len(trajectory):
+        fig.canvas.draw()
+        xy = ax.transData.transform(np.asarray(trajectory[:, :2], dtype=np.float64))
+        height = fig.canvas.get_width_height()[1]
+        pixels_out.extend(np.stack([height - xy[:, 1], xy[:, 0]], axis=1).astype(int).tolist())
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
