@@ -20,7 +20,7 @@ from .drive import DriveCore
 class DriveSB3VecEnv(VecEnv):
     def __init__(self, num_envs: int = 8, style: str = "road", seed: int | None = None, **kwargs):
         self.core = DriveCore(num_envs, style, **kwargs)
-        self.render_mode = None
+        self.render_mode = None  # SB3 asks for it; frames come from DriveVectorEnv
         super().__init__(num_envs, self.core.single_observation_space, self.core.single_action_space)
         self._seed = seed
         self._actions = None
@@ -57,7 +57,8 @@ class DriveSB3VecEnv(VecEnv):
 
     # The World is one object, not a list of envs: attribute access goes to the core.
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.core, attr_name)] * len(self._get_indices(indices))
+        owner = self.core if hasattr(self.core, attr_name) else self
+        return [getattr(owner, attr_name)] * len(self._get_indices(indices))
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         setattr(self.core, attr_name, value)
