@@ -25,6 +25,16 @@ app.add_typer(bench_app, name="bench")
 err = Console(stderr=True)
 
 
+def _print_table(title: str, rows) -> None:
+    """A two-column metric/value table on stdout (for people; --json is for programs)."""
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for label, value in rows:
+        table.add_row(label, value)
+    Console().print(table)
+
+
 def _fail(msg: str) -> None:
     sys.stderr.write(f"error: {msg}\n")  # plain, unwrapped: people grep for it
     raise typer.Exit(2)
@@ -100,13 +110,11 @@ def drive(driver: str = typer.Argument("expert", help="expert | stanley | random
     if json_out:
         sys.stdout.write(json.dumps(metrics) + "\n")
         return
-    table = Table(title=f"{driver} on {style} track {track_seed} ({termination})")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for key in ("steps", "distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished"):
-        val = metrics[key]
-        table.add_row(key, "-" if val is None else f"{val:.2f}" if isinstance(val, float) else str(val))
-    Console().print(table)
+    def show(value) -> str:
+        return "-" if value is None else f"{value:.2f}" if isinstance(value, float) else str(value)
+
+    keys = ("steps", "distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished")
+    _print_table(f"{driver} on {style} track {track_seed} ({termination})", [(k, show(metrics[k])) for k in keys])
     for key in ("video", "plot"):
         if key in metrics:
             err.print(f"{key}: {metrics[key]}")
@@ -166,12 +174,8 @@ def eval_cmd(driver: str = typer.Argument(..., help="a driver file, a run direct
     if json_out:
         sys.stdout.write(json.dumps(data) + "\n")
         return
-    table = Table(title=f"{driver} on {suite} (v{the_suite.version}, {the_suite.n_episodes} episodes)")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for key, label, kind in SUMMARY_ROWS:
-        table.add_row(label, _fmt(data["summary"][key], kind))
-    Console().print(table)
+    _print_table(f"{driver} on {suite} (v{the_suite.version}, {the_suite.n_episodes} episodes)",
+                 [(label, _fmt(data["summary"][key], kind)) for key, label, kind in SUMMARY_ROWS])
     if out is not None:
         err.print(f"report in {out}/")
 

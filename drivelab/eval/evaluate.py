@@ -73,8 +73,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     live = np.ones(n, dtype=bool)
     crashed = np.zeros(n, dtype=bool)
     eq1_sum = np.zeros(n)
-    traj = [[] for _ in range(n)] if keep_trajectories else None
-    marks = [[] for _ in range(n)] if keep_trajectories else None
+    steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
     obs = core.observe()
     while live.any():
         state = core.privileged() if getattr(driver, "uses_privileged", False) else None
@@ -82,10 +81,8 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         cte = np.abs(st[W.STEP_CTE])
         eq1_sum[live] += np.maximum(0.0, 1.0 - cte[live] / max_cte[live])
         if keep_trajectories:
-            for i in np.flatnonzero(live):
-                traj[i].append((st[W.X, i], st[W.Y, i], min(cte[i], 99.0)))
-                if ev[W.E_INTERVENED, i]:
-                    marks[i].append((st[W.X, i], st[W.Y, i]))
+            steps_log.append((live.copy(), np.stack([st[W.X], st[W.Y], np.minimum(cte, 99.0)], axis=1),
+                              ev[W.E_INTERVENED] != 0))
         crashed |= live & terminated & (st[W.FINISHED] == 0)
         ended = live & (terminated | (st[W.LAPS] >= laps_goal) | (st[W.STEPS] >= max_steps))
         st[W.DONE, ended] = 1.0  # freeze finished episodes in place
@@ -109,9 +106,12 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
             M.relative_progress(st[W.PROGRESS, i], expert.episodes[i]["progress"]),
         })
     result = EvaluationResult(suite, name or type(driver).__name__, seed, rows, _summary(rows, suite))
-    if keep_trajectories:
-        result.trajectories = [{"xy_cte": np.array(t).reshape(-1, 3), "interventions": np.array(mk).reshape(-1, 2)}
-                               for t, mk in zip(traj, marks)]
+    if keep_trajectories and steps_log:
+        alive = np.stack([a for a, _, _ in steps_log])  # (T, N)
+        xyc = np.stack([x for _, x, _ in steps_log])  # (T, N, 3)
+        hit = np.stack([h for _, _, h in steps_log]) & alive
+        result.trajectories = [{"xy_cte": xyc[alive[:, i], i], "interventions": xyc[hit[:, i], i, :2]}
+                               for i in range(n)]
     return result
 
 

@@ -99,7 +99,6 @@ class CameraRig:
             rows.append(rec.reshape(w * nu * nv, 4))
         self.samples = np.ascontiguousarray(np.concatenate(rows), dtype=np.float32)
         self.row_start = np.concatenate([[0], np.cumsum(self.counts * w)[:-1]]).astype(np.int64)
-        self.width = w
         # Scanlines for tracks without walls: on a flat ground a sub-row of samples is a
         # straight line of evenly spaced points in the car frame, at forward distance F,
         # lateral R0 + m * dR for the m-th of its w * nu samples (F < 0: above the horizon,

@@ -68,13 +68,13 @@ class TrackMap:
         return np.stack([row, col], axis=-1)
 
     def draw(self, trajectory: np.ndarray, car_xy=None, car_yaw: float | None = None,
-             colours: np.ndarray | None = None, marks: np.ndarray | None = None) -> np.ndarray:
-        """The map with a trajectory (dots, optionally coloured per point), marks and the car."""
+             marks: np.ndarray | None = None) -> np.ndarray:
+        """The map with a trajectory (2 px dots), marks and the car."""
         img = self.image.copy()
         if len(trajectory):
             rc = self.to_pixels(trajectory)
             ok = (rc[:, 0] >= 0) & (rc[:, 0] < self.size) & (rc[:, 1] >= 0) & (rc[:, 1] < self.size)
-            col = np.array(TRAIL, dtype=np.uint8) if colours is None else colours[ok]
+            col = np.array(TRAIL, dtype=np.uint8)
             r, c = rc[ok, 0], rc[ok, 1]
             for dr, dc in ((0, 0), (1, 0), (0, 1), (1, 1)):  # 2 px wide, visible on a thin road
                 img[np.minimum(r + dr, self.size - 1), np.minimum(c + dc, self.size - 1)] = col
