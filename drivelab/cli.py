@@ -210,6 +210,109 @@ def compare(runs: list[Path] = typer.Argument(..., help="evaluation folders (eva
             err.print(f"wrote {p}")
 
 
+train_app = typer.Typer(help="Train a driver: drivelab train METHOD [--options] --out RUN_DIR.",
+                        no_args_is_help=True)
+app.add_typer(train_app, name="train")
+
+
+def _evolution_command(method: str, title: str):
+    def command(preset: str = typer.Option("rays", help="rays | seed001"),
+                out: Path = typer.Option(..., help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/)"),
+                seed: int = typer.Option(0, help="the run's random seed"),
+                sigma: Optional[float] = typer.Option(None, help="mutation / sampling noise (preset default)"),
+                pop: Optional[int] = typer.Option(None, help="population size (preset default)"),
+                lr: Optional[float] = typer.Option(None, help="ES step size"),
+                reward: Optional[str] = typer.Option(None, help="training reward: cte (Eq. 1) | cte_delta (Eq. 2)"),
+                budget_steps: Optional[int] = typer.Option(None, help="environment steps to spend"),
+                budget_minutes: Optional[float] = typer.Option(None, help="stop at the first generation after this"),
+                backend: str = typer.Option("local", help="local | pool | ray"),
+                workers: Optional[int] = typer.Option(None, help="pool / ray workers (default: one per core)"),
+                address: Optional[str] = typer.Option(None, help="ray: address of a running cluster"),
+                sweep: Optional[str] = typer.Option(None, help="e.g. sigma=0.002,0.005,0.01: one run per value in OUT/sigma=V"),
+                resume: bool = typer.Option(False, help="continue the run in OUT from its last checkpoint"),
+                eval_videos: bool = typer.Option(False, help="MP4s of the best and worst test episodes"),
+                json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+        from .learn.evolution import sweep_values
+
+        overrides = dict(seed=seed, sigma=sigma, pop=pop, lr=lr, reward=reward, budget_steps=budget_steps,
+                         budget_minutes=budget_minutes, backend=backend, workers=workers, address=address)
+        try:
+            runs = [(out, overrides)] if sweep is None else \
+                [(out / f"sigma={v:g}", {**overrides, "sigma": v}) for v in sweep_values(sweep, preset, method)]
+        except ValueError as exc:
+            _fail(str(exc))
+        results = [_train_evolution(method, preset, run_out, kw, resume, eval_videos) for run_out, kw in runs]
+        if json_out:
+            sys.stdout.write(json.dumps(results[0] if sweep is None else {"sweep": results}) + "\n")
+            return
+        for r in results:
+            _print_table(f"{method} ({preset}) -> {r['out']}: {r['generations']} generations, "
+                         f"{r['steps']:,} steps, {r['elapsed_s']:.0f} s",
+                         [(f"{suite}: {label}", _fmt(s.get(key), kind)) for suite, s in r["eval"].items()
+                          for key, label, kind in SUMMARY_ROWS if s.get(key) is not None])
+
+    command.__doc__ = f"{title} (seed 001); evaluates the best driver on the preset's suites."
+    return command
+
+
+def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, videos: bool) -> dict:
+    from pydantic import ValidationError
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .learn.evolution import EvolutionConfig, preset_config, run
+    from .learn.rundir import RunDir, RunDirError, finish
+
+    try:
+        if resume:
+            saved = RunDir(out).read_config()
+            for key in ("budget_steps", "budget_minutes"):  # a resumed run may be given more budget
+                if overrides.get(key) is not None:
+                    saved[key] = overrides[key]
+            config = EvolutionConfig(**saved)
+        else:
+            config = preset_config(preset, method, **overrides)
+    except ValidationError as exc:
+        _fail(f"{out / 'config.yaml' if resume else 'options'}: " + "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors()))
+    except (ValueError, RunDirError) as exc:
+        _fail(str(exc))
+    total = config.budget_steps
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[status]}"),
+                  TimeElapsedColumn(), console=err) as bar:
+        task = bar.add_task(f"{method} {preset}", total=total, status="starting")
+
+        def progress(row):
+            bar.update(task, completed=row["steps"] if total else None, status=(
+                f"gen {row['generation']}  best {row['fitness_best'] or float('nan'):.1f}  "
+                f"mean {row['fitness_mean'] or float('nan'):.1f}  val {row['val']:.1f}  "
+                f"{row['steps_per_s']:,.0f} steps/s"))
+
+        try:
+            result = run(config, out, resume=resume, progress=progress, log=lambda m: err.print(m))
+        except (ValueError, RunDirError, RuntimeError) as exc:
+            _fail(str(exc))
+    from .eval.plots import plot_curves
+
+    rows = result.run_dir.metrics()
+    plot_curves(rows, "steps", [("fitness_best", "best fitness"), ("fitness_mean", "mean fitness"),
+                                ("val", "validation (Eq. 1)"), ("val_best", "best validation")],
+                out / "learning_curve.png", title=f"{method} on preset {preset} (seed {config.seed})",
+                xlabel="environment steps")
+    config = result.config
+    driver = config.policy.spec().driver(result.best_theta)
+    err.print(f"evaluating the best driver on {', '.join(config.eval_suites)}")
+    summaries = finish(result.run_dir, driver, config.eval_suites, seed=config.seed, videos=videos)
+    return {"out": str(out), "method": method, "preset": preset, "seed": config.seed, "sigma": config.sigma,
+            "generations": result.generations, "steps": result.steps, "elapsed_s": result.elapsed,
+            "best_val": result.best_val, "drivelab_version": drivelab.__version__, "eval": summaries}
+
+
+for _method, _title in (("es", "Evolution strategies (OpenAI ES; --es-variant in config)"),
+                        ("ga", "The simple genetic algorithm of Such et al."),
+                        ("rs", "Random search"), ("cmaes", "CMA-ES (pycma)")):
+    train_app.command(_method)(_evolution_command(_method, _title))
+
+
 @bench_app.command("sim")
 def bench_sim(quick: bool = typer.Option(False, help="shorter timings (noisier)"),
               json_out: Optional[Path] = typer.Option(None, "--json-out", help="also write the table as JSON")):

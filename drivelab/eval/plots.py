@@ -95,3 +95,25 @@ def bar_plots(results: list[dict], metrics: list[tuple[str, str]], out: str | Pa
         plt.close(fig)
         written.append(path)
     return written
+
+
+def plot_curves(rows: list[dict], x: str, series: list[tuple[str, str]], path: str | Path,
+                title: str = "", xlabel: str | None = None) -> Path:
+    """Learning curves: one line per (key, label) of ``rows`` (a metrics.jsonl), against ``x``."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    xs = [r.get(x) for r in rows]
+    for key, label in series:
+        pts = [(a, r.get(key)) for a, r in zip(xs, rows) if a is not None and r.get(key) is not None]
+        if pts:
+            ax.plot(*zip(*pts), label=label, lw=1.5)
+    ax.set_xlabel(xlabel or x)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

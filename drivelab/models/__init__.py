@@ -1,28 +1,17 @@
-"""torch nn.Modules behind drivers, by name (config-driven, so a driver file rebuilds them)."""
+"""torch nn.Modules behind drivers, by name (config-driven, so a driver file rebuilds them).
+
+Input convention: a model that sees the camera takes ``(N, C, H, W)`` floats first; a
+model that sees vector observations takes ``(N, F)`` floats (after the image, if both).
+"""
 
 from __future__ import annotations
 
-import torch
 from torch import nn
 
+from .atari import AtariCNN
+from .mlp import MLP
 
-class MLP(nn.Module):
-    """A plain multilayer perceptron: tanh hidden layers, linear output."""
-
-    def __init__(self, sizes: list[int]):
-        super().__init__()
-        if len(sizes) < 2:
-            raise ValueError(f"MLP sizes need an input and an output, got {sizes}")
-        layers: list[nn.Module] = []
-        for a, b in zip(sizes[:-1], sizes[1:]):
-            layers += [nn.Linear(a, b), nn.Tanh()]
-        self.net = nn.Sequential(*layers[:-1])
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)
-
-
-MODELS = {"mlp": MLP}
+MODELS = {"mlp": MLP, "atari_cnn": AtariCNN}
 
 
 def build_model(spec: dict) -> nn.Module:
@@ -35,3 +24,10 @@ def build_model(spec: dict) -> nn.Module:
         return MODELS[name](**kwargs)
     except TypeError as exc:
         raise ValueError(f"model {name!r}: bad arguments {kwargs}: {exc}") from None
+
+
+def count_parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+__all__ = ["MLP", "AtariCNN", "MODELS", "build_model", "count_parameters"]

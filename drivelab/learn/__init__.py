@@ -1,0 +1,1 @@
+"""Learners: one module per method (es, ga, rs, cmaes, bc, ...), built from shared pieces."""

@@ -1,0 +1,190 @@
+"""Population evaluation backends behind one interface.
+
+``evaluator.evaluate(genomes, vectors, task) -> RolloutResult`` for all three:
+
+* ``local``: in this process, the whole population in one World;
+* ``pool``: spawned worker processes, each owning its World and model; a task carries
+  genomes (seed chains) and, only where the genomes start from them, the shipped
+  vectors (the ES centre, CMA-ES candidates);
+* ``ray``: the same workers as Ray actors (``--address`` joins a running cluster).
+
+The population is cut into chunks of ``chunk`` individuals and every chunk is computed
+with the same batch shape, so an individual's fitness is the same on every backend and
+for any number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+
+import numpy as np
+import torch
+
+from .. import sim
+from ..sim.bank import TrackBank
+from .genome import Genome
+from .rollout import BatchedPolicy, PolicySpec, RolloutResult, RolloutTask, rollout
+
+BACKENDS = ("local", "pool", "ray")
+
+
+class GenomeCache:
+    """Vectors of the last generation's genomes: a GA child costs one noise draw."""
+
+    def __init__(self):
+        self.current: dict[Genome, np.ndarray] = {}
+
+    def build(self, flat, genomes: list[Genome], vectors) -> np.ndarray:
+        lookup = dict(self.current)
+        thetas = np.stack([flat.materialize(g, vectors, lookup) for g in genomes]) if genomes else \
+            np.zeros((0, flat.dim), dtype=np.float32)
+        # only seed-chain individuals are worth keeping: vector-based ones change every generation
+        self.current = {g: t for g, t in zip(genomes, thetas) if g.base is None}
+        return thetas
+
+
+def set_threads(n: int) -> None:
+    """torch and numba share the cores: both get the same explicit count."""
+    torch.set_num_threads(n)
+    sim.set_num_threads(min(n, sim.numba.config.NUMBA_NUM_THREADS))
+
+
+class _Worker:
+    """What every backend runs: materialise the genomes, drive them, return fitnesses."""
+
+    def __init__(self, spec: PolicySpec, chunk: int, threads: int):
+        set_threads(threads)
+        self.policy = BatchedPolicy(spec)
+        self.chunk = chunk
+        self.cache = GenomeCache()
+        self.bank = TrackBank(capacity=64)
+
+    def evaluate(self, genomes, vectors, task, progress=None, obs_moments=False) -> RolloutResult:
+        thetas = self.cache.build(self.policy.flat, list(genomes), vectors)
+        return rollout(self.policy, thetas, task, self.chunk, progress=progress, bank=self.bank,
+                       obs_moments=obs_moments)
+
+
+def _merge(parts: list[RolloutResult]) -> RolloutResult:
+    return RolloutResult(np.concatenate([r.fitness for r in parts]), np.concatenate([r.steps for r in parts]),
+                         np.concatenate([r.failed for r in parts]), np.concatenate([r.returns for r in parts]))
+
+
+def _blocks(n: int, chunk: int, workers: int) -> list[slice]:
+    """Whole chunks, dealt out as evenly as possible: one contiguous block per worker."""
+    n_chunks = -(-n // chunk)
+    per = -(-n_chunks // max(1, workers))
+    return [slice(i * per * chunk, min(n, (i + 1) * per * chunk)) for i in range(workers) if i * per * chunk < n]
+
+
+def _needed_vectors(genomes: list[Genome], vectors):
+    """Ship only the vectors these genomes start from (re-indexed), not all of them."""
+    if vectors is None:
+        return genomes, None
+    used = sorted({g.base for g in genomes if g.base is not None})
+    if not used:
+        return genomes, None
+    index = {b: i for i, b in enumerate(used)}
+    regenomed = [g if g.base is None else Genome(None, index[g.base], g.mutations) for g in genomes]
+    return regenomed, np.asarray(vectors)[used]
+
+
+class LocalEvaluator:
+    name = "local"
+
+    def __init__(self, spec: PolicySpec, chunk: int = 16, threads: int | None = None):
+        self.worker = _Worker(spec, chunk, threads or os.cpu_count() or 1)
+        self.workers = 1
+
+    def evaluate(self, genomes, vectors, task: RolloutTask, progress=None, obs_moments=False) -> RolloutResult:
+        return self.worker.evaluate(genomes, vectors, task, progress, obs_moments)
+
+    def close(self) -> None:
+        pass
+
+
+# -- process pool -------------------------------------------------------------------
+_POOL_WORKER: _Worker | None = None
+
+
+def _pool_init(spec, chunk, threads):
+    global _POOL_WORKER
+    _POOL_WORKER = _Worker(spec, chunk, threads)
+
+
+def _pool_evaluate(genomes, vectors, task):
+    return _POOL_WORKER.evaluate(genomes, vectors, task)
+
+
+class PoolEvaluator:
+    """Spawned worker processes (one thread each unless told), one block of chunks each."""
+
+    name = "pool"
+
+    def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1):
+        self.workers = workers or max(1, (os.cpu_count() or 1) // threads)
+        self.chunk = chunk
+        self.pool = mp.get_context("spawn").Pool(self.workers, initializer=_pool_init,
+                                                 initargs=(spec, chunk, threads))
+
+    def evaluate(self, genomes, vectors, task: RolloutTask, progress=None) -> RolloutResult:
+        genomes = list(genomes)
+        jobs = []
+        for block in _blocks(len(genomes), self.chunk, self.workers):
+            g, v = _needed_vectors(genomes[block], vectors)
+            jobs.append(self.pool.apply_async(_pool_evaluate, (g, v, task)))
+        return _merge([j.get() for j in jobs])
+
+    def close(self) -> None:
+        self.pool.terminate()
+        self.pool.join()
+
+
+# -- Ray ---------------------------------------------------------------------------
+class RayEvaluator:
+    """The workers as Ray actors; ``address`` joins a cluster, else a local Ray starts."""
+
+    name = "ray"
+
+    def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1,
+                 address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise RuntimeError("the ray backend needs Ray: pip install 'drivelab[ray]'") from None
+        self.ray = ray
+        if not ray.is_initialized():
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=os.cpu_count() or 1, log_to_driver=False, include_dashboard=False)
+        n_cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.workers = workers or max(1, n_cpus // threads)
+        self.chunk = chunk
+        actor = ray.remote(num_cpus=threads)(_Worker)
+        self.actors = [actor.remote(spec, chunk, threads) for _ in range(self.workers)]
+
+    def evaluate(self, genomes, vectors, task: RolloutTask, progress=None) -> RolloutResult:
+        genomes = list(genomes)
+        refs = []
+        for actor, block in zip(self.actors, _blocks(len(genomes), self.chunk, self.workers)):
+            g, v = _needed_vectors(genomes[block], vectors)
+            refs.append(actor.evaluate.remote(g, v, task))
+        return _merge(self.ray.get(refs))
+
+    def close(self) -> None:
+        for a in self.actors:
+            self.ray.kill(a)
+        self.actors = []
+
+
+def make_evaluator(backend: str, spec: PolicySpec, chunk: int = 16, workers: int | None = None,
+                   threads: int | None = None, address: str | None = None):
+    if backend == "local":
+        return LocalEvaluator(spec, chunk, threads)
+    if backend == "pool":
+        return PoolEvaluator(spec, chunk, workers, threads or 1)
+    if backend == "ray":
+        return RayEvaluator(spec, chunk, workers, threads or 1, address)
+    raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")

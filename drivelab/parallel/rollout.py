@@ -1,0 +1,206 @@
+"""Population rollouts: P individuals x E episodes as P*E cars in one World.
+
+The networks run batched across individuals: the parameters of a chunk of individuals
+are stacked and the module is applied with ``torch.func.vmap(functional_call)`` - no
+Python loop over individuals per step. Every chunk has the same number of
+individuals (the last one padded), so an individual's actions, and so its fitness,
+never depend on how the population was cut up between workers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from torch.func import functional_call, vmap
+
+from ..drivers.policy import TorchDriver
+from ..envs.drive import DriveCore
+from ..models import MLP
+from ..sim import world as W
+from ..sim.bank import TrackBank
+from .genome import FlatParams
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What every individual of a population is: a model and what it sees and does."""
+
+    model: dict
+    obs_mode: str | tuple = "rays"
+    action_mode: str = "steer"
+    camera_shape: tuple = (80, 80)
+    cameras: tuple = ("center",)
+    output: str | None = None
+
+    def driver(self, theta: np.ndarray | None = None) -> TorchDriver:
+        """A driver for one individual (theta None: the model's own initialisation)."""
+        obs = self.obs_mode if isinstance(self.obs_mode, str) else list(self.obs_mode)
+        sd = None if theta is None else FlatParams(self.model).state_dict(theta)
+        return TorchDriver(self.model, obs, self.action_mode, state_dict=sd, camera_shape=self.camera_shape,
+                           cameras=self.cameras, output=self.output)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RolloutTask:
+    """The episodes every individual of a generation drives (common random numbers)."""
+
+    style: str
+    track_seeds: tuple[int, ...]  # one per episode
+    episode_seeds: tuple[int, ...]  # the env seed of each episode (start position when random_start)
+    max_steps: int
+    reward: str = "cte"
+    cte_limit: float | None = None
+    random_start: bool = False
+    target_speed: float | None = None
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.track_seeds)
+
+
+@dataclass
+class RolloutResult:
+    fitness: np.ndarray  # (P,) mean episode return; -inf for a failed individual
+    steps: np.ndarray  # (P,) environment steps the individual drove, all episodes
+    failed: np.ndarray  # (P,) bool: non-finite parameters or outputs
+    returns: np.ndarray = field(repr=False, default=None)  # (P, E)
+    obs_moments: tuple | None = field(repr=False, default=None)  # (count, sum, sum of squares) of vector inputs
+
+
+class BatchedPolicy:
+    """A stack of individuals of one :class:`PolicySpec`, applied as one batched call.
+
+    ``bind(thetas)`` splits a chunk's parameters once per rollout and returns the
+    forward function for that chunk: batched matrix products for an MLP (the fast path:
+    no per-step tracing), ``vmap(functional_call)`` for any other module.
+    """
+
+    def __init__(self, spec: PolicySpec):
+        self.spec = spec
+        self.driver = spec.driver()
+        self.flat = FlatParams(spec.model)
+        model = self.driver.model
+        buffers = dict(model.named_buffers())
+
+        def one(params, *inputs):
+            return functional_call(model, (params, buffers), inputs)
+
+        self._batched = vmap(one)
+        self._mlp = isinstance(model, MLP)
+
+    @property
+    def dim(self) -> int:
+        return self.flat.dim
+
+    def bind(self, thetas: torch.Tensor):
+        """thetas (C, D) -> forward(inputs with leading dim C*E) -> raw outputs (C, E, K)."""
+        c = thetas.shape[0]
+        params = self.flat.split(thetas)
+        if self._mlp:
+            mean, scale = self.driver.model.in_mean, self.driver.model.in_scale
+            layers = [(params[n].transpose(1, 2).contiguous(), params[n.replace("weight", "bias")].unsqueeze(1))
+                      for n in self.flat.names if n.endswith("weight")]
+
+            def forward(inputs):
+                h = ((inputs[0] - mean) * scale).reshape(c, -1, inputs[0].shape[-1])
+                for k, (w, b) in enumerate(layers):
+                    h = torch.baddbmm(b, h, w)
+                    if k < len(layers) - 1:
+                        h = torch.tanh(h)
+                return h
+        else:
+            def forward(inputs):
+                return self._batched(params, *[x.reshape(c, x.shape[0] // c, *x.shape[1:]) for x in inputs])
+        return torch.no_grad()(forward)
+
+
+def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk: int,
+            progress=None, bank: TrackBank | None = None, obs_moments: bool = False) -> RolloutResult:
+    """Drive every individual (rows of ``thetas``) through the task's episodes.
+
+    ``bank``: a TrackBank kept across generations, so tracks seen before cost nothing.
+    ``obs_moments``: also sum the vector inputs the live cars saw (for normalisation).
+    """
+    thetas = np.asarray(thetas, dtype=np.float32)
+    p, e = len(thetas), task.n_episodes
+    if p == 0:
+        return RolloutResult(np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros((0, e)))
+    n_chunks = -(-p // chunk)
+    padded = np.concatenate([thetas, np.repeat(thetas[-1:], n_chunks * chunk - p, axis=0)])
+    failed = ~np.isfinite(padded).all(axis=1)
+    padded[failed] = 0.0
+    theta_t = torch.from_numpy(padded)
+    forwards = [policy.bind(theta_t[k * chunk:(k + 1) * chunk]) for k in range(n_chunks)]
+    spec = policy.spec
+    n = n_chunks * chunk * e
+    core = DriveCore(n, task.style, obs_mode=spec.obs_mode if isinstance(spec.obs_mode, str) else list(spec.obs_mode),
+                     action_mode=spec.action_mode, reward=task.reward, termination="terminate",
+                     camera_shape=spec.camera_shape, cameras=spec.cameras, tracks=sorted(set(task.track_seeds)),
+                     max_episode_steps=task.max_steps, cte_limit=task.cte_limit, target_speed=task.target_speed,
+                     random_start=task.random_start, bank=bank)
+    episode = np.tile(np.arange(e), n_chunks * chunk)
+    core.reset_cars(np.arange(n), [task.episode_seeds[j] for j in episode],
+                    {"track_seed": [task.track_seeds[j] for j in episode]})
+    st = core.world.state
+    owner = np.repeat(np.arange(n_chunks * chunk), e)
+    live = ~failed[owner] & (owner < p)  # padding individuals are computed, never driven
+    st[W.DONE, ~live] = 1.0
+    returns = np.zeros(n)
+    steps = np.zeros(n, dtype=np.int64)
+    actions = np.zeros(n, dtype=np.int64) if spec.action_mode == "discrete" else \
+        np.zeros((n, core.single_action_space.shape[0]), dtype=np.float32)
+    moments = [0, 0.0, 0.0]
+    while live.any():
+        obs = _observe(core, live)
+        inputs = policy.driver.inputs(obs)
+        if obs_moments:
+            seen = inputs[-1][torch.from_numpy(live)].double()
+            moments = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
+        per_chunk = chunk * e
+        for k in range(n_chunks):
+            rows = slice(k * per_chunk, (k + 1) * per_chunk)
+            if not live[rows].any():
+                continue
+            out = forwards[k]([x[rows] for x in inputs])
+            out = out.reshape(per_chunk, -1).numpy()
+            bad = ~np.isfinite(out).all(axis=1) & live[rows]
+            if bad.any():  # a diverged individual: all its cars stop, it is marked failed
+                gone = np.unique(owner[rows][bad])
+                failed[gone] = True
+                out = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
+            actions[rows] = policy.driver.actions(out)
+        live &= ~failed[owner]
+        st[W.DONE, ~live] = 1.0
+        rewards, terminated, truncated, _ = core.step(actions)
+        returns[live] += rewards[live]
+        steps[live] += 1
+        ended = live & (terminated | truncated)
+        st[W.DONE, ended] = 1.0  # freeze finished episodes in place
+        live &= ~ended
+        if progress is not None:
+            progress(int(live.sum()))
+    per = returns.reshape(-1, e)[:p]
+    fit = per.mean(axis=1)
+    fit[failed[:p]] = -np.inf
+    return RolloutResult(fit, steps.reshape(-1, e)[:p].sum(axis=1), failed[:p].copy(), per,
+                         (moments[0], np.asarray(moments[1]), np.asarray(moments[2])) if obs_moments else None)
+
+
+def _observe(core: DriveCore, live: np.ndarray):
+    """Observations for all cars; dead cars get zeros (their rows are never used)."""
+    if live.all():
+        return core.observe()
+    cars = np.flatnonzero(live)
+    part = core.observe(cars)
+
+    def scatter(a):
+        full = np.zeros((core.n,) + a.shape[1:], dtype=a.dtype)
+        full[cars] = a
+        return full
+
+    return {k: scatter(v) for k, v in part.items()} if isinstance(part, dict) else scatter(part)
