@@ -264,6 +264,7 @@ def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, v
 
     try:
         if resume:
+            RunDir(out).start(None, resume=True)  # a checkpoint must be there
             saved = RunDir(out).read_config()
             for key in ("budget_steps", "budget_minutes"):  # a resumed run may be given more budget
                 if overrides.get(key) is not None:

@@ -2,8 +2,9 @@
 
 Candidates are not seed chains, so they ship as vectors (``Genome(base=i)``). pycma
 minimises, so it is told the negated fitness; a failed individual (-inf) is told the
-worst finite cost plus one. pycma draws from numpy's global generator, so its state is
-seeded from the run seed and saved in the checkpoint with the strategy.
+worst finite cost plus one. pycma's normal draws come from a generator re-seeded with
+(seed, generation) every generation, so a resumed run samples what the uninterrupted
+one did.
 """
 
 from __future__ import annotations
@@ -13,9 +14,22 @@ import pickle
 import numpy as np
 
 from ..parallel import Genome
-from .evolution import Strategy
+from .evolution import SAMPLE, Strategy, rng
 
 DIAGONAL_ABOVE = 1000
+
+
+class _Randn:
+    """``np.random.randn``'s signature over a generator the strategy re-seeds (picklable)."""
+
+    def __init__(self):
+        self.gen = np.random.default_rng(0)
+
+    def reseed(self, seed: int, generation: int) -> None:
+        self.gen = rng(seed, generation, SAMPLE)
+
+    def __call__(self, *shape):
+        return self.gen.standard_normal(shape)
 
 
 class CMAES(Strategy):
@@ -25,13 +39,14 @@ class CMAES(Strategy):
             import cma
         except ImportError:
             raise RuntimeError("CMA-ES needs pycma: pip install cma") from None
-        np.random.seed(config.seed % 2**32)
-        opts = {"popsize": config.pop, "seed": config.seed + 1, "verbose": -9,
+        self.randn = _Randn()
+        opts = {"popsize": config.pop, "randn": self.randn, "verbose": -9,
                 "CMA_diagonal": flat.dim > DIAGONAL_ABOVE, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9}
         self.es = cma.CMAEvolutionStrategy(flat.initial(config.seed).astype(np.float64), config.sigma, opts)
         self.candidates: np.ndarray | None = None
 
     def ask(self, generation):
+        self.randn.reseed(self.config.seed, generation)
         self.candidates = np.asarray(self.es.ask(), dtype=np.float64)
         return [Genome(base=i) for i in range(len(self.candidates))], self.candidates.astype(np.float32)
 
@@ -46,8 +61,8 @@ class CMAES(Strategy):
         return Genome(base=0), np.asarray(self.es.mean, dtype=np.float32)[None], None
 
     def state(self):
-        return {"es": pickle.dumps(self.es), "np_random": np.random.get_state()}
+        return {"es": pickle.dumps(self.es)}
 
     def load_state(self, state):
         self.es = pickle.loads(state["es"])
-        np.random.set_state(state["np_random"])
+        self.randn = self.es.opts["randn"]  # the one object pycma's sampler also holds

@@ -201,7 +201,11 @@ def run(config: EvolutionConfig, out, resume: bool = False, progress=None, log=N
     run_dir = RunDir(out)
     start_steps = 0
     if resume:
-        config = EvolutionConfig(**{**run_dir.read_config(), "budget_steps": config.budget_steps,
+        run_dir.start(None, resume=True)  # there must be a checkpoint
+        saved = run_dir.read_config()
+        if saved.get("method") != config.method:
+            raise RunDirError(f"{run_dir.path}: holds a {saved.get('method')} run, not {config.method}")
+        config = EvolutionConfig(**{**saved, "budget_steps": config.budget_steps,
                                     "budget_minutes": config.budget_minutes})
     else:
         RunDir(out).start(None, resume=False, write=False)  # fail before any work if OUT holds a run

@@ -57,6 +57,7 @@ class RolloutTask:
     cte_limit: float | None = None
     random_start: bool = False
     target_speed: float | None = None
+    termination: str = "terminate"  # "intervene": fixed-length episodes (benchmarks)
 
     @property
     def n_episodes(self) -> int:
@@ -139,7 +140,7 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     spec = policy.spec
     n = n_chunks * chunk * e
     core = DriveCore(n, task.style, obs_mode=spec.obs_mode if isinstance(spec.obs_mode, str) else list(spec.obs_mode),
-                     action_mode=spec.action_mode, reward=task.reward, termination="terminate",
+                     action_mode=spec.action_mode, reward=task.reward, termination=task.termination,
                      camera_shape=spec.camera_shape, cameras=spec.cameras, tracks=sorted(set(task.track_seeds)),
                      max_episode_steps=task.max_steps, cte_limit=task.cte_limit, target_speed=task.target_speed,
                      random_start=task.random_start, bank=bank)

@@ -1,0 +1,114 @@
+"""Population evaluation: genomes, batched networks, rollouts and the three backends."""
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab.parallel import (BatchedPolicy, FlatParams, Genome, PolicySpec, RolloutTask, make_evaluator,
+                               noise, rollout)
+
+MLP = PolicySpec({"name": "mlp", "sizes": [16, 8, 1]}, obs_mode=("rays", "proprio"), action_mode="steer")
+CNN = PolicySpec({"name": "atari_cnn", "input_shape": [40, 40]}, obs_mode="camera", action_mode="discrete",
+                 camera_shape=(40, 40))
+TASK = RolloutTask("road", (0, 1), (5, 6), 150, random_start=True)
+
+
+def test_noise_is_keyed_by_seed():
+    assert np.array_equal(noise(3, 100), noise(3, 100))
+    assert not np.array_equal(noise(3, 100), noise(4, 100))
+    assert noise(3, 100).dtype == np.float32
+
+
+def test_genome_chain_materialises_to_the_sum_of_its_noise():
+    flat = FlatParams(MLP.model)
+    g = Genome(init_seed=7).mutated(11, 0.1).mutated(12, -0.05)
+    expect = flat.initial(7) + np.float32(0.1) * noise(11, flat.dim) + np.float32(-0.05) * noise(12, flat.dim)
+    assert np.array_equal(flat.materialize(g), expect)
+    cache = {}
+    assert np.array_equal(flat.materialize(g, cache=cache), expect)
+    assert Genome(init_seed=7).mutated(11, 0.1) in cache  # the parent was kept for the next child
+    assert Genome.from_list(g.to_list()) == g
+    centre = np.ones((1, flat.dim), np.float32)
+    assert np.array_equal(flat.materialize(Genome(base=0).mutated(1, 0.5), centre), 1 + np.float32(0.5) * noise(1, flat.dim))
+    with pytest.raises(ValueError, match="exactly one"):
+        Genome(init_seed=1, base=0)
+    with pytest.raises(ValueError, match="vector 0"):
+        flat.materialize(Genome(base=0))
+
+
+def test_flat_params_round_trip_through_the_module():
+    flat = FlatParams(MLP.model)
+    theta = flat.initial(3)
+    model = MLP.driver(theta).model
+    assert np.array_equal(flat.flatten(model), theta)
+    assert flat.initial(3).tobytes() == theta.tobytes()  # seeded init is deterministic
+
+
+@pytest.mark.parametrize("spec,shape", [(MLP, (16,)), (CNN, (3, 40, 40))])
+def test_batched_networks_match_each_individuals_own_module(spec, shape):
+    policy = BatchedPolicy(spec)
+    thetas = np.stack([policy.flat.initial(s) for s in range(3)])
+    x = torch.rand(3 * 2, *shape)
+    out = policy.bind(torch.from_numpy(thetas))([x])
+    for i in range(3):
+        own = spec.driver(thetas[i]).model(x[2 * i:2 * i + 2])
+        torch.testing.assert_close(out[i], own, rtol=1e-4, atol=1e-5)
+
+
+def test_fitness_does_not_depend_on_chunking_or_company():
+    policy = BatchedPolicy(MLP)
+    thetas = np.stack([policy.flat.initial(s) for s in range(10)])
+    whole = rollout(policy, thetas, TASK, chunk=4)
+    assert np.array_equal(rollout(policy, thetas[4:8], TASK, chunk=4).fitness, whole.fitness[4:8])
+    assert np.array_equal(rollout(policy, thetas[:3], TASK, chunk=4).fitness, whole.fitness[:3])
+    assert np.array_equal(rollout(policy, thetas, TASK, chunk=4).fitness, whole.fitness)  # and repeatable
+    assert whole.returns.shape == (10, 2) and (whole.steps > 0).all()
+
+
+def test_a_diverged_individual_fails_alone():
+    policy = BatchedPolicy(MLP)
+    thetas = np.stack([policy.flat.initial(s) for s in range(4)])
+    clean = rollout(policy, thetas, TASK, chunk=4)
+    thetas[1, 3] = np.nan
+    thetas[2, -9:] = 3.4e38  # finite weights (the output layer's) whose outputs overflow
+    res = rollout(policy, thetas, TASK, chunk=4)
+    assert res.failed.tolist() == [False, True, True, False]
+    assert np.isneginf(res.fitness[1]) and np.isneginf(res.fitness[2])
+    assert res.fitness[0] == clean.fitness[0] and res.fitness[3] == clean.fitness[3]
+
+
+def test_camera_population_rollout_runs_batched():
+    policy = BatchedPolicy(CNN)
+    thetas = np.stack([policy.flat.initial(s) for s in range(3)])
+    task = RolloutTask("road", (0,), (1,), 40, cte_limit=1.75)
+    a = rollout(policy, thetas, task, chunk=2)
+    b = rollout(policy, thetas[1:], task, chunk=2)
+    assert np.array_equal(a.fitness[1:], b.fitness)
+
+
+def test_all_three_backends_give_the_same_fitnesses():
+    genomes = [Genome(init_seed=i) for i in range(6)] + [Genome(base=0).mutated(5, 0.1),
+                                                         Genome(init_seed=3).mutated(7, 0.1).mutated(8, 0.1)]
+    centre = FlatParams(MLP.model).initial(99)[None]
+    results = {}
+    for backend in ("local", "pool", "ray"):
+        if backend == "ray":
+            ray = pytest.importorskip("ray")
+            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        ev = make_evaluator(backend, MLP, chunk=3, workers=2)
+        try:
+            results[backend] = ev.evaluate(genomes, centre, TASK)
+            again = ev.evaluate(genomes, centre, TASK)  # workers' caches and banks keep no state that matters
+            assert np.array_equal(again.fitness, results[backend].fitness)
+        finally:
+            ev.close()
+            if backend == "ray":
+                ray.shutdown()
+    assert np.array_equal(results["local"].fitness, results["pool"].fitness)
+    assert np.array_equal(results["local"].fitness, results["ray"].fitness)
+    assert np.array_equal(results["local"].steps, results["ray"].steps)
+
+
+def test_unknown_backend_is_named():
+    with pytest.raises(ValueError, match="unknown backend 'mpi'"):
+        make_evaluator("mpi", MLP)
