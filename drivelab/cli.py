@@ -314,6 +314,171 @@ for _method, _title in (("es", "Evolution strategies (OpenAI ES; --es-variant in
     train_app.command(_method)(_evolution_command(_method, _title))
 
 
+data_app = typer.Typer(help="Driving datasets: statistics and histograms.", no_args_is_help=True)
+app.add_typer(data_app, name="data")
+
+
+@app.command()
+def record(driver: str = typer.Argument("expert", help="expert | stanley | human (keyboard / joystick window)"),
+           out: Path = typer.Option(..., help="dataset folder to create (IMG/ and driving_log.csv)"),
+           style: str = typer.Option("circuit", help="road | circuit | ninety"),
+           tracks: Optional[str] = typer.Option(None, help="track set, e.g. circuit/train (default: <style>/train)"),
+           track_seed: Optional[int] = typer.Option(None, help="one track instead of a set"),
+           laps: int = typer.Option(1, help="drives to record: one lap (a road: to its end) on each of this many tracks"),
+           cameras: str = typer.Option("center", help="comma list of left,center,right"),
+           every: int = typer.Option(1, help="write every k-th step"),
+           image_format: str = typer.Option("jpg", "--format", help="jpg | png"),
+           quality: int = typer.Option(90, help="JPEG quality"),
+           recovery: bool = typer.Option(False, help="drift off-centre now and then; keep only the corrections"),
+           height: int = typer.Option(160, help="frame height (Udacity: 160)"),
+           width: int = typer.Option(320, help="frame width (Udacity: 320)"),
+           seed: int = typer.Option(0, help="the run's random seed (tracks, starts, drifts)"),
+           max_steps: int = typer.Option(20_000, help="stop every drive after this many steps"),
+           json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+    """Record driving as a Udacity-layout dataset (images per camera, steering, throttle, speed)."""
+    from rich.progress import Progress
+
+    from .data.images import DataError
+    from .data.record import record as record_data
+    from .drivers import builtin_driver
+
+    cams = tuple(c.strip() for c in cameras.split(",") if c.strip())
+    try:
+        if driver == "human":
+            from .drivers.human import HumanDriver
+
+            drv = HumanDriver()
+            if laps != 1:
+                _fail("a human records one drive at a time (--laps 1)")
+        else:
+            drv = builtin_driver(driver, "continuous")
+            drv.builtin_name = driver
+        track_set = [track_seed] if track_seed is not None else (tracks or f"{style}/train")
+        hook = drv.show if driver == "human" else None
+        with Progress(console=err, transient=True) as bar:
+            task = bar.add_task(f"recording {driver} on {style}", total=max_steps)
+            summary = record_data(drv, out, style=style, tracks=track_set, laps=laps, cameras=cams, every=every,
+                                  fmt=image_format, quality=quality, camera_shape=(height, width),
+                                  recovery=recovery, seed=seed, max_steps=max_steps, frame_hook=hook,
+                                  progress=lambda k: bar.advance(task, k))
+    except (ValueError, DataError, RuntimeError) as exc:
+        _fail(str(exc))
+    summary["out"] = str(out)
+    if json_out:
+        sys.stdout.write(json.dumps(summary) + "\n")
+        return
+    _print_table(f"recorded {out}", [("rows", f"{summary['rows']:,}"), ("recovery rows", f"{summary['recovery_rows']:,}"),
+                                     ("drives", str(summary["drives"])), ("interventions", str(summary["interventions"]))])
+
+
+@data_app.command("stats")
+def data_stats(data: list[Path] = typer.Argument(..., help="Udacity-layout folders or Donkey tubs"),
+               out: Optional[Path] = typer.Option(None, help="PNG of the steering and throttle histograms"),
+               balance: str = typer.Option("upsample", help="flatten (seed 000) | upsample (seed 002) | none"),
+               skip_bad: bool = typer.Option(False, help="skip malformed rows and missing images, and count them"),
+               seed: int = typer.Option(0, help="seed of the balancing draw"),
+               json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+    """Counts (rows, images, bad rows) and steering histograms before and after balancing."""
+    import numpy as np
+
+    from .data import DataError, read_datasets
+    from .data.balance import flatten, upsample
+
+    try:
+        log = read_datasets(data, skip_bad=skip_bad)
+    except (DataError, ValueError) as exc:
+        _fail(str(exc))
+    if balance not in ("flatten", "upsample", "none"):
+        _fail(f"--balance {balance!r}: expected flatten, upsample or none")
+    rng = np.random.default_rng(seed)
+    idx = {"flatten": lambda: flatten(log.steering, rng), "upsample": lambda: upsample(log.steering, rng),
+           "none": lambda: np.arange(len(log))}[balance]()
+    images = {c: int((log.paths[c] != "").sum()) for c in log.cameras}
+    stats = {"rows": len(log), "bad_rows": log.skipped, "images": images, "drives": int(len(np.unique(log.drives))),
+             "recovery_rows": int(log.recovery.sum()), "balance": balance, "rows_after_balance": int(len(idx)),
+             "steering_mean": float(log.steering.mean()), "steering_std": float(log.steering.std()),
+             "sources": [str(d) for d in data]}
+    if out is not None:
+        from .eval.plots import plot_histograms
+
+        stats["plot"] = str(plot_histograms(log, idx, balance, out))
+    if json_out:
+        sys.stdout.write(json.dumps(stats) + "\n")
+        return
+    _print_table("dataset", [("rows", f"{stats['rows']:,}"), ("bad rows skipped", str(stats["bad_rows"])),
+                             *[(f"{c} images", f"{n:,}") for c, n in images.items()],
+                             ("drives", str(stats["drives"])), ("recovery rows", f"{stats['recovery_rows']:,}"),
+                             (f"rows after {balance}", f"{stats['rows_after_balance']:,}")])
+    if out is not None:
+        err.print(f"wrote {out}")
+
+
+@train_app.command("bc")
+def train_bc(data: list[Path] = typer.Option(..., help="recordings (Udacity layout or Donkey tubs); repeat for several"),
+             out: Path = typer.Option(..., help="run directory"),
+             model: str = typer.Option("pilotnet", help="pilotnet | cnn_mlp | resnet | vgg | densenet_bc"),
+             targets: str = typer.Option("steering", help="steering | steering_throttle"),
+             cameras: str = typer.Option("center,left,right", help="cameras to train on (side ones corrected)"),
+             memory: str = typer.Option("1,1", help="n,m: n frames m rows apart (seed 002 §3.4)"),
+             epochs: int = typer.Option(10), batch_size: int = typer.Option(128),
+             lr: float = typer.Option(3e-4), optimizer: str = typer.Option("adam", help="adam | sgd"),
+             loss: str = typer.Option("mae", help="mae | mse"),
+             weight_decay: float = typer.Option(5e-4),
+             balance: str = typer.Option("upsample", help="upsample | flatten | none"),
+             augment: bool = typer.Option(True), patience: int = typer.Option(3),
+             seed: int = typer.Option(0, help="the run's random seed"),
+             skip_bad: bool = typer.Option(False, help="skip malformed rows and missing images"),
+             eval_suite: str = typer.Option("circuit/val", help="closed-loop evaluation after training"),
+             resume: bool = typer.Option(False, help="continue the run in OUT from its last checkpoint"),
+             json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
+    """Behavior cloning: a camera-to-steering network from recorded driving."""
+    from pydantic import ValidationError
+    from rich.progress import Progress
+
+    from .data import DataError
+    from .learn.bc import BCConfig, train
+    from .learn.rundir import RunDirError, finish
+
+    try:
+        n, m = (int(v) for v in memory.split(","))
+        config = BCConfig(data=[str(d) for d in data], model=model, targets=targets,
+                          cameras=[c.strip() for c in cameras.split(",") if c.strip()], memory=[n, m], epochs=epochs,
+                          batch_size=batch_size, lr=lr, optimizer=optimizer, loss=loss, weight_decay=weight_decay,
+                          balance=balance, augment=augment, patience=patience, seed=seed, skip_bad=skip_bad,
+                          eval_suites=[eval_suite])
+    except ValidationError as exc:
+        _fail("options: " + "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()))
+    except ValueError:
+        _fail(f"--memory {memory!r}: expected n,m such as 2,4")
+    try:
+        with Progress(console=err) as bar:
+            task = bar.add_task(f"bc {model}", total=None)
+            result = train(config, out, resume=resume, progress=lambda k: bar.advance(task, k),
+                           log=lambda msg: err.print(msg))
+    except (DataError, ValueError, RunDirError) as exc:
+        _fail(str(exc))
+    from .eval.plots import plot_curves
+
+    rows = result["run_dir"].metrics()
+    plot_curves(rows, "epoch", [("train_loss", "train loss"), ("val_loss", "validation loss"),
+                                ("val_mae", "validation MAE (steering)")], out / "learning_curve.png",
+                title=f"{model} behavior cloning (seed {seed})")
+    err.print(f"evaluating on {eval_suite}")
+    summaries = finish(result["run_dir"], result["driver"], [eval_suite], seed=seed)
+    (out / "offline.json").write_text(json.dumps(result["offline"], indent=2) + "\n")
+    data_out = {"out": str(out), "model": model, "seed": seed, "epochs": result["epochs"],
+                "train_s": result["train_s"], "decode_s": result["decode_s"], "parameters": result["parameters"],
+                "n_train": result["n_train"], "n_val": result["n_val"], "offline": result["offline"],
+                "eval": summaries, "drivelab_version": drivelab.__version__}
+    if json_out:
+        sys.stdout.write(json.dumps(data_out) + "\n")
+        return
+    _print_table(f"bc {model} -> {out}", [*[(k, f"{v:.4f}") for k, v in result["offline"].items() if v is not None],
+                                          *[(f"{eval_suite}: {label}", _fmt(summaries[eval_suite].get(key), kind))
+                                            for key, label, kind in SUMMARY_ROWS
+                                            if summaries[eval_suite].get(key) is not None]])
+
+
 @bench_app.command("sim")
 def bench_sim(quick: bool = typer.Option(False, help="shorter timings (noisier)"),
               json_out: Optional[Path] = typer.Option(None, "--json-out", help="also write the table as JSON")):

@@ -16,6 +16,10 @@ import numpy as np
 from ..envs import actions as A
 
 
+class StopDriving(Exception):
+    """A driver ends the drive (a human closed the window); a recording keeps its rows."""
+
+
 class Driver(Protocol):
     action_mode: str
     uses_privileged: bool

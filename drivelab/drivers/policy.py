@@ -1,9 +1,13 @@
 """A torch policy as a driver: the module, what it observes and how its output is read.
 
-Inputs (see :mod:`drivelab.models`): camera frames become ``(N, C, H, W)`` floats in
-[0, 1] (several cameras stacked on channels, in ``cameras`` order); vector observations
-(``rays``, ``proprio``, ``state``) are concatenated in ``obs_mode`` order. A model that
-sees both takes ``(image, vector)``.
+Inputs (see :mod:`drivelab.models`): camera frames become ``(N, C, H, W)`` floats -
+in [0, 1] as they are (neuroevolution), or, with ``preprocessing`` (behavior cloning),
+JPEG'd at the recording's quality, cropped, resized and normalised to [-1, 1] exactly
+as the training images were. Several cameras, or ``memory = (n, m)`` (the last n frames,
+m steps apart, oldest first), stack on channels. Vector observations (``rays``,
+``proprio``, ``state``) are concatenated in ``obs_mode`` order; ``state_input =
+"previous_action"`` feeds the driver's own last (steering, throttle) instead (seed 002's
+CNN+MLP). A model that sees both takes ``(image, vector)``.
 
 Output reading (``output``): ``tanh`` squashes unbounded outputs into the action box
 (``neat``: into [0, 1]); ``clip`` clips them (regression heads trained on labels);
@@ -17,6 +21,7 @@ import torch
 
 from ..envs import actions as A
 from ..models import build_model
+from .preprocess import Preprocess, normalize
 
 VECTOR_OBS = ("rays", "proprio", "state")
 OUTPUTS = ("tanh", "clip", "argmax")
@@ -39,7 +44,8 @@ class TorchDriver:
     uses_privileged = False
 
     def __init__(self, model_spec: dict, obs_mode="rays", action_mode: str = "steer", state_dict=None,
-                 camera_shape=(80, 80), cameras=("center",), output: str | None = None):
+                 camera_shape=(80, 80), cameras=("center",), output: str | None = None,
+                 preprocessing: dict | None = None, memory=(1, 1), state_input: str | None = None):
         modes = [obs_mode] if isinstance(obs_mode, str) else list(obs_mode)
         for m in modes:
             if m != "camera" and m not in VECTOR_OBS:
@@ -55,12 +61,20 @@ class TorchDriver:
         self.output = output
         self.camera_shape = tuple(int(s) for s in camera_shape)
         self.cameras = tuple([cameras] if isinstance(cameras, str) else cameras)
+        self.preprocessing = None if preprocessing is None else Preprocess.from_dict(preprocessing)
+        self.memory = (int(memory[0]), int(memory[1]))
+        if state_input not in (None, "previous_action"):
+            raise ValueError(f"state_input {state_input!r}: expected None or 'previous_action'")
+        self.state_input = state_input
         self.model = build_model(self.model_spec).eval()
         if state_dict is not None:
             self.model.load_state_dict(state_dict)
+        self._history: list[np.ndarray] = []
+        self._previous: np.ndarray | None = None
 
     def reset(self, n: int) -> None:
-        pass
+        self._history = []
+        self._previous = None
 
     # -- observations -> model inputs -------------------------------------------------
     def inputs(self, obs) -> list[torch.Tensor]:
@@ -69,11 +83,34 @@ class TorchDriver:
         out = []
         if "camera" in self.modes:
             frames = [parts[k] for k in camera_keys(self.cameras)]
-            out.append(frames_to_tensor(frames[0] if len(frames) == 1 else np.concatenate(frames, axis=-1)))
+            frames = frames[0] if len(frames) == 1 else np.concatenate(frames, axis=-1)
+            if self.preprocessing is None:
+                out.append(frames_to_tensor(self._remember(frames)))
+            else:
+                img = self._remember(self.preprocessing.live(frames))
+                out.append(torch.from_numpy(normalize(img)).permute(0, 3, 1, 2).contiguous())
+        if self.state_input == "previous_action":
+            n = len(out[0]) if out else len(next(iter(parts.values())))
+            if self._previous is None or len(self._previous) != n:
+                self._previous = np.zeros((n, 2), dtype=np.float32)
+            out.append(torch.from_numpy(self._previous.copy()))
         vec = [np.asarray(parts[m], dtype=np.float32) for m in self.modes if m in VECTOR_OBS]
         if vec:
             out.append(torch.from_numpy(np.concatenate(vec, axis=1)))
         return out
+
+    def _remember(self, frames: np.ndarray) -> np.ndarray:
+        """With memory (n, m): the frames of n steps m apart, oldest first, on channels
+        (the first frames of a run repeat the oldest one available)."""
+        n, m = self.memory
+        if n == 1:
+            return frames
+        depth = (n - 1) * m + 1
+        if self._history and self._history[-1].shape != frames.shape:
+            self._history = []
+        self._history = (self._history + [frames])[-depth:]
+        picks = [self._history[max(len(self._history) - 1 - k * m, 0)] for k in range(n - 1, -1, -1)]
+        return np.concatenate(picks, axis=-1)
 
     def _single_key(self) -> str:
         return "camera" if self.modes == ["camera"] else self.modes[0]
@@ -92,12 +129,18 @@ class TorchDriver:
 
     @torch.no_grad()
     def act(self, obs, state=None) -> np.ndarray:
-        return self.actions(self.model(*self.inputs(obs)).numpy())
+        actions = self.actions(self.model(*self.inputs(obs)).numpy())
+        if self.state_input == "previous_action":
+            a = np.asarray(actions, dtype=np.float32).reshape(len(actions), -1)
+            self._previous = np.concatenate([a, np.zeros((len(a), 2), np.float32)], axis=1)[:, :2]
+        return actions
 
     # -- driver file --------------------------------------------------------------
     def config(self) -> dict:
         return {"model": self.model_spec, "obs_mode": self.obs_mode, "action_mode": self.action_mode,
                 "output": self.output, "camera_shape": list(self.camera_shape), "cameras": list(self.cameras),
+                "preprocessing": None if self.preprocessing is None else self.preprocessing.to_dict(),
+                "memory": list(self.memory), "state_input": self.state_input,
                 "throttle": "controller" if self.action_mode in ("steer", "discrete") else "model"}
 
     def state(self) -> dict:
@@ -107,4 +150,5 @@ class TorchDriver:
     def from_file(cls, config: dict, state: dict) -> "TorchDriver":
         return cls(config["model"], config["obs_mode"], config["action_mode"], state_dict=state,
                    camera_shape=config.get("camera_shape", (80, 80)), cameras=config.get("cameras", ("center",)),
-                   output=config.get("output"))
+                   output=config.get("output"), preprocessing=config.get("preprocessing"),
+                   memory=config.get("memory", (1, 1)), state_input=config.get("state_input"))

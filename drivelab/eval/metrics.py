@@ -12,6 +12,10 @@ defined (no laps on an open road, no time driven). Time is simulated time: steps
 - autonomy (PilotNet): ``1 - interventions * 6 s / elapsed``, clipped at 0.
 - crash rate: the fraction of episodes that ended by leaving the road or hitting a wall.
 - progress relative to the expert: the driver's progress / the expert's on the same episode.
+- offline steering metrics (:func:`steering_metrics`; behavior cloning): MAE, balanced
+  MAE (the mean of per-bin MAEs over 10 steering bins, so straight driving cannot hide
+  bad turns), accuracy within +-0.05 and +-0.1, and the macro F1 of three buckets
+  (left < -0.1 <= straight <= 0.1 < right). Never Keras' ``accuracy`` on a regression.
 """
 
 from __future__ import annotations
@@ -83,3 +87,27 @@ def summarize(values: Sequence[float | None]) -> dict[str, float | None]:
     if v.size == 0:
         return {"mean": None, "std": None, "best": None, "worst": None}
     return {"mean": float(v.mean()), "std": float(v.std()), "best": float(v.max()), "worst": float(v.min())}
+
+
+STEER_BUCKET = 0.1  # |steering| above this is a turn for the three-bucket F1
+
+
+def steering_metrics(pred: Sequence[float], true: Sequence[float], bins: int = 10) -> dict[str, float | None]:
+    """Offline agreement of predicted and true steering (both in [-1, 1])."""
+    p, t = np.asarray(pred, dtype=np.float64), np.asarray(true, dtype=np.float64)
+    if len(p) == 0:
+        return {"mae": None, "balanced_mae": None, "acc_0.05": None, "acc_0.1": None, "f1_3bucket": None}
+    err = np.abs(p - t)
+    which = np.clip(((t + 1.0) / 2.0 * bins).astype(int), 0, bins - 1)
+    per_bin = [err[which == b].mean() for b in range(bins) if (which == b).any()]
+    bucket = lambda x: np.where(x < -STEER_BUCKET, 0, np.where(x > STEER_BUCKET, 2, 1))  # noqa: E731
+    bp, bt = bucket(p), bucket(t)
+    f1s = []
+    for c in range(3):
+        tp = np.sum((bp == c) & (bt == c))
+        denom = np.sum(bp == c) + np.sum(bt == c)
+        if np.sum(bt == c):
+            f1s.append(2 * tp / denom if denom else 0.0)
+    return {"mae": float(err.mean()), "balanced_mae": float(np.mean(per_bin)),
+            "acc_0.05": float(np.mean(err <= 0.05)), "acc_0.1": float(np.mean(err <= 0.1)),
+            "f1_3bucket": float(np.mean(f1s))}

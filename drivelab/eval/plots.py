@@ -117,3 +117,21 @@ def plot_curves(rows: list[dict], x: str, series: list[tuple[str, str]], path: s
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def plot_histograms(log, balanced_idx, balance: str, path: str | Path, bins: int = 25) -> Path:
+    """Steering and throttle histograms of a driving log, before and after balancing."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), dpi=100)
+    for ax, values, name, rng in ((axes[0], log.steering, "steering", (-1, 1)), (axes[1], log.throttle, "throttle", (0, 1))):
+        ax.hist(np.clip(values, *rng), bins=bins, range=rng, alpha=0.6, label=f"recorded ({len(values):,})")
+        ax.hist(np.clip(values[balanced_idx], *rng), bins=bins, range=rng, histtype="step", lw=2,
+                label=f"after {balance} ({len(balanced_idx):,})")
+        ax.set_title(name)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -9,9 +9,12 @@ from __future__ import annotations
 from torch import nn
 
 from .atari import AtariCNN
+from .classic import VGG, DenseNetBC, ResNet
 from .mlp import MLP
+from .pilotnet import CNNMLP, PilotNet
 
-MODELS = {"mlp": MLP, "atari_cnn": AtariCNN}
+MODELS = {"mlp": MLP, "atari_cnn": AtariCNN, "pilotnet": PilotNet, "cnn_mlp": CNNMLP, "resnet": ResNet,
+          "vgg": VGG, "densenet_bc": DenseNetBC}
 
 
 def build_model(spec: dict) -> nn.Module:
@@ -30,4 +33,4 @@ def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-__all__ = ["MLP", "AtariCNN", "MODELS", "build_model", "count_parameters"]
+__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters"]

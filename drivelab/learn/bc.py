@@ -1,0 +1,233 @@
+"""Behavior cloning from camera images (seed 000 §4.2, seed 002 §3.1-3.4).
+
+    log      <- recordings (Udacity layout or Donkey tubs), combined
+    train/val <- split by drive (whole recordings/episodes), never by frame
+    train    <- recovery sampling, then balancing (seed 000 flattening / seed 002 upsampling)
+    images   <- decoded once into a uint8 memmap cache (crop + resize done there)
+    for each epoch:
+        shuffle; augment (flip, brightness, shift, shadow, horizon); side cameras +- 0.2
+        minimise MAE (or MSE) with Adam 3e-4 (or SGD + momentum), L2 5e-4
+        validation loss and offline metrics; checkpoint; keep the best; stop early
+    driver.pt <- the best epoch's weights with the preprocessing (and JPEG quality)
+    eval/     <- the closed-loop evaluation on circuit/val
+
+Every epoch is a pure function of (seed, epoch): resume continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from ..data import read_datasets
+from ..data.balance import drop_before_recovery, flatten, upsample
+from ..data.dataset import DecodedCache, DrivingDataset
+from ..data.transforms import Augment
+from ..drivers.policy import TorchDriver
+from ..drivers.preprocess import Preprocess
+from ..eval.metrics import steering_metrics
+from ..models import build_model, count_parameters
+from .rundir import RunDir, RunDirError
+
+MODEL_INPUTS = {"cnn_mlp": "image_vector"}
+
+
+class BCConfig(BaseModel):
+    """Every setting of a behavior-cloning run (``config.yaml`` holds exactly this)."""
+
+    model_config = ConfigDict(extra="forbid")
+    data: list[str]
+    model: str = "pilotnet"
+    model_kwargs: dict = {}
+    targets: Literal["steering", "steering_throttle"] = "steering"
+    cameras: list[str] = ["center", "left", "right"]
+    side_correction: float = 0.2
+    crop_top: int = 70
+    crop_bottom: int = 25
+    input_shape: list[int] = [66, 200]
+    memory: list[int] = Field([1, 1], description="n frames, m rows apart, stacked on channels")
+    augment: bool = True
+    balance: Literal["none", "flatten", "upsample"] = "upsample"
+    recovery_drop: int = Field(0, ge=0, description="rows dropped before each recovery (seed 002 §3.1.7)")
+    optimizer: Literal["adam", "sgd"] = "adam"
+    lr: float = Field(3e-4, gt=0)
+    momentum: float = 0.9
+    weight_decay: float = Field(5e-4, ge=0, description="L2 on every layer (seed 002)")
+    loss: Literal["mae", "mse"] = "mae"
+    epochs: int = Field(10, ge=1)
+    batch_size: int = Field(128, ge=1)
+    val_fraction: float = Field(0.2, gt=0, lt=1)
+    patience: int = Field(3, ge=1, description="epochs without a better validation loss before stopping")
+    seed: int = 0
+    skip_bad: bool = False
+    cache_dir: str | None = None
+    eval_suites: list[str] = ["circuit/val"]
+    throttle: Literal["controller", "model"] | None = None  # None: model if it predicts throttle
+
+    def preprocess(self, jpeg_quality: int | None) -> Preprocess:
+        return Preprocess(self.crop_top, self.crop_bottom, tuple(self.input_shape), jpeg_quality)
+
+    def model_spec(self) -> dict:
+        n = self.memory[0]
+        outputs = 1 if self.targets == "steering" else 2
+        return {"name": self.model, "input_shape": list(self.input_shape), "channels": 3 * n, "outputs": outputs,
+                **self.model_kwargs}
+
+
+def split_by_drive(drives: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices (train, val): whole drives go to validation, about ``fraction`` of them."""
+    unique = np.unique(drives)
+    if len(unique) < 2:
+        raise ValueError("a validation split by drive needs at least 2 drives (recordings or episodes); "
+                         "record more laps or give several --data folders")
+    rng = np.random.default_rng([seed, 7])
+    n_val = max(1, int(round(fraction * len(unique))))
+    val_drives = rng.permutation(unique)[:n_val]
+    val = np.isin(drives, val_drives)
+    return np.flatnonzero(~val), np.flatnonzero(val)
+
+
+def _jpeg_quality(data: list[str]) -> int | None:
+    """The JPEG quality drivelab recorded with (from drivelab.json), else None."""
+    for d in data:
+        side = Path(d) / "drivelab.json"
+        if side.is_file():
+            q = json.loads(side.read_text()).get("jpeg_quality")
+            if q:
+                return int(q)
+    return None
+
+
+def _batches(ds, order, batch_size):
+    for k in range(0, len(order), batch_size):
+        items = [ds[int(i)] for i in order[k:k + batch_size]]
+        inputs = [torch.stack([it[0][j] for it in items]) for j in range(len(items[0][0]))]
+        yield inputs, torch.stack([it[1] for it in items])
+
+
+def _predict(model, ds, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
+    model.eval()
+    preds, trues = [], []
+    with torch.no_grad():
+        for inputs, y in _batches(ds, np.arange(len(ds)), batch_size):
+            preds.append(model(*inputs).numpy())
+            trues.append(y.numpy())
+    return np.concatenate(preds), np.concatenate(trues)
+
+
+def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) -> dict:
+    """Train, checkpoint every epoch, save the best driver. Returns the run's summary."""
+    run_dir = RunDir(out)
+    if resume:
+        run_dir.start(None, resume=True)
+        saved = run_dir.read_config()
+        config = BCConfig(**{**saved, "epochs": max(config.epochs, saved.get("epochs", 0))})
+    else:
+        run_dir.start(config.model_dump(), resume=False)
+    torch.manual_seed(config.seed)
+    data = read_datasets(config.data, skip_bad=config.skip_bad)
+    if data.skipped and log:
+        log(f"skipped {data.skipped} bad rows")
+    cameras = [c for c in config.cameras if c in data.cameras]
+    if "center" not in cameras:
+        raise ValueError(f"the data has no center camera images (it has: {', '.join(data.cameras)})")
+    pre = config.preprocess(_jpeg_quality(config.data))
+    train_rows, val_rows = split_by_drive(data.drives, config.val_fraction, config.seed)
+    rng = np.random.default_rng([config.seed, 1])
+    if config.recovery_drop:
+        keep = set(drop_before_recovery(data.recovery, data.drives, config.recovery_drop).tolist())
+        train_rows = np.array([r for r in train_rows if r in keep], dtype=np.int64)
+    if config.balance == "flatten":
+        train_rows = train_rows[flatten(data.steering[train_rows], rng)]
+    elif config.balance == "upsample":
+        train_rows = train_rows[upsample(data.steering[train_rows], rng)]
+    cache_dir = config.cache_dir or str(Path(config.data[0]) / ".drivelab_cache")
+    t0 = time.perf_counter()
+    cache = DecodedCache(data, cameras, pre, cache_dir, progress=None)
+    decode_s = time.perf_counter() - t0
+    inputs = MODEL_INPUTS.get(config.model, "image")
+    augment = Augment() if config.augment else None
+    train_ds = DrivingDataset(data, pre, cameras, cache, augment=augment, seed=config.seed, targets=config.targets,
+                              side_correction=config.side_correction, memory=tuple(config.memory), rows=train_rows,
+                              inputs=inputs)
+    val_ds = DrivingDataset(data, pre, ["center"], cache, targets=config.targets, memory=tuple(config.memory),
+                            rows=val_rows, inputs=inputs)
+    spec = config.model_spec()
+    model = build_model(spec)
+    opt = (torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+           if config.optimizer == "adam" else
+           torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
+                           weight_decay=config.weight_decay))
+    loss_fn = torch.nn.L1Loss() if config.loss == "mae" else torch.nn.MSELoss()
+    start, best, best_state, stale, elapsed = 0, float("inf"), None, 0, 0.0
+    if resume and run_dir.checkpoint_path.is_file():
+        ck = run_dir.load_checkpoint()
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        start, best, best_state, stale, elapsed = ck["epoch"], ck["best"], ck["best_state"], ck["stale"], ck["elapsed"]
+        run_dir.truncate_metrics(lambda r: r["epoch"] <= start)
+    for epoch in range(start, config.epochs):
+        if stale >= config.patience:
+            break
+        t_epoch = time.perf_counter()
+        torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
+        model.train()
+        train_ds.set_epoch(epoch)
+        order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
+        total, seen = 0.0, 0
+        for xb, yb in _batches(train_ds, order, config.batch_size):
+            loss = loss_fn(model(*xb), yb)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(yb)
+            seen += len(yb)
+            if progress is not None:
+                progress(len(yb))
+        pred, true = _predict(model, val_ds)
+        val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
+        train_s = time.perf_counter() - t_epoch
+        elapsed += train_s
+        better = val_loss < best
+        if better:
+            best, stale = val_loss, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            stale += 1
+        row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,
+               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(elapsed, 2),
+               **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
+        run_dir.log(row)
+        run_dir.save_checkpoint({"epoch": epoch + 1, "model": model.state_dict(), "optimizer": opt.state_dict(),
+                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": elapsed})
+        if log:
+            log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
+                f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
+    if best_state is None:
+        raise RunDirError(f"{run_dir.path}: no epoch finished")
+    model.load_state_dict(best_state)
+    pred, true = _predict(model, val_ds)
+    offline = steering_metrics(pred[:, 0], true[:, 0])
+    throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
+    driver = TorchDriver(spec, "camera", "continuous" if throttle == "model" else "steer", state_dict=best_state,
+                         camera_shape=_frame_shape(cache, data), cameras=("center",), output="clip",
+                         preprocessing=pre.to_dict(), memory=tuple(config.memory),
+                         state_input="previous_action" if inputs == "image_vector" else None)
+    return {"run_dir": run_dir, "driver": driver, "offline": offline, "best_val_loss": best,
+            "epochs": len(run_dir.metrics()), "train_s": elapsed, "decode_s": decode_s,
+            "cache_built": cache.built, "n_train": len(train_ds), "n_val": len(val_ds),
+            "parameters": count_parameters(model), "config": config}
+
+
+def _frame_shape(cache: DecodedCache, data) -> tuple[int, int]:
+    """The recorded frame size: live frames are rendered at it before the preprocessing."""
+    from ..data.images import decode
+
+    first = next(p for p in data.paths["center"] if p)
+    return tuple(decode(first).shape[:2])
