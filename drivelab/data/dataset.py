@@ -139,7 +139,7 @@ class DrivingDataset(Dataset):
         if self.augment is not None:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             img, steer = self.augment(img, steer, rng)
-        x = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float().div_(127.5).sub_(1.0)
+        x = torch.from_numpy(np.array(img, copy=True)).permute(2, 0, 1).float().div_(127.5).sub_(1.0)
         y = torch.tensor([steer] if self.targets == "steering" else [steer, throttle], dtype=torch.float32)
         if self.inputs == "image_vector":
             prev = self._previous(row)

@@ -39,7 +39,7 @@ def crop(img: np.ndarray, top: int = 70, bottom: int = 25) -> np.ndarray:
 def resize(img: np.ndarray, shape=(66, 200)) -> np.ndarray:
     """(..., H, W, 3) uint8 -> (..., h, w, 3) uint8, bilinear with antialiasing."""
     lead = img.shape[:-3]
-    x = torch.from_numpy(np.ascontiguousarray(img.reshape(-1, *img.shape[-3:]))).permute(0, 3, 1, 2).float()
+    x = torch.from_numpy(np.array(img, copy=True).reshape(-1, *img.shape[-3:])).permute(0, 3, 1, 2).float()
     y = F.interpolate(x, size=tuple(shape), mode="bilinear", antialias=True, align_corners=False)
     out = y.round_().clamp_(0, 255).to(torch.uint8).permute(0, 2, 3, 1).numpy()
     return out.reshape(*lead, *shape, 3)

@@ -186,7 +186,7 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(yb)
+            total += float(loss.detach()) * len(yb)
             seen += len(yb)
             if progress is not None:
                 progress(len(yb))

@@ -34,7 +34,7 @@ PRESETS: dict[str, dict] = {
         "policy": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15},
                    "obs_mode": "camera", "action_mode": "discrete", "camera_shape": [80, 80]},
         "style": "road", "episodes": 1, "episode_steps": 600, "val_episodes": 2, "val_steps": 600,
-        "cte_limit": 1.75, "random_start": False, "chunk": 16, "budget_steps": 100_000,
+        "cte_limit": 1.75, "random_start": False, "chunk": 4, "budget_steps": 100_000,
         "eval_suites": ["seed001", "road/test"],
         "methods": {
             "es": {"pop": 32, "sigma": 0.02, "lr": 0.01},

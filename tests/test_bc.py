@@ -1,0 +1,219 @@
+"""Transforms, balancing, the decoded cache, the models, and behavior cloning end to end."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab.data import read_udacity
+from drivelab.data import transforms as T
+from drivelab.data.balance import drop_before_recovery, flatten, histogram, upsample
+from drivelab.data.dataset import DecodedCache, DrivingDataset
+from drivelab.data.images import decode
+from drivelab.data.record import record
+from drivelab.drivers import PurePursuit
+from drivelab.drivers.preprocess import Preprocess
+from drivelab.drivers.saved import load_driver
+from drivelab.learn.bc import BCConfig, split_by_drive, train
+from drivelab.models import build_model, count_parameters
+from tests.conftest import cli
+
+RNG = np.random.default_rng(0)
+IMG = RNG.integers(0, 256, size=(66, 200, 3), dtype=np.uint8)
+
+
+def test_flip_twice_is_the_identity_and_negates_steering():
+    once, s1 = T.flip(IMG, 0.3)
+    twice, s2 = T.flip(once, s1)
+    assert s1 == -0.3 and s2 == 0.3 and np.array_equal(twice, IMG)
+    assert np.array_equal(once[:, 0], IMG[:, -1])
+
+
+def test_shift_moves_the_picture_and_corrects_steering_the_right_way():
+    img = np.zeros((10, 50, 3), np.uint8)
+    img[:, 20] = 255
+    moved, steer = T.shift(img, 0.0, 5, steer_per_px=0.01)
+    assert moved[0, 25, 0] == 255 and moved[0, 20, 0] == 0
+    assert steer == pytest.approx(0.05)  # road moved right: the car is left of it, steer right
+    assert T.shift(img, 0.0, -5, 0.01)[1] == pytest.approx(-0.05)
+
+
+def test_side_cameras_steer_back_towards_the_centre(tmp_path):
+    out = tmp_path / "rec"
+    record(PurePursuit("continuous"), out, laps=2, cameras=("left", "center", "right"), camera_shape=(80, 160),
+           max_steps=20)
+    log = read_udacity(out)
+    ds = DrivingDataset(log, Preprocess(shape=(33, 100)), ("center", "left", "right"), side_correction=0.2)
+    row = 3
+    center, left, right = (ds.label(row, k)[0] for k in range(3))
+    assert left == pytest.approx(min(center + 0.2, 1.0)) and right == pytest.approx(max(center - 0.2, -1.0))
+    assert T.SIDE_CORRECTION == 0.2
+
+
+def test_brightness_shadow_and_horizon():
+    bright, s = T.brightness(IMG, 0.1, 0.5)
+    assert s == 0.1 and (bright <= IMG).all() and bright.mean() < IMG.mean()
+    dark, s = T.shadow(IMG, 0.2, np.random.default_rng(1))
+    assert s == 0.2 and (dark <= IMG).all() and (dark < IMG).any()
+    moved, s = T.horizon_shift(IMG, -0.4, dy=6)
+    assert s == -0.4 and np.array_equal(moved[-1], IMG[-1]) and not np.array_equal(moved, IMG)
+
+
+def test_crop_resize_normalize():
+    frame = RNG.integers(0, 256, size=(160, 320, 3), dtype=np.uint8)
+    assert T.crop(frame).shape == (65, 320, 3) and np.array_equal(T.crop(frame)[0], frame[70])
+    assert T.crop_rows(80) == (35, 68)  # the 70/25 crop scaled to an 80-row frame
+    assert T.resize(T.crop(frame)).shape == (66, 200, 3)
+    x = T.normalize(np.array([0, 255], np.uint8))
+    assert x.tolist() == [-1.0, 1.0]
+    with pytest.raises(ValueError, match="leaves nothing"):
+        T.crop(frame, 100, 70)
+
+
+def test_augment_is_a_function_of_its_generator():
+    aug = T.Augment()
+    a = aug(IMG, 0.1, np.random.default_rng([0, 1, 2]))
+    b = aug(IMG, 0.1, np.random.default_rng([0, 1, 2]))
+    assert np.array_equal(a[0], b[0]) and a[1] == b[1] and -1 <= a[1] <= 1
+
+
+def test_flattening_caps_crowded_bins_near_the_mean():
+    steer = np.concatenate([np.zeros(5000), RNG.uniform(-1, 1, 1000)])
+    kept = flatten(steer, np.random.default_rng(0))
+    before, _ = histogram(steer)
+    after, _ = histogram(steer[kept])
+    mean = before[before > 0].mean()
+    assert before.max() > 4 * mean and after.max() < 1.5 * mean
+    assert after.sum() < before.sum()
+
+
+def test_upsampling_fills_sparse_bins_to_the_mean_and_drops_nothing():
+    steer = np.concatenate([np.zeros(500), np.full(20, 0.5), np.full(5, -0.8)])
+    idx = upsample(steer, np.random.default_rng(0))
+    assert set(range(len(steer))) <= set(idx.tolist())
+    counts = {v: int(np.sum(steer[idx] == v)) for v in (0.0, 0.5, -0.8)}
+    target = round(np.mean([500, 20, 5]))
+    assert counts == {0.0: 500, 0.5: target, -0.8: target}
+
+
+def test_recovery_sampling_drops_the_lead_in_only():
+    rec = np.array([0, 0, 0, 0, 1, 1, 0, 0, 1, 0], bool)
+    keep = drop_before_recovery(rec, np.zeros(10, int), frames=2)
+    assert keep.tolist() == [0, 1, 4, 5, 8, 9]
+
+
+def test_split_is_by_drive():
+    drives = np.repeat([0, 1, 2, 3, 4], 10)
+    tr, va = split_by_drive(drives, 0.2, seed=0)
+    assert set(drives[tr]).isdisjoint(drives[va]) and len(va) == 10
+    with pytest.raises(ValueError, match="at least 2 drives"):
+        split_by_drive(np.zeros(5, int), 0.2, 0)
+
+
+@pytest.fixture(scope="module")
+def small_recording(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bc") / "rec"
+    record(PurePursuit("continuous"), out, style="circuit", laps=2, cameras=("left", "center", "right"),
+           camera_shape=(80, 160), max_steps=60, seed=1)
+    return out
+
+
+def test_decoded_cache_serves_what_decoding_gives_and_is_reused(small_recording, tmp_path):
+    log = read_udacity(small_recording)
+    pre = Preprocess(shape=(66, 200))
+    cache = DecodedCache(log, ["center", "left"], pre, tmp_path / "cache")
+    assert cache.built and len(cache) == 2 * len(log)
+    for p in (log.paths["center"][0], log.paths["left"][-1]):
+        assert np.array_equal(cache.get(p), pre(decode(p)))
+    again = DecodedCache(log, ["center", "left"], pre, tmp_path / "cache")
+    assert not again.built and again.path == cache.path
+    os.utime(log.paths["center"][0], ns=(1, 1))  # a changed file: a new cache, never a stale one
+    assert DecodedCache(log, ["center", "left"], pre, tmp_path / "cache").path != cache.path
+
+
+def test_dataset_items_memory_and_targets(small_recording, tmp_path):
+    log = read_udacity(small_recording)
+    pre = Preprocess(shape=(66, 200))
+    ds = DrivingDataset(log, pre, ("center",), cache_dir=tmp_path / "c", memory=(3, 2), targets="steering_throttle")
+    (x,), y = ds[10]
+    assert x.shape == (9, 66, 200) and y.shape == (2,) and -1.0 <= float(x.min()) and float(x.max()) <= 1.0
+    same = np.flatnonzero(log.drives == log.drives[10])  # rows of the drive, in order
+    k = int(np.flatnonzero(same == 10)[0])
+    expect = np.concatenate([pre(decode(log.paths["center"][r])) for r in same[[k - 4, k - 2, k]]], axis=-1)
+    assert np.allclose(x.permute(1, 2, 0).numpy(), expect / 127.5 - 1.0, atol=1e-6)
+    (x0,), _ = ds[0]  # the first frame repeats itself where there is no history
+    assert torch.equal(x0[:3], x0[6:])
+
+
+def test_models_have_their_published_shapes():
+    pilot = build_model({"name": "pilotnet"})
+    assert 240_000 < count_parameters(pilot) < 260_000
+    assert pilot.features(torch.zeros(1, 3, 66, 200)).shape == (1, 1152)
+    x = torch.zeros(2, 3, 66, 200)
+    for spec in ({"name": "resnet", "depth": 20}, {"name": "vgg", "depth": 11}, {"name": "vgg", "depth": 16},
+                 {"name": "densenet_bc", "depth": 40, "growth": 12}, {"name": "pilotnet", "outputs": 2}):
+        assert build_model(spec)(x).shape[0] == 2
+    assert build_model({"name": "cnn_mlp"})(x, torch.zeros(2, 2)).shape == (2, 2)
+    assert build_model({"name": "pilotnet", "channels": 6})(torch.zeros(1, 6, 66, 200)).shape == (1, 1)
+    with pytest.raises(ValueError, match="6n \\+ 2"):
+        build_model({"name": "resnet", "depth": 21})
+
+
+def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_path):
+    common = dict(data=[str(small_recording)], cameras=["center"], augment=False, balance="none", lr=1e-3,
+                  weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"))
+    result = train(BCConfig(epochs=25, **common), tmp_path / "run")
+    rows = result["run_dir"].metrics()
+    assert rows[-1]["train_loss"] < 0.35 * rows[0]["train_loss"], [r["train_loss"] for r in rows]
+    split = train(BCConfig(epochs=10, **common), tmp_path / "split")
+    resumed = train(BCConfig(epochs=25, **common), tmp_path / "split", resume=True)
+    assert [r["train_loss"] for r in resumed["run_dir"].metrics()] == [r["train_loss"] for r in rows]
+    assert split["epochs"] == 10 and resumed["epochs"] == 25
+
+
+def test_cli_trains_a_driver_that_drives_in_eval(small_recording, tmp_path):
+    out = tmp_path / "bc"
+    proc = cli("train", "bc", "--data", str(small_recording), "--out", str(out), "--epochs", "2",
+               "--eval-suite", "circuit/val", "--json")
+    data = json.loads(proc.stdout)
+    assert data["epochs"] == 2 and data["offline"]["mae"] is not None and "circuit/val" in data["eval"]
+    for name in ("driver.pt", "config.yaml", "metrics.jsonl", "learning_curve.png", "offline.json"):
+        assert (out / name).is_file(), name
+    drv = load_driver(out)
+    assert drv.preprocessing.jpeg_quality == 90 and drv.camera_shape == (80, 160)
+    ev = cli("eval", str(out), "--suite", "circuit/val", "--json")
+    assert json.loads(ev.stdout)["summary"]["mlhp_mean"] is not None
+    bad = cli("train", "bc", "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "x"), check=False)
+    assert bad.returncode == 2 and "neither a Udacity dataset" in bad.stderr
+
+
+def test_human_driver_keys_and_recording(tmp_path, monkeypatch):
+    pygame = pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
+    from drivelab.drivers.human import HumanDriver
+
+    human = HumanDriver(joystick=False)
+    human.reset(1)
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_RIGHT))
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_UP))
+    a1 = human.act(None)
+    a2 = human.act(None)
+    assert 0 < a1[0, 0] < a2[0, 0] <= 1 and a2[0, 1] == 1.0
+    pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_RIGHT))
+    for _ in range(20):
+        a = human.act(None)
+    assert a[0, 0] == 0.0  # released keys spring the steering back
+
+    calls = {"n": 0}
+
+    def show_then_quit(obs, info):
+        human.show(obs, info)
+        calls["n"] += 1
+        if calls["n"] == 8:
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+
+    summary = record(human, tmp_path / "human", laps=1, camera_shape=(40, 80), max_steps=100, frame_hook=show_then_quit)
+    assert summary["rows"] == 8 and len(read_udacity(tmp_path / "human")) == 8  # the Esc step writes nothing
