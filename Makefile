@@ -17,10 +17,12 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
+	rm -rf $(OUT)/es_rays
 	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
 	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 3000 \
 		--video $(OUT)/expert_road.mp4 --plot $(OUT)/expert_road.png
 	$(PY) -m drivelab.cli eval expert --suite seed001 --out $(OUT)/eval_expert_seed001
+	$(PY) -m drivelab.cli train es --preset rays --budget-steps 1000000 --out $(OUT)/es_rays --eval-videos
 	@echo "demo outputs in $(OUT)/"
 
 test: $(STAMP)
@@ -32,6 +34,7 @@ test-slow: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_population.py
+	$(PY) benchmarks/bench_bc.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -216,16 +216,17 @@ app.add_typer(train_app, name="train")
 
 
 def _evolution_command(method: str, title: str):
-    def command(preset: str = typer.Option("rays", help="rays | seed001"),
+    def command(preset: Optional[str] = typer.Option(None, help="rays (default) | seed001"),
+                config_file: Optional[Path] = typer.Option(None, "--config", help="experiment YAML (configs/); flags override it"),
                 out: Path = typer.Option(..., help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/)"),
-                seed: int = typer.Option(0, help="the run's random seed"),
+                seed: Optional[int] = typer.Option(None, help="the run's random seed (default 0)"),
                 sigma: Optional[float] = typer.Option(None, help="mutation / sampling noise (preset default)"),
                 pop: Optional[int] = typer.Option(None, help="population size (preset default)"),
                 lr: Optional[float] = typer.Option(None, help="ES step size"),
                 reward: Optional[str] = typer.Option(None, help="training reward: cte (Eq. 1) | cte_delta (Eq. 2)"),
                 budget_steps: Optional[int] = typer.Option(None, help="environment steps to spend"),
                 budget_minutes: Optional[float] = typer.Option(None, help="stop at the first generation after this"),
-                backend: str = typer.Option("local", help="local | pool | ray"),
+                backend: Optional[str] = typer.Option(None, help="local (default) | pool | ray"),
                 workers: Optional[int] = typer.Option(None, help="pool / ray workers (default: one per core)"),
                 address: Optional[str] = typer.Option(None, help="ray: address of a running cluster"),
                 sweep: Optional[str] = typer.Option(None, help="e.g. sigma=0.002,0.005,0.01: one run per value in OUT/sigma=V"),
@@ -238,15 +239,16 @@ def _evolution_command(method: str, title: str):
                          budget_minutes=budget_minutes, backend=backend, workers=workers, address=address)
         try:
             runs = [(out, overrides)] if sweep is None else \
-                [(out / f"sigma={v:g}", {**overrides, "sigma": v}) for v in sweep_values(sweep, preset, method)]
+                [(out / f"sigma={v:g}", {**overrides, "sigma": v}) for v in sweep_values(sweep, preset or "rays", method)]
         except ValueError as exc:
             _fail(str(exc))
-        results = [_train_evolution(method, preset, run_out, kw, resume, eval_videos) for run_out, kw in runs]
+        results = [_train_evolution(method, preset, run_out, kw, resume, eval_videos, config_file)
+                   for run_out, kw in runs]
         if json_out:
             sys.stdout.write(json.dumps(results[0] if sweep is None else {"sweep": results}) + "\n")
             return
         for r in results:
-            _print_table(f"{method} ({preset}) -> {r['out']}: {r['generations']} generations, "
+            _print_table(f"{method} ({r['preset']}) -> {r['out']}: {r['generations']} generations, "
                          f"{r['steps']:,} steps, {r['elapsed_s']:.0f} s",
                          [(f"{suite}: {label}", _fmt(s.get(key), kind)) for suite, s in r["eval"].items()
                           for key, label, kind in SUMMARY_ROWS if s.get(key) is not None])
@@ -255,15 +257,24 @@ def _evolution_command(method: str, title: str):
     return command
 
 
-def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, videos: bool) -> dict:
+def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, videos: bool,
+                     config_file: Optional[Path] = None) -> dict:
     from pydantic import ValidationError
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .learn.evolution import EvolutionConfig, preset_config, run
-    from .learn.rundir import RunDir, RunDirError, finish
+    from .learn.rundir import RunDir, RunDirError, finish, read_config_file
 
+    where = "options"
     try:
-        if resume:
+        if config_file is not None and not resume:
+            where = str(config_file)
+            data = read_config_file(config_file)
+            if data.pop("method", method) != method:
+                _fail(f"{config_file}: a config for another method than {method}")
+            preset = preset or data.pop("preset", None) or "rays"
+            config = preset_config(preset, method, **{**data, **{k: v for k, v in overrides.items() if v is not None}})
+        elif resume:
             RunDir(out).start(None, resume=True)  # a checkpoint must be there
             saved = RunDir(out).read_config()
             for key in ("budget_steps", "budget_minutes"):  # a resumed run may be given more budget
@@ -271,16 +282,16 @@ def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, v
                     saved[key] = overrides[key]
             config = EvolutionConfig(**saved)
         else:
-            config = preset_config(preset, method, **overrides)
+            config = preset_config(preset or "rays", method, **overrides)
     except ValidationError as exc:
-        _fail(f"{out / 'config.yaml' if resume else 'options'}: " + "; ".join(
+        _fail(f"{out / 'config.yaml' if resume else where}: " + "; ".join(
             f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors()))
     except (ValueError, RunDirError) as exc:
         _fail(str(exc))
     total = config.budget_steps
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[status]}"),
                   TimeElapsedColumn(), console=err) as bar:
-        task = bar.add_task(f"{method} {preset}", total=total, status="starting")
+        task = bar.add_task(f"{method} {config.preset}", total=total, status="starting")
 
         def progress(row):
             bar.update(task, completed=row["steps"] if total else None, status=(
@@ -297,13 +308,13 @@ def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, v
     rows = result.run_dir.metrics()
     plot_curves(rows, "steps", [("fitness_best", "best fitness"), ("fitness_mean", "mean fitness"),
                                 ("val", "validation (Eq. 1)"), ("val_best", "best validation")],
-                out / "learning_curve.png", title=f"{method} on preset {preset} (seed {config.seed})",
+                out / "learning_curve.png", title=f"{method} on preset {config.preset} (seed {config.seed})",
                 xlabel="environment steps")
     config = result.config
     driver = config.policy.spec().driver(result.best_theta)
     err.print(f"evaluating the best driver on {', '.join(config.eval_suites)}")
     summaries = finish(result.run_dir, driver, config.eval_suites, seed=config.seed, videos=videos)
-    return {"out": str(out), "method": method, "preset": preset, "seed": config.seed, "sigma": config.sigma,
+    return {"out": str(out), "method": method, "preset": config.preset, "seed": config.seed, "sigma": config.sigma,
             "generations": result.generations, "steps": result.steps, "elapsed_s": result.elapsed,
             "best_val": result.best_val, "drivelab_version": drivelab.__version__, "eval": summaries}
 
@@ -414,21 +425,25 @@ def data_stats(data: list[Path] = typer.Argument(..., help="Udacity-layout folde
 
 
 @train_app.command("bc")
-def train_bc(data: list[Path] = typer.Option(..., help="recordings (Udacity layout or Donkey tubs); repeat for several"),
+def train_bc(data: Optional[list[Path]] = typer.Option(None, help="recordings (Udacity layout or Donkey tubs); repeat for several"),
              out: Path = typer.Option(..., help="run directory"),
-             model: str = typer.Option("pilotnet", help="pilotnet | cnn_mlp | resnet | vgg | densenet_bc"),
-             targets: str = typer.Option("steering", help="steering | steering_throttle"),
-             cameras: str = typer.Option("center,left,right", help="cameras to train on (side ones corrected)"),
-             memory: str = typer.Option("1,1", help="n,m: n frames m rows apart (seed 002 §3.4)"),
-             epochs: int = typer.Option(10), batch_size: int = typer.Option(128),
-             lr: float = typer.Option(3e-4), optimizer: str = typer.Option("adam", help="adam | sgd"),
-             loss: str = typer.Option("mae", help="mae | mse"),
-             weight_decay: float = typer.Option(5e-4),
-             balance: str = typer.Option("upsample", help="upsample | flatten | none"),
-             augment: bool = typer.Option(True), patience: int = typer.Option(3),
-             seed: int = typer.Option(0, help="the run's random seed"),
-             skip_bad: bool = typer.Option(False, help="skip malformed rows and missing images"),
-             eval_suite: str = typer.Option("circuit/val", help="closed-loop evaluation after training"),
+             config_file: Optional[Path] = typer.Option(None, "--config", help="experiment YAML (configs/); flags override it"),
+             model: Optional[str] = typer.Option(None, help="pilotnet (default) | cnn_mlp | resnet | vgg | densenet_bc"),
+             targets: Optional[str] = typer.Option(None, help="steering (default) | steering_throttle"),
+             cameras: Optional[str] = typer.Option(None, help="cameras to train on, default center,left,right"),
+             memory: Optional[str] = typer.Option(None, help="n,m: n frames m rows apart (seed 002 §3.4)"),
+             epochs: Optional[int] = typer.Option(None, help="default 10"),
+             batch_size: Optional[int] = typer.Option(None, help="default 128"),
+             lr: Optional[float] = typer.Option(None, help="default 3e-4"),
+             optimizer: Optional[str] = typer.Option(None, help="adam (default) | sgd"),
+             loss: Optional[str] = typer.Option(None, help="mae (default) | mse"),
+             weight_decay: Optional[float] = typer.Option(None, help="default 5e-4"),
+             balance: Optional[str] = typer.Option(None, help="upsample (default) | flatten | none"),
+             augment: Optional[bool] = typer.Option(None, "--augment/--no-augment", help="default on"),
+             patience: Optional[int] = typer.Option(None, help="early stopping, default 3"),
+             seed: Optional[int] = typer.Option(None, help="the run's random seed (default 0)"),
+             skip_bad: Optional[bool] = typer.Option(None, "--skip-bad", help="skip malformed rows and missing images"),
+             eval_suite: Optional[str] = typer.Option(None, help="closed-loop evaluation after training (comma list; default circuit/val)"),
              resume: bool = typer.Option(False, help="continue the run in OUT from its last checkpoint"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Behavior cloning: a camera-to-steering network from recorded driving."""
@@ -437,34 +452,51 @@ def train_bc(data: list[Path] = typer.Option(..., help="recordings (Udacity layo
 
     from .data import DataError
     from .learn.bc import BCConfig, train
-    from .learn.rundir import RunDirError, finish
+    from .learn.rundir import RunDir, RunDirError, finish, read_config_file
 
+    where = "options"
     try:
-        n, m = (int(v) for v in memory.split(","))
-        config = BCConfig(data=[str(d) for d in data], model=model, targets=targets,
-                          cameras=[c.strip() for c in cameras.split(",") if c.strip()], memory=[n, m], epochs=epochs,
-                          batch_size=batch_size, lr=lr, optimizer=optimizer, loss=loss, weight_decay=weight_decay,
-                          balance=balance, augment=augment, patience=patience, seed=seed, skip_bad=skip_bad,
-                          eval_suites=[eval_suite])
+        if resume:
+            RunDir(out).start(None, resume=True)
+            where, base = str(out / "config.yaml"), RunDir(out).read_config()
+        elif config_file is not None:
+            where, base = str(config_file), read_config_file(config_file)
+        else:
+            base = {}
+        split = lambda v: [x.strip() for x in v.split(",") if x.strip()]  # noqa: E731
+        flags = {"data": [str(d) for d in data] if data else None, "model": model, "targets": targets,
+                 "cameras": split(cameras) if cameras else None,
+                 "memory": [int(v) for v in memory.split(",")] if memory else None, "epochs": epochs,
+                 "batch_size": batch_size, "lr": lr, "optimizer": optimizer, "loss": loss,
+                 "weight_decay": weight_decay, "balance": balance, "augment": augment, "patience": patience,
+                 "seed": seed, "skip_bad": skip_bad, "eval_suites": split(eval_suite) if eval_suite else None}
+        config = BCConfig(**{**base, **{k: v for k, v in flags.items() if v is not None}})
     except ValidationError as exc:
-        _fail("options: " + "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()))
+        _fail(f"{where}: " + "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()))
+    except RunDirError as exc:
+        _fail(str(exc))
     except ValueError:
         _fail(f"--memory {memory!r}: expected n,m such as 2,4")
     try:
         with Progress(console=err) as bar:
-            task = bar.add_task(f"bc {model}", total=None)
+            task = bar.add_task(f"bc {config.model}", total=None)
             result = train(config, out, resume=resume, progress=lambda k: bar.advance(task, k),
                            log=lambda msg: err.print(msg))
     except (DataError, ValueError, RunDirError) as exc:
         _fail(str(exc))
+    model, seed = config.model, config.seed
     from .eval.plots import plot_curves
 
     rows = result["run_dir"].metrics()
     plot_curves(rows, "epoch", [("train_loss", "train loss"), ("val_loss", "validation loss"),
                                 ("val_mae", "validation MAE (steering)")], out / "learning_curve.png",
                 title=f"{model} behavior cloning (seed {seed})")
-    err.print(f"evaluating on {eval_suite}")
-    summaries = finish(result["run_dir"], result["driver"], [eval_suite], seed=seed)
+    suites = result["config"].eval_suites
+    err.print(f"evaluating on {', '.join(suites)}")
+    try:
+        summaries = finish(result["run_dir"], result["driver"], suites, seed=seed)
+    except ValueError as exc:
+        _fail(str(exc))
     (out / "offline.json").write_text(json.dumps(result["offline"], indent=2) + "\n")
     data_out = {"out": str(out), "model": model, "seed": seed, "epochs": result["epochs"],
                 "train_s": result["train_s"], "decode_s": result["decode_s"], "parameters": result["parameters"],
@@ -474,9 +506,9 @@ def train_bc(data: list[Path] = typer.Option(..., help="recordings (Udacity layo
         sys.stdout.write(json.dumps(data_out) + "\n")
         return
     _print_table(f"bc {model} -> {out}", [*[(k, f"{v:.4f}") for k, v in result["offline"].items() if v is not None],
-                                          *[(f"{eval_suite}: {label}", _fmt(summaries[eval_suite].get(key), kind))
-                                            for key, label, kind in SUMMARY_ROWS
-                                            if summaries[eval_suite].get(key) is not None]])
+                                          *[(f"{suite}: {label}", _fmt(summary.get(key), kind))
+                                            for suite, summary in summaries.items()
+                                            for key, label, kind in SUMMARY_ROWS if summary.get(key) is not None]])
 
 
 @bench_app.command("sim")

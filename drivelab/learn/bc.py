@@ -33,7 +33,7 @@ from ..drivers.policy import TorchDriver
 from ..drivers.preprocess import Preprocess
 from ..eval.metrics import steering_metrics
 from ..models import build_model, count_parameters
-from .rundir import RunDir, RunDirError
+from .rundir import RunDir, RunDirError, SuiteNames
 
 MODEL_INPUTS = {"cnn_mlp": "image_vector"}
 
@@ -67,7 +67,8 @@ class BCConfig(BaseModel):
     seed: int = 0
     skip_bad: bool = False
     cache_dir: str | None = None
-    eval_suites: list[str] = ["circuit/val"]
+    eval_suites: SuiteNames = ["circuit/val"]
+
     throttle: Literal["controller", "model"] | None = None  # None: model if it predicts throttle
 
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:
@@ -108,6 +109,8 @@ def _batches(ds, order, batch_size):
     for k in range(0, len(order), batch_size):
         items = [ds[int(i)] for i in order[k:k + batch_size]]
         inputs = [torch.stack([it[0][j] for it in items]) for j in range(len(items[0][0]))]
+        # channels-last convolutions are about 1.5x faster on CPU (measured, PilotNet)
+        inputs = [x.contiguous(memory_format=torch.channels_last) if x.dim() == 4 else x for x in inputs]
         yield inputs, torch.stack([it[1] for it in items])
 
 
@@ -149,7 +152,7 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
         train_rows = train_rows[upsample(data.steering[train_rows], rng)]
     cache_dir = config.cache_dir or str(Path(config.data[0]) / ".drivelab_cache")
     t0 = time.perf_counter()
-    cache = DecodedCache(data, cameras, pre, cache_dir, progress=None)
+    cache = DecodedCache(data, cameras, pre, cache_dir, progress=progress)
     decode_s = time.perf_counter() - t0
     inputs = MODEL_INPUTS.get(config.model, "image")
     augment = Augment() if config.augment else None
@@ -159,7 +162,7 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
     val_ds = DrivingDataset(data, pre, ["center"], cache, targets=config.targets, memory=tuple(config.memory),
                             rows=val_rows, inputs=inputs)
     spec = config.model_spec()
-    model = build_model(spec)
+    model = build_model(spec).to(memory_format=torch.channels_last)
     opt = (torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
            if config.optimizer == "adam" else
            torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
@@ -197,7 +200,7 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
         better = val_loss < best
         if better:
             best, stale = val_loss, 0
-            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+            best_state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
         else:
             stale += 1
         row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,

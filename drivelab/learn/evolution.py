@@ -28,7 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from ..envs.drive import parse_tracks
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from .presets import PRESETS
-from .rundir import RunDir, RunDirError
+from .rundir import RunDir, RunDirError, SuiteNames
 
 METHODS = ("es", "ga", "rs", "cmaes")
 # rng purposes: one independent stream per use within a generation
@@ -82,7 +82,8 @@ class EvolutionConfig(BaseModel):
     threads: int | None = None
     address: str | None = None
     chunk: int = Field(16, ge=1, description="individuals per batched network call (fixed batch shape)")
-    eval_suites: list[str] = ["road/test"]
+    eval_suites: SuiteNames = ["road/test"]
+
 
     @model_validator(mode="after")
     def _checks(self):

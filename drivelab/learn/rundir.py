@@ -13,9 +13,23 @@ import os
 import pickle
 from pathlib import Path
 
+from typing import Annotated
+
 import yaml
+from pydantic import AfterValidator
 
 CHECKPOINT = "checkpoints/last.pkl"
+
+
+def _known_suites(names: list[str]) -> list[str]:
+    from ..eval.suites import get_suite
+
+    for name in names:
+        get_suite(name)  # raises naming the unknown suite and the known ones
+    return names
+
+
+SuiteNames = Annotated[list[str], AfterValidator(_known_suites)]  # config fields: suites to evaluate on
 
 
 class RunDirError(ValueError):
@@ -27,6 +41,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def read_config_file(path: str | Path) -> dict:
+    """An experiment file (YAML mapping of config fields); errors name the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise RunDirError(f"{path}: no such config file") from None
+    except yaml.YAMLError as exc:
+        raise RunDirError(f"{path}: not valid YAML ({exc})") from None
+    if not isinstance(data, dict):
+        raise RunDirError(f"{path}: expected a mapping of settings, got {type(data).__name__}")
+    return data
 
 
 class RunDir:
@@ -50,16 +78,7 @@ class RunDir:
             self.write_config(config)
 
     def read_config(self) -> dict:
-        path = self.path / "config.yaml"
-        try:
-            data = yaml.safe_load(path.read_text())
-        except FileNotFoundError:
-            raise RunDirError(f"{path}: missing") from None
-        except yaml.YAMLError as exc:
-            raise RunDirError(f"{path}: not valid YAML ({exc})") from None
-        if not isinstance(data, dict):
-            raise RunDirError(f"{path}: expected a mapping of settings")
-        return data
+        return read_config_file(self.path / "config.yaml")
 
     def write_config(self, config: dict) -> None:
         atomic_write_bytes(self.path / "config.yaml", yaml.safe_dump(config, sort_keys=False).encode())

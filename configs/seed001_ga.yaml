@@ -1,0 +1,10 @@
+# Seed 001, Table 1: the simple GA (Such et al.) on the seed 001 CNN, Eq. 1.
+#   drivelab train ga --config configs/seed001_ga.yaml --out runs/seed001_ga
+preset: seed001
+method: ga
+reward: cte
+pop: 32
+sigma: 0.005
+truncation: 8
+elite_candidates: 3
+budget_steps: 100000

@@ -1,0 +1,12 @@
+# Seed 002 §3.2.1: PilotNet predicting steering (speed held by the controller), Adam 3e-4,
+# MAE, L2 5e-4, upsampled steering bins of 0.01, three cameras with +-0.2.
+#   drivelab record expert --style circuit --tracks circuit/train --laps 10 \
+#       --cameras left,center,right --recovery --every 2 --out data/circuit10
+#   drivelab train bc --config configs/seed002_pilotnet.yaml --out runs/pilotnet
+data: [data/circuit10]
+model: pilotnet
+targets: steering
+cameras: [center, left, right]
+epochs: 6
+balance: upsample
+eval_suites: [circuit/val, seed002-laps]

@@ -1,0 +1,98 @@
+"""Tables for docs/results.md from training runs' --json outputs.
+
+    python docs/collect_results.py runs/
+
+Reads ``rays_*.json``, ``seed001_*.json`` and ``bc/*.json`` (what ``drivelab train ...
+--json`` printed) and prints markdown tables; means +- std over seeds where there are
+several.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def load(pattern: str, root: Path) -> dict[str, dict]:
+    out = {}
+    for p in sorted(root.glob(pattern)):
+        try:
+            out[p.stem] = json.loads(p.read_text())
+        except (json.JSONDecodeError, OSError):
+            pass
+    return out
+
+
+def pct(x):
+    return "-" if x is None else f"{100 * x:.1f} %"
+
+
+def mean_std(xs, fmt="{:.2f}"):
+    xs = [x for x in xs if x is not None]
+    if not xs:
+        return "-"
+    return fmt.format(np.mean(xs)) + (" +- " + fmt.format(np.std(xs)) if len(xs) > 1 else "")
+
+
+def rays(root: Path) -> None:
+    runs = load("rays_*.json", root)
+    print("| method | seed | steps | train s | road/test MLHP | finished, 0 interventions | interventions | seed001 MLHP | seed001 Eval |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name, r in runs.items():
+        t = r["eval"]["road/test"]
+        s1 = r["eval"].get("seed001", {})
+        clean = _clean_episodes(root / "rays" / name.removeprefix("rays_") / "eval" / "road_test" / "results.json")
+        print(f"| {r['method']} | {r['seed']} | {r['steps']:,} | {r['elapsed_s']:.0f} | {pct(t['mlhp_mean'])} | "
+              f"{clean}/20 | {t['interventions']} | {pct(s1.get('mlhp_mean'))} | {s1.get('eval_mean', 0):.1f} |")
+
+
+def _clean_episodes(path: Path) -> str:
+    try:
+        eps = json.loads(path.read_text())["episodes"]
+    except (OSError, json.JSONDecodeError, KeyError):
+        return "?"
+    return str(sum(1 for e in eps if e["finished"] and e["interventions"] == 0))
+
+
+def seed001(root: Path) -> None:
+    runs = load("seed001_*.json", root)
+    print("| method | reward | steps | generations | train s | Avg MLHP | Best MLHP | Avg Eval | Best Eval | road/test MLHP | road/test interv./km |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name, r in runs.items():
+        s = r["eval"]["seed001"]
+        t = r["eval"].get("road/test", {})
+        reward = "Eq. 2 (cte_delta)" if name.endswith("cte_delta") else "Eq. 1 (cte)"
+        print(f"| {r['method']} | {reward} | {r['steps']:,} | {r['generations']} | {r['elapsed_s']:.0f} | "
+              f"{pct(s['mlhp_mean'])} | {pct(s['mlhp_best'])} | {s['eval_mean']:.1f} | {s['eval_best']:.1f} | "
+              f"{pct(t.get('mlhp_mean'))} | {t.get('interventions_per_km') or 0:.1f} |")
+
+
+def bc(root: Path) -> None:
+    runs = load("bc/*.json", root)
+    runs = {k: v for k, v in runs.items() if "model" in v}
+    groups: dict[str, list[dict]] = {}
+    for name, r in runs.items():
+        groups.setdefault(name.rsplit("-", 1)[0], []).append(r)
+    print("| model | seeds | epochs | train min | val MAE | balanced MAE | acc 0.1 | seed002-laps interv./lap | MLHP | lap time s | circuit/val MLHP |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name, rs in groups.items():
+        laps = [r["eval"]["seed002-laps"] for r in rs]
+        val = [r["eval"]["circuit/val"] for r in rs]
+        print(f"| {name} | {len(rs)} | {rs[0]['epochs']} | {mean_std([r['train_s'] / 60 for r in rs], '{:.1f}')} | "
+              f"{mean_std([r['offline']['mae'] for r in rs], '{:.3f}')} | "
+              f"{mean_std([r['offline']['balanced_mae'] for r in rs], '{:.3f}')} | "
+              f"{mean_std([r['offline']['acc_0.1'] for r in rs], '{:.2f}')} | "
+              f"{mean_std([s['interventions_per_lap'] for s in laps])} | "
+              f"{mean_std([s['mlhp_mean'] for s in laps], '{:.3f}')} | "
+              f"{mean_std([s['lap_time_mean'] for s in laps], '{:.1f}')} | "
+              f"{mean_std([s['mlhp_mean'] for s in val], '{:.3f}')} |")
+
+
+if __name__ == "__main__":
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
+    for title, fn in (("rays", rays), ("seed001", seed001), ("behavior cloning", bc)):
+        print(f"\n### {title}\n")
+        fn(root)
