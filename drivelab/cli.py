@@ -228,15 +228,19 @@ def _evolution_command(method: str, title: str):
                 budget_minutes: Optional[float] = typer.Option(None, help="stop at the first generation after this"),
                 backend: Optional[str] = typer.Option(None, help="local (default) | pool | ray"),
                 workers: Optional[int] = typer.Option(None, help="pool / ray workers (default: one per core)"),
+                threads: Optional[int] = typer.Option(None, help="torch + numba threads per process (default: all cores locally, 1 per worker)"),
                 address: Optional[str] = typer.Option(None, help="ray: address of a running cluster"),
                 sweep: Optional[str] = typer.Option(None, help="e.g. sigma=0.002,0.005,0.01: one run per value in OUT/sigma=V"),
                 resume: bool = typer.Option(False, help="continue the run in OUT from its last checkpoint"),
+                eval_suite: Optional[str] = typer.Option(None, help="suites to evaluate the best driver on (comma list; preset default)"),
                 eval_videos: bool = typer.Option(False, help="MP4s of the best and worst test episodes"),
                 json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
         from .learn.evolution import sweep_values
 
         overrides = dict(seed=seed, sigma=sigma, pop=pop, lr=lr, reward=reward, budget_steps=budget_steps,
-                         budget_minutes=budget_minutes, backend=backend, workers=workers, address=address)
+                         budget_minutes=budget_minutes, backend=backend, workers=workers, address=address,
+                         threads=threads,
+                         eval_suites=[x.strip() for x in eval_suite.split(",") if x.strip()] if eval_suite else None)
         try:
             runs = [(out, overrides)] if sweep is None else \
                 [(out / f"sigma={v:g}", {**overrides, "sigma": v}) for v in sweep_values(sweep, preset or "rays", method)]
@@ -277,7 +281,7 @@ def _train_evolution(method, preset, out: Path, overrides: dict, resume: bool, v
         elif resume:
             RunDir(out).start(None, resume=True)  # a checkpoint must be there
             saved = RunDir(out).read_config()
-            for key in ("budget_steps", "budget_minutes"):  # a resumed run may be given more budget
+            for key in ("budget_steps", "budget_minutes", "eval_suites"):  # a resumed run may be given more budget
                 if overrides.get(key) is not None:
                     saved[key] = overrides[key]
             config = EvolutionConfig(**saved)

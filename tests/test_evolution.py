@@ -5,7 +5,6 @@ import pickle
 
 import numpy as np
 import pytest
-import torch
 
 from drivelab.drivers.saved import load_driver
 from drivelab.learn.es import Adam
@@ -122,12 +121,13 @@ def test_centered_ranks_and_adam():
 
 def test_cli_trains_saves_and_evaluates(tmp_path):
     out = tmp_path / "es"
-    proc = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--pop", "16", "--out", str(out), "--json")
+    proc = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--pop", "16", "--out", str(out),
+               "--eval-suite", "road/val,seed001", "--json")
     data = json.loads(proc.stdout)
-    assert data["method"] == "es" and data["steps"] >= 40_000 and set(data["eval"]) == {"road/test", "seed001"}
-    assert data["eval"]["road/test"]["mlhp_mean"] is not None
+    assert data["method"] == "es" and data["steps"] >= 40_000 and set(data["eval"]) == {"road/val", "seed001"}
+    assert data["eval"]["seed001"]["mlhp_mean"] is not None
     assert (out / "learning_curve.png").stat().st_size > 0
-    assert (out / "eval" / "road_test" / "results.json").is_file()
+    assert (out / "eval" / "road_val" / "results.json").is_file()
     drv = load_driver(out)  # the saved driver rebuilds its network, input norm included
     obs = {"rays": np.full((2, 12), 0.1, np.float32), "proprio": np.zeros((2, 4), np.float32)}
     assert drv.act(obs).shape == (2, 1)
@@ -135,8 +135,12 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
     assert json.loads(ev.stdout)["n_episodes"] == 20
     again = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--out", str(out), check=False)
     assert again.returncode == 2 and "already holds a run" in again.stderr
-    more = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "60000", "--json")
+    more = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "60000", "--eval-suite", "road/val",
+               "--json")
     assert json.loads(more.stdout)["steps"] >= 60_000
+    wrong = cli("train", "es", "--preset", "rays", "--budget-steps", "10", "--eval-suite", "road/tset",
+                "--out", str(tmp_path / "y"), check=False)
+    assert wrong.returncode == 2 and "unknown suite 'road/tset'" in wrong.stderr
     bad = cli("train", "es", "--preset", "rays", "--pop", "15", "--budget-steps", "10", "--out", str(tmp_path / "x"),
               check=False)
     assert bad.returncode == 2 and "pop must be even" in bad.stderr

@@ -1,6 +1,5 @@
 """Metrics against hand-built traces with closed-form answers; suite invariants."""
 
-import math
 
 import numpy as np
 import pytest

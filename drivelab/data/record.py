@@ -86,7 +86,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
             if recovery:
                 phase, drift_steps = _advance(phase, drift_dir, drift_steps, st[W.CTE], rng, plan, live)
                 drifting = phase == DRIFT
-                executed = _with_bias(driver.action_mode, executed, drift_dir * plan.bias * drifting)
+                executed = _with_bias(executed, drift_dir * plan.bias * drifting)
             frames = obs if isinstance(obs, dict) else {cam_keys[0]: obs}
             if step % every == 0:
                 for i in np.flatnonzero(live & (phase != DRIFT)):
@@ -120,12 +120,10 @@ def _controls(mode: str, actions: np.ndarray, n: int):
     raise ValueError(f"recording needs a continuous or steer driver, not {mode!r}")
 
 
-def _with_bias(mode: str, actions: np.ndarray, bias: np.ndarray) -> np.ndarray:
-    out = actions.copy()
-    if mode == "continuous":
-        out[:, 0] = np.clip(out[:, 0] + bias, -1, 1)
-    else:
-        out[:, 0] = np.clip(out[:, 0] + bias, -1, 1)
+def _with_bias(actions: np.ndarray, bias: np.ndarray) -> np.ndarray:
+    """Steering (column 0 in both the continuous and the steer mode) pushed by ``bias``."""
+    out = actions.reshape(len(bias), -1).copy()
+    out[:, 0] = np.clip(out[:, 0] + bias, -1, 1)
     return out
 
 

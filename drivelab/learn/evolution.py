@@ -207,7 +207,7 @@ def run(config: EvolutionConfig, out, resume: bool = False, progress=None, log=N
         if saved.get("method") != config.method:
             raise RunDirError(f"{run_dir.path}: holds a {saved.get('method')} run, not {config.method}")
         config = EvolutionConfig(**{**saved, "budget_steps": config.budget_steps,
-                                    "budget_minutes": config.budget_minutes})
+                                    "budget_minutes": config.budget_minutes, "eval_suites": config.eval_suites})
     else:
         RunDir(out).start(None, resume=False, write=False)  # fail before any work if OUT holds a run
         if config.policy.normalize and "norm" not in config.policy.model:
