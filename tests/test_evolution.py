@@ -144,3 +144,13 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
     bad = cli("train", "es", "--preset", "rays", "--pop", "15", "--budget-steps", "10", "--out", str(tmp_path / "x"),
               check=False)
     assert bad.returncode == 2 and "pop must be even" in bad.stderr
+
+
+def test_cli_sweep_runs_one_directory_per_sigma(tmp_path):
+    proc = cli("train", "rs", "--preset", "rays", "--sweep", "sigma=0,0.5", "--budget-steps", "4000", "--pop", "8",
+               "--eval-suite", "road/val", "--out", str(tmp_path / "sweep"), "--json")
+    runs = json.loads(proc.stdout)["sweep"]
+    assert [r["sigma"] for r in runs] == [0.0, 0.5]
+    for name in ("sigma=0", "sigma=0.5"):
+        assert (tmp_path / "sweep" / name / "driver.pt").is_file()
+    assert RunDir(tmp_path / "sweep" / "sigma=0.5").read_config()["sigma"] == 0.5
