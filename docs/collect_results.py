@@ -80,7 +80,7 @@ def bc(root: Path) -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, rs in groups.items():
         laps = [r["eval"]["seed002-laps"] for r in rs]
-        val = [r["eval"]["circuit/val"] for r in rs]
+        val = [r["eval"].get("circuit/val", {}) for r in rs]
         print(f"| {name} | {len(rs)} | {rs[0]['epochs']} | {mean_std([r['train_s'] / 60 for r in rs], '{:.1f}')} | "
               f"{mean_std([r['offline']['mae'] for r in rs], '{:.3f}')} | "
               f"{mean_std([r['offline']['balanced_mae'] for r in rs], '{:.3f}')} | "
@@ -88,7 +88,7 @@ def bc(root: Path) -> None:
               f"{mean_std([s['interventions_per_lap'] for s in laps])} | "
               f"{mean_std([s['mlhp_mean'] for s in laps], '{:.3f}')} | "
               f"{mean_std([s['lap_time_mean'] for s in laps], '{:.1f}')} | "
-              f"{mean_std([s['mlhp_mean'] for s in val], '{:.3f}')} |")
+              f"{mean_std([s.get('mlhp_mean') for s in val], '{:.3f}')} |")
 
 
 if __name__ == "__main__":
