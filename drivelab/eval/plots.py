@@ -97,6 +97,15 @@ def bar_plots(results: list[dict], metrics: list[tuple[str, str]], out: str | Pa
     return written
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def plot_curves(rows: list[dict], x: str, series: list[tuple[str, str]], path: str | Path,
                 title: str = "", xlabel: str | None = None) -> Path:
     """Learning curves: one line per (key, label) of ``rows`` (a metrics.jsonl), against ``x``."""
@@ -111,12 +120,7 @@ def plot_curves(rows: list[dict], x: str, series: list[tuple[str, str]], path: s
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_histograms(log, balanced_idx, balance: str, path: str | Path, bins: int = 25) -> Path:
@@ -129,9 +133,4 @@ def plot_histograms(log, balanced_idx, balance: str, path: str | Path, bins: int
                 label=f"after {balance} ({len(balanced_idx):,})")
         ax.set_title(name)
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
