@@ -154,3 +154,9 @@ def test_cli_sweep_runs_one_directory_per_sigma(tmp_path):
     for name in ("sigma=0", "sigma=0.5"):
         assert (tmp_path / "sweep" / name / "driver.pt").is_file()
     assert RunDir(tmp_path / "sweep" / "sigma=0.5").read_config()["sigma"] == 0.5
+
+
+def test_plain_es_of_seed001_learns_too(tmp_path):
+    result = run(fast_config("es", budget=100_000, es_variant="plain", lr=0.05, pop=15), tmp_path / "plain")
+    rows = result.run_dir.metrics()
+    assert rows[-1]["val_best"] > rows[0]["val"], [r["val"] for r in rows]
