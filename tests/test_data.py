@@ -55,10 +55,13 @@ def test_same_seed_same_dataset(recording, tmp_path):
     assert all(decode(p).tobytes() == decode(q).tobytes() for p, q in zip(a.paths["center"][:5], b.paths["center"][:5]))
 
 
-def test_recording_refuses_to_overwrite(recording):
+def test_recording_refuses_to_overwrite(recording, tmp_path):
     out, _ = recording
     with pytest.raises(DataError, match="already holds a recording"):
         record(PurePursuit("continuous"), out, laps=1, max_steps=5)
+    with pytest.raises(ValueError, match="continuous or steer driver, not 'discrete'"):
+        record(PurePursuit("discrete"), tmp_path / "d", laps=1, max_steps=5)
+    assert not (tmp_path / "d").exists()  # refused before anything was written
 
 
 def test_an_interrupted_recording_is_a_readable_dataset(tmp_path):

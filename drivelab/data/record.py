@@ -51,6 +51,8 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     """
     if laps < 1 or every < 1:
         raise ValueError(f"laps and every must be at least 1 (got {laps}, {every})")
+    if driver.action_mode not in ("continuous", "steer"):
+        raise ValueError(f"recording needs a continuous or steer driver, not {driver.action_mode!r}")
     pool = parse_tracks(style, tracks)
     rng = np.random.default_rng(seed)
     chosen = [int(pool[i]) for i in (rng.permutation(len(pool))[:laps] if laps <= len(pool)
@@ -115,9 +117,7 @@ def _controls(mode: str, actions: np.ndarray, n: int):
     if mode == "continuous":
         a = actions.reshape(n, 2)
         return a[:, 0], a[:, 1]
-    if mode == "steer":
-        return actions.reshape(n), np.zeros(n)
-    raise ValueError(f"recording needs a continuous or steer driver, not {mode!r}")
+    return actions.reshape(n), np.zeros(n)  # steer: the speed controller gives no throttle label
 
 
 def _with_bias(actions: np.ndarray, bias: np.ndarray) -> np.ndarray:

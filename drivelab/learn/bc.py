@@ -144,8 +144,8 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
     train_rows, val_rows = split_by_drive(data.drives, config.val_fraction, config.seed)
     rng = np.random.default_rng([config.seed, 1])
     if config.recovery_drop:
-        keep = set(drop_before_recovery(data.recovery, data.drives, config.recovery_drop).tolist())
-        train_rows = np.array([r for r in train_rows if r in keep], dtype=np.int64)
+        keep = drop_before_recovery(data.recovery, data.drives, config.recovery_drop)
+        train_rows = train_rows[np.isin(train_rows, keep)]
     if config.balance == "flatten":
         train_rows = train_rows[flatten(data.steering[train_rows], rng)]
     elif config.balance == "upsample":

@@ -209,7 +209,7 @@ def run(config: EvolutionConfig, out, resume: bool = False, progress=None, log=N
         config = EvolutionConfig(**{**saved, "budget_steps": config.budget_steps,
                                     "budget_minutes": config.budget_minutes, "eval_suites": config.eval_suites})
     else:
-        RunDir(out).start(None, resume=False, write=False)  # fail before any work if OUT holds a run
+        run_dir.start(None, resume=False, write=False)  # fail before any work if OUT holds a run
         if config.policy.normalize and "norm" not in config.policy.model:
             config, start_steps = measure_input_norm(config)
     run_dir.start(config.model_dump(), resume)
