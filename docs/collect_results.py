@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drivelab.eval.report import pct
+
 
 def load(pattern: str, root: Path) -> dict[str, dict]:
     out = {}
@@ -24,10 +26,6 @@ def load(pattern: str, root: Path) -> dict[str, dict]:
         except (json.JSONDecodeError, OSError):
             pass
     return out
-
-
-def pct(x):
-    return "-" if x is None else f"{100 * x:.1f} %"
 
 
 def mean_std(xs, fmt="{:.2f}"):

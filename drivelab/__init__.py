@@ -6,8 +6,16 @@ documents that dependency)::
     import gymnasium as gym, drivelab
     gym.register_envs(drivelab)
     env = gym.make("drivelab/Road-v0", obs_mode="camera")
+
+The simulator (``drivelab.sim``) needs neither gymnasium nor torch: without gymnasium
+installed, importing drivelab registers nothing and ``drivelab.sim`` still works.
 """
 
 __version__ = "0.1.0"
 
-from . import envs  # noqa: E402,F401  (registers the env ids)
+try:
+    import gymnasium as _gymnasium  # noqa: F401
+except ImportError:  # the simulator alone (numpy + numba)
+    pass
+else:
+    from . import envs  # noqa: F401  (registers the env ids)

@@ -8,7 +8,7 @@ import pytest
 from drivelab.sim import camera as cam
 from drivelab.sim import rays
 from drivelab.sim.bank import TrackBank
-from drivelab.sim.world import CTE, HEADING_ERROR, LAPS, PROGRESS, S, World
+from drivelab.sim.world import CTE, HEADING_ERROR, LAPS, PROGRESS, ARC_S, World
 
 
 def _world(path, n=1, **kw):
@@ -25,7 +25,7 @@ def test_circle_cte_and_progress(circle_csv, d, theta):
     r = 50.0 + d
     w.set_pose([0], r * math.cos(theta), r * math.sin(theta), theta + math.pi / 2)
     assert w.state[CTE, 0] == pytest.approx(d, abs=0.02)
-    assert w.state[S, 0] == pytest.approx(50.0 * theta, abs=0.1)
+    assert w.state[ARC_S, 0] == pytest.approx(50.0 * theta, abs=0.1)
     assert w.state[HEADING_ERROR, 0] == pytest.approx(0.0, abs=0.01)
 
 

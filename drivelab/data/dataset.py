@@ -26,6 +26,7 @@ from .images import decode
 from .log import DrivingLog
 from ..drivers.preprocess import SIDE_CORRECTION, Preprocess
 from .transforms import Augment
+from ..files import atomic_path
 
 
 class DecodedCache:
@@ -48,19 +49,18 @@ class DecodedCache:
         shape = (max(len(paths), 1), *pre.shape, 3)
         self.built = False
         if not self.path.is_file():
-            tmp = self.path.with_name(self.path.name + ".tmp")
-            mm = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
-            for k in range(0, len(paths), 64):  # resizing a batch costs about a fifth of one-by-one
-                batch = [decode(p) for p in paths[k:k + 64]]
-                if len({b.shape for b in batch}) == 1:
-                    mm[k:k + len(batch)] = pre(np.stack(batch))
-                else:  # recordings of several frame sizes combined
-                    mm[k:k + len(batch)] = np.stack([pre(b) for b in batch])
-                if progress is not None:
-                    progress(len(batch))
-            mm.flush()
-            del mm
-            os.replace(tmp, self.path)
+            with atomic_path(self.path) as tmp:
+                mm = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
+                for k in range(0, len(paths), 64):  # resizing a batch costs about a fifth of one-by-one
+                    batch = [decode(p) for p in paths[k:k + 64]]
+                    if len({b.shape for b in batch}) == 1:
+                        mm[k:k + len(batch)] = pre(np.stack(batch))
+                    else:  # recordings of several frame sizes combined
+                        mm[k:k + len(batch)] = np.stack([pre(b) for b in batch])
+                    if progress is not None:
+                        progress(len(batch))
+                mm.flush()
+                del mm
             self.built = True
         self.images = np.load(self.path, mmap_mode="r")
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import os
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +35,3 @@ def encode(img: np.ndarray, fmt: str = "jpg", quality: int = DEFAULT_JPEG_QUALIT
     return buf.getvalue()
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ..drivers.base import StopDriving
-from ..envs.drive import DriveCore, parse_tracks
+from ..envs.drive import DriveCore
+from ..sim.tracks import track_set
 from ..sim import world as W
 from .udacity import UdacityWriter
 
@@ -53,7 +54,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
         raise ValueError(f"laps and every must be at least 1 (got {laps}, {every})")
     if driver.action_mode not in ("continuous", "steer"):
         raise ValueError(f"recording needs a continuous or steer driver, not {driver.action_mode!r}")
-    pool = parse_tracks(style, tracks)
+    pool = track_set(style, tracks)
     rng = np.random.default_rng(seed)
     chosen = [int(pool[i]) for i in (rng.permutation(len(pool))[:laps] if laps <= len(pool)
                                      else rng.integers(0, len(pool), size=laps))]
@@ -100,7 +101,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
                     recovery_rows += int(phase[i] == CORRECT)
             core.step(executed)
             done = live & ((st[W.LAPS] >= 1) | (st[W.FINISHED] != 0))
-            st[W.DONE, done] = 1.0
+            core.world.freeze(done)
             live &= ~done
             obs = core.observe()
             if frame_hook is not None:

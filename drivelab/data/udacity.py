@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import DEFAULT_JPEG_QUALITY, DataError, encode, write_atomic
+from ..files import atomic_write as write_atomic
+from .images import DEFAULT_JPEG_QUALITY, DataError, encode
 from .log import CAMERAS, DrivingLog, make_log
 
 COLUMNS = ("center", "left", "right", "steering", "throttle", "brake", "speed")

@@ -8,12 +8,12 @@ driver file, a run directory holding ``driver.pt``, or a built-in name is accept
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import torch
 
 from . import BUILTIN, builtin_driver
+from ..files import atomic_path
 
 FORMAT = "drivelab-driver"
 VERSION = 1
@@ -40,10 +40,8 @@ def save_driver(driver, path: str | Path) -> Path:
             raise TypeError(f"cannot save a {type(driver).__name__}: not a driver kind drivelab knows")
         config, state = driver.config(), driver.state()
     json.dumps(config)  # the config must stay JSON-able
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save({"format": FORMAT, "version": VERSION, "kind": kind, "config": config, "state": state}, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save({"format": FORMAT, "version": VERSION, "kind": kind, "config": config, "state": state}, tmp)
     return path
 
 

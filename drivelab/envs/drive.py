@@ -19,7 +19,7 @@ from ..sim import camera as cam
 from ..sim import rays as rays_mod
 from ..sim import world as W
 from ..sim.bank import TrackBank
-from ..sim.tracks import CHECKPOINT_SPACING, STYLES, TRACK_SETS, TrackError
+from ..sim.tracks import CHECKPOINT_SPACING, STYLES, TrackError, check_seed, track_set
 from ..sim.vehicle import VehicleParams
 from . import actions as A
 from .rewards import RewardInputs, get_reward
@@ -28,27 +28,6 @@ OBS_MODES = ("camera", "rays", "proprio", "state")
 PROPRIO_FIELDS = ("speed", "steering_angle", "yaw_rate", "longitudinal_accel")
 STATE_FIELDS = ("cte", "heading_error", "curvature_5m", "curvature_10m", "curvature_20m", "speed")
 LANE_DISTS = np.arange(0.0, 41.0, 1.0)  # metres ahead at which experts see the lane centre
-
-
-def parse_tracks(style: str, tracks) -> list[int]:
-    """A suite name ``"<style>/<split>"``, a seed, or a list of seeds -> list of seeds."""
-    if tracks is None:
-        return list(TRACK_SETS["train"])
-    if isinstance(tracks, str):
-        if "/" not in tracks:
-            raise ValueError(f"tracks {tracks!r}: expected '<style>/<split>' such as '{style}/train', or a list of seeds")
-        t_style, split = tracks.split("/", 1)
-        if t_style != style:
-            raise ValueError(f"tracks {tracks!r} are {t_style} tracks but this env drives style {style!r}")
-        if split not in TRACK_SETS:
-            raise ValueError(f"tracks {tracks!r}: unknown split {split!r}; expected one of {', '.join(TRACK_SETS)}")
-        return list(TRACK_SETS[split])
-    if isinstance(tracks, (int, np.integer)):
-        return [int(tracks)]
-    seeds = [int(t) for t in tracks]
-    if not seeds:
-        raise ValueError("tracks: the list of track seeds is empty")
-    return seeds
 
 
 def _obs_modes(obs_mode) -> list[str]:
@@ -90,7 +69,7 @@ class DriveCore:
             raise ValueError(f"camera_shape must be (H, W) with both at least 8, got {camera_shape!r}")
         self.camera_spec = cam.CameraSpec(shape=(int(camera_shape[0]), int(camera_shape[1])),
                                           aa_cell=cam.R.CELL if antialias else 0.0)
-        self.track_seeds_pool = [0] if style == "waypoints" else parse_tracks(style, tracks)
+        self.track_seeds_pool = [0] if style == "waypoints" else track_set(style, tracks)
         self.track_params = dict(track_params or {})
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be positive, got {max_episode_steps}")
@@ -150,8 +129,15 @@ class DriveCore:
         idx = np.asarray(idx, dtype=np.int64)
         options = options or {}
         pinned = options.get("track_seed")
-        if pinned is not None and not isinstance(pinned, (int, np.integer)):
-            pinned = list(pinned)
+        if pinned is not None:
+            try:  # one seed for every car, or one per car
+                pinned = [check_seed(t, "options['track_seed']") for t in
+                          ([pinned] * len(idx) if np.ndim(pinned) == 0 else list(pinned))]
+            except TypeError:
+                raise ValueError(f"options['track_seed'] {pinned!r}: expected a whole number >= 0 "
+                                 "or one per car") from None
+            except TrackError as exc:
+                raise ValueError(str(exc)) from None
             if len(pinned) != len(idx):
                 raise ValueError(f"options['track_seed']: {len(pinned)} seeds for {len(idx)} cars")
         tracks, starts = [], []
@@ -165,7 +151,7 @@ class DriveCore:
             if pinned is None:
                 seed = self.track_seeds_pool[pick]
             else:
-                seed = int(pinned if isinstance(pinned, (int, np.integer)) else pinned[j])
+                seed = pinned[j]
             start_u = rng.random()
             if self.domain_randomization:
                 self.palette[i] = cam.random_palette(rng)

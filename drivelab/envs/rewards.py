@@ -41,8 +41,13 @@ class RewardInputs:
     steer_delta: np.ndarray  # change of the normalised steering angle
 
 
+def eq1(cte, max_cte) -> np.ndarray:
+    """Seed 001 Eq. 1, ``max(0, 1 - |cte| / max_cte)``: the cte reward and the MLHP summand."""
+    return np.maximum(0.0, 1.0 - np.abs(cte) / max_cte)
+
+
 def cte_reward(r: RewardInputs) -> np.ndarray:
-    return np.maximum(0.0, 1.0 - np.abs(r.cte) / r.max_cte)
+    return eq1(r.cte, r.max_cte)
 
 
 def cte_delta_reward(r: RewardInputs) -> np.ndarray:

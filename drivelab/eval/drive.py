@@ -8,9 +8,18 @@ from ..envs.drive import DriveVectorEnv
 from ..sim.world import X, Y
 
 
+def driver_env_kwargs(driver) -> dict:
+    """What the driver observes and does: its obs mode, cameras and action mode."""
+    kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
+    for key in ("camera_shape", "cameras"):
+        if hasattr(driver, key):
+            kw[key] = getattr(driver, key)
+    return kw
+
+
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
-          seed: int = 0, record: bool = False, obs_mode="rays", camera_shape=(80, 80),
-          progress=None, track_params: dict | None = None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+          seed: int = 0, record: bool = False, progress=None, track_params: dict | None = None,
+          **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
@@ -19,17 +28,15 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     """
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
-    env = DriveVectorEnv(1, style=style, obs_mode=obs_mode, action_mode=driver.action_mode,
-                         termination=termination, camera_shape=camera_shape,
-                         tracks=[track_seed], track_params=track_params,
-                         render_mode="rgb_array" if record else None, **env_kwargs)
+    env = DriveVectorEnv(1, style=style, termination=termination, tracks=[track_seed], track_params=track_params,
+                         render_mode="rgb_array" if record else None, **{**driver_env_kwargs(driver), **env_kwargs})
     obs, info = env.reset(seed=seed, options={"track_seed": track_seed})
     driver.reset(1)
     frames = [env.render()] if record else []
     traj = [env.core.world.state[[X, Y], 0].copy()]
     abs_cte, off_events, done_steps = [], 0, 0
     for k in range(steps):
-        state = env.privileged() if driver.uses_privileged else None
+        state = env.privileged() if getattr(driver, "uses_privileged", False) else None
         obs, rew, term, trunc, info = env.step(driver.act(obs, state))
         done_steps = k + 1
         abs_cte.append(abs(float(info["cte"][0])))

@@ -15,6 +15,7 @@ import numpy as np
 import drivelab
 
 from ..envs.drive import DriveCore
+from .drive import driver_env_kwargs
 from ..sim import world as W
 from . import metrics as M
 from .suites import Suite
@@ -38,15 +39,6 @@ class EvaluationResult:
         }
 
 
-def _driver_env_kwargs(driver) -> dict:
-    """What the driver observes: its own obs mode, camera and action mode."""
-    kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
-    for key in ("camera_shape", "cameras"):
-        if hasattr(driver, key):
-            kw[key] = getattr(driver, key)
-    return kw
-
-
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
              keep_trajectories: bool = True, expert: EvaluationResult | None = None) -> EvaluationResult:
     """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
@@ -63,7 +55,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     n = len(eps)
     core = DriveCore(n, first.style, termination=first.termination, cte_limit=first.cte_limit,
                      target_speed=first.target_speed, tracks=sorted({e.track_seed for e in eps}),
-                     **_driver_env_kwargs(driver))
+                     **driver_env_kwargs(driver))
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [e.track_seed for e in eps]})
     driver.reset(n)
     st = core.world.state
@@ -79,13 +71,13 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         state = core.privileged() if getattr(driver, "uses_privileged", False) else None
         _, terminated, _, ev = core.step(driver.act(obs, state))
         cte = np.abs(st[W.STEP_CTE])
-        eq1_sum[live] += np.maximum(0.0, 1.0 - cte[live] / max_cte[live])
+        eq1_sum[live] += M.eq1(cte[live], max_cte[live])
         if keep_trajectories:
             steps_log.append((live.copy(), np.stack([st[W.X], st[W.Y], np.minimum(cte, 99.0)], axis=1),
                               ev[W.E_INTERVENED] != 0))
         crashed |= live & terminated & (st[W.FINISHED] == 0)
         ended = live & (terminated | (st[W.LAPS] >= laps_goal) | (st[W.STEPS] >= max_steps))
-        st[W.DONE, ended] = 1.0  # freeze finished episodes in place
+        core.world.freeze(ended)  # finished episodes wait in place
         live &= ~ended
         if progress is not None:
             progress(1)

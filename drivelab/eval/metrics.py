@@ -24,6 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..envs.rewards import eq1
 from ..sim.vehicle import DT
 
 INTERVENTION_PENALTY_S = 6.0  # PilotNet's cost of one intervention, in seconds
@@ -37,7 +38,7 @@ def mlhp(cte: Sequence[float], max_cte: float) -> float | None:
     c = np.abs(np.asarray(cte, dtype=np.float64))
     if c.size == 0:
         return None
-    return float(np.maximum(0.0, 1.0 - c / max_cte).mean())
+    return float(eq1(c, max_cte).mean())
 
 
 def eval_score(distance: float, mlhp_value: float | None) -> float | None:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..sim.topdown import TrackMap
+from ..files import atomic_path
 
 
 def _pyplot():
@@ -67,11 +67,9 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
         xy = ax.transData.transform(np.asarray(trajectory[:, :2], dtype=np.float64))
         height = fig.canvas.get_width_height()[1]
         pixels_out.extend(np.stack([height - xy[:, 1], xy[:, 0]], axis=1).astype(int).tolist())
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
     plt.close(fig)
-    os.replace(tmp, path)
     return path
 
 

@@ -5,18 +5,14 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .evaluate import EvaluationResult
+from ..files import atomic_write
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def pct(x) -> str:
@@ -56,7 +52,7 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
     writer.writerows(result.episodes)
     for name, text in (("results.csv", buf.getvalue()), ("results.json", json.dumps(data, indent=2) + "\n"),
                        ("table.md", markdown_table([data]))):
-        _atomic_write(out / name, text)
+        atomic_write(out / name, text)
         written[name] = out / name
     bank = TrackBank(capacity=4)
     style = result.suite.episodes[0].style
@@ -87,21 +83,9 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 
 def record_episode(driver, result: EvaluationResult, i: int, max_frames: int = 3000) -> list[np.ndarray]:
     """Re-drive episode i of an evaluation (same seed, same track) and keep its frames."""
-    from ..envs.drive import DriveVectorEnv
-    from .evaluate import _driver_env_kwargs
+    from .drive import drive
 
     e = result.suite.episodes[i]
-    env = DriveVectorEnv(1, style=e.style, termination=e.termination, cte_limit=e.cte_limit,
-                         target_speed=e.target_speed, tracks=[e.track_seed], render_mode="rgb_array",
-                         **_driver_env_kwargs(driver))
-    obs, _ = env.reset(seed=result.seed + i, options={"track_seed": e.track_seed})
-    driver.reset(1)
-    frames = [env.render()]
-    steps = min(result.episodes[i]["steps"], max_frames)
-    for _ in range(steps):
-        state = env.privileged() if getattr(driver, "uses_privileged", False) else None
-        obs, _, term, trunc, _ = env.step(driver.act(obs, state))
-        frames.append(env.render())
-        if term[0]:
-            break
+    _, frames, _ = drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames), e.termination,
+                         seed=result.seed + i, record=True, cte_limit=e.cte_limit, target_speed=e.target_speed)
     return frames

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from ..files import atomic_path
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
 def write_video(frames, path: str | Path, fps: int = 20) -> Path:
@@ -17,27 +20,23 @@ def write_video(frames, path: str | Path, fps: int = 20) -> Path:
     import imageio.v3 as iio
 
     path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ValueError(f"{path}: a video is written as {' or '.join(VIDEO_SUFFIXES)}, not {path.suffix or 'no suffix'!r}")
     frames = [np.asarray(f, dtype=np.uint8) for f in frames]
     if not frames:
         raise ValueError(f"{path}: no frames to write")
-    path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".mp4":
-        tmp = path.with_name(f".{path.stem}.tmp.mp4")
         try:
-            # Even sizes keep yuv420p encoders happy.
-            h, w = frames[0].shape[:2]
-            frames_even = [f[: h - h % 2, : w - w % 2] for f in frames]
-            iio.imwrite(tmp, np.stack(frames_even), plugin="pyav" if _has_pyav() else "FFMPEG", fps=fps,
-                        **({} if _has_pyav() else {"macro_block_size": 1}))
-            os.replace(tmp, path)
+            with atomic_path(path) as tmp:
+                h, w = frames[0].shape[:2]  # even sizes keep yuv420p encoders happy
+                frames_even = [f[: h - h % 2, : w - w % 2] for f in frames]
+                iio.imwrite(tmp, np.stack(frames_even), plugin="pyav" if _has_pyav() else "FFMPEG", fps=fps,
+                            **({} if _has_pyav() else {"macro_block_size": 1}))
             return path
         except Exception:  # noqa: BLE001 - any ffmpeg failure falls back to GIF
-            if tmp.exists():
-                tmp.unlink()
             path = path.with_suffix(".gif")
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    iio.imwrite(tmp, np.stack(frames), extension=path.suffix, duration=1000.0 / fps, loop=0)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
     return path
 
 

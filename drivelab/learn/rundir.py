@@ -9,7 +9,6 @@ renamed, so an interrupted run never leaves a half-written file behind.
 from __future__ import annotations
 
 import json
-import os
 import pickle
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from typing import Annotated
 
 import yaml
 from pydantic import AfterValidator
+from ..files import atomic_write
 
 CHECKPOINT = "checkpoints/last.pkl"
 
@@ -36,11 +36,6 @@ class RunDirError(ValueError):
     """A run directory that cannot be started or resumed."""
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def read_config_file(path: str | Path) -> dict:
@@ -81,7 +76,7 @@ class RunDir:
         return read_config_file(self.path / "config.yaml")
 
     def write_config(self, config: dict) -> None:
-        atomic_write_bytes(self.path / "config.yaml", yaml.safe_dump(config, sort_keys=False).encode())
+        atomic_write(self.path / "config.yaml", yaml.safe_dump(config, sort_keys=False).encode())
 
     # -- metrics --------------------------------------------------------------------
     @property
@@ -108,7 +103,7 @@ class RunDir:
     def truncate_metrics(self, keep) -> None:
         """Drop rows written after the checkpoint a resume starts from."""
         rows = [r for r in self.metrics() if keep(r)]
-        atomic_write_bytes(self.metrics_path, "".join(json.dumps(r) + "\n" for r in rows).encode())
+        atomic_write(self.metrics_path, "".join(json.dumps(r) + "\n" for r in rows).encode())
 
     # -- checkpoints ----------------------------------------------------------------
     @property
@@ -116,7 +111,7 @@ class RunDir:
         return self.path / CHECKPOINT
 
     def save_checkpoint(self, state: dict) -> None:
-        atomic_write_bytes(self.checkpoint_path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+        atomic_write(self.checkpoint_path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
 
     def load_checkpoint(self) -> dict:
         try:

@@ -18,7 +18,6 @@ from torch.func import functional_call, vmap
 from ..drivers.policy import TorchDriver
 from ..envs.drive import DriveCore
 from ..models import MLP
-from ..sim import world as W
 from ..sim.bank import TrackBank
 from .genome import FlatParams
 
@@ -147,10 +146,9 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     episode = np.tile(np.arange(e), n_chunks * chunk)
     core.reset_cars(np.arange(n), [task.episode_seeds[j] for j in episode],
                     {"track_seed": [task.track_seeds[j] for j in episode]})
-    st = core.world.state
     owner = np.repeat(np.arange(n_chunks * chunk), e)
     live = ~failed[owner] & (owner < p)  # padding individuals are computed, never driven
-    st[W.DONE, ~live] = 1.0
+    core.world.freeze(~live)
     returns = np.zeros(n)
     steps = np.zeros(n, dtype=np.int64)
     actions = np.zeros(n, dtype=np.int64) if spec.action_mode == "discrete" else \
@@ -176,12 +174,12 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
                 out = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
             actions[rows] = policy.driver.actions(out)
         live &= ~failed[owner]
-        st[W.DONE, ~live] = 1.0
+        core.world.freeze(~live)
         rewards, terminated, truncated, _ = core.step(actions)
         returns[live] += rewards[live]
         steps[live] += 1
         ended = live & (terminated | truncated)
-        st[W.DONE, ended] = 1.0  # freeze finished episodes in place
+        core.world.freeze(ended)  # finished episodes wait in place
         live &= ~ended
         if progress is not None:
             progress(int(live.sum()))

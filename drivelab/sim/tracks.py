@@ -449,8 +449,34 @@ def make_track(style: str, seed: int = 0, **params) -> Track:
     return track
 
 
-def track_set(style: str, split: str) -> list[int]:
-    """Seeds of a named track set, e.g. ``track_set('road', 'val')``."""
-    if split not in TRACK_SETS:
-        raise TrackError(f"unknown track set {split!r}; expected one of {', '.join(TRACK_SETS)}")
-    return list(TRACK_SETS[split])
+def check_seed(value, what: str = "track seed") -> int:
+    """A track seed: a whole number >= 0 (``what`` names it in the error)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
+            or value != value or (isinstance(value, (float, np.floating)) and not float(value).is_integer()):
+        raise TrackError(f"{what} {value!r}: expected a whole number >= 0")
+    if value < 0 or value >= 2**63:
+        raise TrackError(f"{what} {value!r}: expected a whole number >= 0")
+    return int(value)
+
+
+def track_set(style: str, tracks=None) -> list[int]:
+    """Track seeds from a set name ``"<style>/<split>"`` (``None``: the train set), one
+    seed, or a list of seeds: ``track_set('road', 'road/val')`` -> seeds 1000-1019."""
+    if tracks is None:
+        return list(TRACK_SETS["train"])
+    if isinstance(tracks, str):
+        if "/" not in tracks:
+            raise TrackError(f"tracks {tracks!r}: expected '<style>/<split>' such as '{style}/train', "
+                             "or a list of seeds")
+        t_style, split = tracks.split("/", 1)
+        if t_style != style:
+            raise TrackError(f"tracks {tracks!r} are {t_style} tracks but this env drives style {style!r}")
+        if split not in TRACK_SETS:
+            raise TrackError(f"tracks {tracks!r}: unknown split {split!r}; expected one of {', '.join(TRACK_SETS)}")
+        return list(TRACK_SETS[split])
+    if np.ndim(tracks) == 0:
+        return [check_seed(tracks)]
+    seeds = [check_seed(t) for t in tracks]
+    if not seeds:
+        raise TrackError("tracks: the list of track seeds is empty")
+    return seeds

@@ -32,11 +32,23 @@ from . import vehicle as V
 from .bank import TrackBank
 from .tracks import CHECKPOINT_SPACING
 
-# state rows
-(X, Y, YAW, SPEED, STEER, INTEG, YAW_RATE, ACCEL, OFFSET, S, CTE, HEADING_ERROR,
- CURV5, CURV10, CURV20, EDGE_DIST, PROGRESS, DISTANCE, LAPS, CHECKPOINTS,
- INTERVENTIONS, STEPS, DONE, FINISHED, PREV_CTE, S_VALID, STEP_CTE) = range(27)
-NSTATE = 27  # STEP_CTE: the cte this step's motion reached, before any intervention
+# State rows: ``world.state[ROW]`` is that quantity for every car. Upper layers read
+# them; only the World writes them (use World.freeze to end an episode in place).
+(X, Y, YAW,                      # pose: metres, radians (world frame)
+ SPEED, STEER,                   # m/s (negative: reversing); front-wheel angle, radians
+ SPEED_INTEGRAL,                 # the PI speed controller's integral term
+ YAW_RATE, ACCEL,                # rad/s (+ = turning right); longitudinal m/s^2
+ OFFSET, ARC_S,                  # signed offset from the road centreline; arc length of the projection
+ CTE, HEADING_ERROR,             # to the lane centre (+ = right of it); lane direction - yaw
+ CURV5, CURV10, CURV20,          # centreline curvature 5/10/20 m ahead (+ = right-hand bend)
+ EDGE_DIST,                      # metres from the car's centre to the road edge
+ PROGRESS, DISTANCE,             # arc length gained this episode; path length driven
+ LAPS, CHECKPOINTS, INTERVENTIONS, STEPS,  # counts this episode
+ DONE, FINISHED,                 # 1.0: the car is frozen until reset; it reached the road's end
+ PREV_CTE,                       # cte before this step (the cte_delta reward)
+ ARC_VALID,                      # 1.0 when the projection found the car inside its track's band
+ STEP_CTE) = range(27)           # the cte this step's motion reached, before any intervention
+NSTATE = 27
 CURV_AHEAD = (5.0, 10.0, 20.0)
 
 # event rows (this step only)
@@ -58,13 +70,13 @@ def project_car(st, i, slot, tiles, maps, mf, mi, line):
     off, s = R.sample(tiles, maps, mf, mi, slot, st[X, i], st[Y, i])
     if math.isnan(off):
         st[OFFSET, i] = OUTSIDE
-        st[S_VALID, i] = 0.0
+        st[ARC_VALID, i] = 0.0
         st[CTE, i] = OUTSIDE
         st[EDGE_DIST, i] = -OUTSIDE
         return
-    st[S_VALID, i] = 1.0
+    st[ARC_VALID, i] = 1.0
     st[OFFSET, i] = off
-    st[S, i] = s
+    st[ARC_S, i] = s
     st[CTE, i] = off - mf[slot, R.F_LANE_CENTER]
     _, _, h, _ = R.line_at(line, mf, mi, slot, s)
     st[HEADING_ERROR, i] = _wrap(h - st[YAW, i])
@@ -135,8 +147,8 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
         v = st[SPEED, i]
         if not math.isnan(hold_speed[i]):
             err = hold_speed[i] - v
-            st[INTEG, i] = min(max(st[INTEG, i] + err * dt, -2.0), 2.0)
-            thr = p[V.P_KP] * err + p[V.P_KI] * st[INTEG, i]
+            st[SPEED_INTEGRAL, i] = min(max(st[SPEED_INTEGRAL, i] + err * dt, -2.0), 2.0)
+            thr = p[V.P_KP] * err + p[V.P_KI] * st[SPEED_INTEGRAL, i]
         else:
             thr = throttle_cmd[i]
         thr = min(max(thr, -1.0), 1.0)
@@ -168,17 +180,17 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
         st[DISTANCE, i] += abs(v) * dt
         st[STEPS, i] += 1.0
         # --- projection, progress, checkpoints, laps, finish
-        s_prev = st[S, i]
+        s_prev = st[ARC_S, i]
         project_car(st, i, slot, tiles, maps, mf, mi, line)
         closed = mi[slot, R.I_CLOSED] != 0
         length = mf[slot, R.F_LENGTH]
-        if st[S_VALID, i] != 0.0:
-            dsp = st[S, i] - s_prev
+        if st[ARC_VALID, i] != 0.0:
+            dsp = st[ARC_S, i] - s_prev
             if closed:
                 dsp = (dsp + 0.5 * length) % length - 0.5 * length
             st[PROGRESS, i] += dsp
         else:
-            st[S, i] = s_prev
+            st[ARC_S, i] = s_prev
         st[STEP_CTE, i] = st[CTE, i]
         cp = math.floor(st[PROGRESS, i] / CHECKPOINT_SPACING)
         if cp > st[CHECKPOINTS, i]:
@@ -189,7 +201,7 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
             if lap > st[LAPS, i]:
                 ev[E_LAP, i] = 1
                 st[LAPS, i] = lap
-        elif st[S_VALID, i] != 0.0 and st[S, i] >= mf[slot, R.F_FINISH]:
+        elif st[ARC_VALID, i] != 0.0 and st[ARC_S, i] >= mf[slot, R.F_FINISH]:
             ev[E_FINISH, i] = 1
             st[FINISHED, i] = 1.0
             st[DONE, i] = 1.0
@@ -208,7 +220,7 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
             event = True
         if event and st[FINISHED, i] == 0.0:
             if p[V.P_INTERVENE] != 0.0:
-                _place(st, i, slot, st[S, i], mf[slot, R.F_LANE_CENTER], line, mf, mi)
+                _place(st, i, slot, st[ARC_S, i], mf[slot, R.F_LANE_CENTER], line, mf, mi)
                 st[SPEED, i] = min(st[SPEED, i], p[V.P_RESET_SPEED])
                 project_car(st, i, slot, tiles, maps, mf, mi, line)
                 st[INTERVENTIONS, i] += 1.0
@@ -225,7 +237,7 @@ def lane_points_kernel(out_xy, out_k, st, slots, dists, tiles, maps, mf, mi, lin
         c, sn = math.cos(st[YAW, i]), math.sin(st[YAW, i])
         lc = mf[slot, R.F_LANE_CENTER]
         for j in range(dists.shape[0]):
-            x, y, h, k = R.line_at(line, mf, mi, slot, st[S, i] + dists[j])
+            x, y, h, k = R.line_at(line, mf, mi, slot, st[ARC_S, i] + dists[j])
             px = x + lc * math.sin(h) - st[X, i]
             py = y - lc * math.cos(h) - st[Y, i]
             out_xy[i, j, 0] = px * c + py * sn
@@ -308,6 +320,11 @@ class World:
             np.broadcast_to(np.asarray(start_speed, dtype=np.float64), (len(idx),)).copy()
         reset_kernel(self.state, self.events, self.slots, idx, new_slots, s0, v0, *self.bank.arrays())
         self._placed[idx] = True
+
+    def freeze(self, cars) -> None:
+        """End these cars' episodes in place: they stop moving until their next reset
+        (a batched evaluator's way to hold finished episodes while others drive on)."""
+        self.state[DONE, cars] = 1.0
 
     def set_pose(self, cars, x, y, yaw) -> None:
         """Move cars to a pose (a teleport: progress, laps and distance are not counted)."""

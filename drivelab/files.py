@@ -1,0 +1,34 @@
+"""Atomic file writes: a file is written whole under a temporary name, then renamed.
+
+An interrupted write never leaves a half-written file behind, and a reader never sees
+one. This module sits below every layer (it imports nothing of drivelab), so the
+simulator's caches and the run directories use the same one.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path`` (same suffix, for writers that read it);
+    on success rename it to ``path``, on failure remove it and leave ``path`` as it was."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def atomic_write(path: str | Path, data: bytes | str) -> Path:
+    """Write bytes (or text, as UTF-8) to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+    return Path(path)
