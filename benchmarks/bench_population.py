@@ -40,7 +40,7 @@ def main() -> None:
     import gymnasium as gym
 
     import drivelab  # noqa: F401
-    from drivelab.learn.evolution import preset_config
+    from drivelab import learn
     from drivelab.parallel import BatchedPolicy, RolloutTask, rollout
     from drivelab.parallel.backends import set_threads
     from drivelab.sim.bank import TrackBank
@@ -48,7 +48,7 @@ def main() -> None:
     threads = os.cpu_count() or 1
     set_threads(threads)
     p, e = 32, 2
-    config = preset_config("seed001", "es", budget_steps=1)
+    config = learn.make_config("es", preset="seed001", budget_steps=1)
     spec = config.policy.spec()
     policy = BatchedPolicy(spec)
     thetas = np.stack([policy.flat.initial(s) for s in range(p)])

@@ -5,6 +5,7 @@ method: ga
 reward: cte
 pop: 32
 sigma: 0.005
-truncation: 8
-elite_candidates: 3
+ga:                  # the method's own section
+  truncation: 8
+  elite_candidates: 3
 budget_steps: 100000

@@ -3,6 +3,7 @@
 #   drivelab record expert --style circuit --tracks circuit/train --laps 10 \
 #       --cameras left,center,right --recovery --every 2 --out data/circuit10
 #   drivelab train bc --config configs/seed002_pilotnet.yaml --out runs/pilotnet
+method: bc
 data: [data/circuit10]
 model: pilotnet
 targets: steering

@@ -2,8 +2,8 @@
 
     python docs/collect_results.py runs/
 
-Reads ``rays_*.json``, ``seed001_*.json`` and ``bc/*.json`` (what ``drivelab train ...
---json`` printed) and prints markdown tables; means +- std over seeds where there are
+Reads ``rays_*.json``, ``seed001_*.json`` and ``bc/*.json`` (each a run's result.json,
+what ``drivelab train ... --json`` prints) and prints markdown tables; means +- std over seeds where there are
 several.
 """
 
@@ -35,15 +35,19 @@ def mean_std(xs, fmt="{:.2f}"):
     return fmt.format(np.mean(xs)) + (" +- " + fmt.format(np.std(xs)) if len(xs) > 1 else "")
 
 
+def summary(r: dict, suite: str) -> dict:
+    """The evaluation summary of one suite in a result.json (``{}`` if not evaluated)."""
+    return r["eval"].get(suite, {}).get("summary", {})
+
+
 def rays(root: Path) -> None:
     runs = load("rays_*.json", root)
     print("| method | seed | steps | train s | road/test MLHP | finished, 0 interventions | interventions | seed001 MLHP | seed001 Eval |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in runs.items():
-        t = r["eval"]["road/test"]
-        s1 = r["eval"].get("seed001", {})
+        t, s1 = summary(r, "road/test"), summary(r, "seed001")
         clean = _clean_episodes(root / "rays" / name.removeprefix("rays_") / "eval" / "road_test" / "results.json")
-        print(f"| {r['method']} | {r['seed']} | {r['steps']:,} | {r['elapsed_s']:.0f} | {pct(t['mlhp_mean'])} | "
+        print(f"| {r['method']} | {r['seed']} | {r['steps']:,} | {r['train_s']:.0f} | {pct(t['mlhp_mean'])} | "
               f"{clean}/20 | {t['interventions']} | {pct(s1.get('mlhp_mean'))} | {s1.get('eval_mean', 0):.1f} |")
 
 
@@ -60,10 +64,9 @@ def seed001(root: Path) -> None:
     print("| method | reward | steps | generations | train s | Avg MLHP | Best MLHP | Avg Eval | Best Eval | road/test MLHP | road/test interv./km |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, r in runs.items():
-        s = r["eval"]["seed001"]
-        t = r["eval"].get("road/test", {})
-        reward = "Eq. 2 (cte_delta)" if name.endswith("cte_delta") else "Eq. 1 (cte)"
-        print(f"| {r['method']} | {reward} | {r['steps']:,} | {r['generations']} | {r['elapsed_s']:.0f} | "
+        s, t = summary(r, "seed001"), summary(r, "road/test")
+        reward = {"cte": "Eq. 1 (cte)", "cte_delta": "Eq. 2 (cte_delta)"}.get(r["reward"], r["reward"])
+        print(f"| {r['method']} | {reward} | {r['steps']:,} | {r['generations']} | {r['train_s']:.0f} | "
               f"{pct(s['mlhp_mean'])} | {pct(s['mlhp_best'])} | {s['eval_mean']:.1f} | {s['eval_best']:.1f} | "
               f"{pct(t.get('mlhp_mean'))} | {t.get('interventions_per_km') or 0:.1f} |")
 
@@ -77,8 +80,8 @@ def bc(root: Path) -> None:
     print("| model | seeds | epochs | train min | val MAE | balanced MAE | acc 0.1 | seed002-laps interv./lap | MLHP | lap time s | circuit/val MLHP |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, rs in groups.items():
-        laps = [r["eval"]["seed002-laps"] for r in rs]
-        val = [r["eval"].get("circuit/val", {}) for r in rs]
+        laps = [summary(r, "seed002-laps") for r in rs]
+        val = [summary(r, "circuit/val") for r in rs]
         print(f"| {name} | {len(rs)} | {rs[0]['epochs']} | {mean_std([r['train_s'] / 60 for r in rs], '{:.1f}')} | "
               f"{mean_std([r['offline']['mae'] for r in rs], '{:.3f}')} | "
               f"{mean_std([r['offline']['balanced_mae'] for r in rs], '{:.3f}')} | "

@@ -32,3 +32,15 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data.encode() if isinstance(data, str) else data)
     return Path(path)
+
+
+def check_writable_dir(path: str | Path) -> None:
+    """Create ``path`` if needed and prove it takes files; raises OSError naming why not
+    (an existing file, a read-only folder), so a command fails before its work, not after."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise NotADirectoryError(f"{path}: is a file, not a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    probe = path / f".drivelab_write_test.{os.getpid()}"
+    probe.write_bytes(b"")
+    probe.unlink()

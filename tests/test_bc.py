@@ -16,7 +16,9 @@ from drivelab.data.record import record
 from drivelab.drivers import PurePursuit
 from drivelab.drivers.preprocess import Preprocess
 from drivelab.drivers.saved import load_driver
-from drivelab.learn.bc import BCConfig, split_by_drive, train
+from drivelab import learn
+from drivelab.learn import RunDir
+from drivelab.learn.bc import split_by_drive
 from drivelab.models import build_model, count_parameters
 from tests.conftest import cli
 
@@ -163,14 +165,27 @@ def test_models_have_their_published_shapes():
 
 def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_path):
     common = dict(data=[str(small_recording)], cameras=["center"], augment=False, balance="none", lr=1e-3,
-                  weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"))
-    result = train(BCConfig(epochs=25, **common), tmp_path / "run")
-    rows = result["run_dir"].metrics()
+                  weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"), eval_suites=[])
+    result = learn.run(learn.make_config("bc", epochs=25, **common), tmp_path / "run")
+    rows = RunDir(result.out).metrics()
     assert rows[-1]["train_loss"] < 0.35 * rows[0]["train_loss"], [r["train_loss"] for r in rows]
-    split = train(BCConfig(epochs=10, **common), tmp_path / "split")
-    resumed = train(BCConfig(epochs=25, **common), tmp_path / "split", resume=True)
-    assert [r["train_loss"] for r in resumed["run_dir"].metrics()] == [r["train_loss"] for r in rows]
-    assert split["epochs"] == 10 and resumed["epochs"] == 25
+    split = learn.run(learn.make_config("bc", epochs=10, **common), tmp_path / "split")
+    with pytest.raises(learn.ConfigError, match="lr was 0.001, now 0.01"):  # not silently ignored
+        learn.run(learn.make_config("bc", epochs=25, **{**common, "lr": 1e-2}), tmp_path / "split", resume=True)
+    resumed = learn.run(learn.make_config("bc", epochs=25, **common), tmp_path / "split", resume=True)
+    assert [r["train_loss"] for r in RunDir(resumed.out).metrics()] == [r["train_loss"] for r in rows]
+    assert split.result["epochs"] == 10 and resumed.result["epochs"] == 25
+    assert resumed.result["offline"] == result.result["offline"]
+
+
+def test_bad_data_leaves_nothing_and_the_run_can_start_again(small_recording, tmp_path):
+    out = tmp_path / "bc"
+    with pytest.raises(ValueError, match="neither a Udacity dataset"):
+        learn.run(learn.make_config("bc", data=[str(tmp_path / "missing")], eval_suites=[]), out)
+    assert not out.exists()
+    result = learn.run(learn.make_config("bc", data=[str(small_recording)], epochs=1, cameras=["center"],
+                                         cache_dir=str(tmp_path / "cache"), eval_suites=[]), out)
+    assert result.result["epochs"] == 1
 
 
 def test_cli_trains_a_driver_that_drives_in_eval(small_recording, tmp_path):
@@ -179,6 +194,7 @@ def test_cli_trains_a_driver_that_drives_in_eval(small_recording, tmp_path):
                "--eval-suite", "circuit/val", "--json")
     data = json.loads(proc.stdout)
     assert data["epochs"] == 2 and data["offline"]["mae"] is not None and "circuit/val" in data["eval"]
+    assert json.loads((out / "result.json").read_text()) == data
     for name in ("driver.pt", "config.yaml", "metrics.jsonl", "learning_curve.png", "offline.json"):
         assert (out / name).is_file(), name
     drv = load_driver(out)

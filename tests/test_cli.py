@@ -43,7 +43,14 @@ def test_tracks_writes_a_picture(tmp_path):
 
 def test_bad_input_gets_a_clear_error(tmp_path):
     proc = cli("drive", "pilot", "--style", "road", check=False)
-    assert proc.returncode == 2 and "unknown driver 'pilot'" in proc.stderr and proc.stdout == ""
+    assert proc.returncode == 2 and "'pilot' is not a built-in driver" in proc.stderr and proc.stdout == ""
+    proc = cli("drive", "expert", "--video", str(tmp_path / "drive.xyz"), "--steps", "5", check=False)
+    assert proc.returncode == 2 and "--video" in proc.stderr and ".mp4 or .gif" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    proc = cli("tracks", "--track-seed", "-1", "--out", str(tmp_path / "x.png"), check=False)
+    assert proc.returncode == 2 and "--track-seed" in proc.stderr and "Traceback" not in proc.stderr
+    proc = cli("record", "expert", "--out", str(tmp_path / "rec"), "--quality", "500", check=False)
+    assert proc.returncode == 2 and "--quality" in proc.stderr and not (tmp_path / "rec").exists()
     proc = cli("tracks", "--style", "moon", "--out", str(tmp_path / "x.png"), check=False)
     assert proc.returncode == 2 and "unknown track style 'moon'" in proc.stderr
     bad = tmp_path / "bad.csv"

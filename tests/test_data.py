@@ -126,6 +126,21 @@ def test_bad_rows_and_missing_images_are_named(tmp_path):
         read_udacity(tmp_path / "nowhere")
 
 
+def test_out_of_range_labels_and_undecodable_bytes_are_bad_rows(tmp_path):
+    root = _sim_style_dataset(tmp_path)
+    csv_path = root / "driving_log.csv"
+    good = csv_path.read_bytes()
+    csv_path.write_bytes(good + b"IMG/center_2016_12_01_13_30_48_000.jpg,,,1e9,0.5,0,0\n")
+    with pytest.raises(DataError, match=r"row 4: steering 1000000000.0 is outside \[-1, 1\]"):
+        read_udacity(root)
+    log = read_udacity(root, skip_bad=True)
+    assert len(log) == 3 and log.skipped == 1 and abs(log.steering).max() <= 1.0
+    csv_path.write_bytes(good + b"IMG/center_2016_12_01_13_30_48_000.jpg,,,0.1,0.5,0,0 \xff\xfe\n")
+    with pytest.raises(DataError, match=r"driving_log.csv: row 4: not UTF-8 text"):
+        read_udacity(root)
+    assert read_udacity(root, skip_bad=True).skipped == 1
+
+
 def _tub(tmp_path, deleted=(1,)):
     root = tmp_path / "tub"
     (root / "images").mkdir(parents=True)
@@ -153,6 +168,13 @@ def test_donkey_tub_import_skips_deleted_records(tmp_path):
     with pytest.raises(DataError, match=r"catalog_0.catalog: line 3: image '2_cam_image_array_.jpg' not found"):
         read_tub(bad)
     assert len(read_tub(bad, skip_bad=True)) == 2
+    nan = _tub(tmp_path / "d", deleted=())
+    lines = (nan / "catalog_0.catalog").read_text().splitlines()
+    lines[1] = lines[1].replace('"user/angle": -0.25', '"user/angle": NaN')
+    (nan / "catalog_0.catalog").write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError, match=r"catalog_0.catalog: line 2: steering nan is outside"):
+        read_tub(nan)
+    assert read_tub(nan, skip_bad=True).skipped == 1
 
 
 def test_several_recordings_combine(recording, tmp_path):

@@ -103,6 +103,25 @@ def test_bad_driver_files_are_clear_errors(tmp_path):
                 "state": _torch_driver().state()}, wrong)
     with pytest.raises(DriverFileError, match="does not fit"):
         load_driver(wrong)
+    nameless = tmp_path / "nameless.pt"
+    torch.save({"format": "drivelab-driver", "version": 1, "kind": "builtin", "config": {}, "state": {}}, nameless)
+    with pytest.raises(DriverFileError, match="needs config.name"):
+        load_driver(nameless)
+    pickled = tmp_path / "pickled.pt"
+    torch.save({"format": "drivelab-driver", "version": 1, "kind": "torch", "config": {}, "state": RandomDriver},
+               pickled)
+    with pytest.raises(DriverFileError) as info:
+        load_driver(pickled)
+    assert "weights_only=False" not in str(info.value)  # torch's unsafe advice is not passed on
+
+
+def test_lap_time_counts_completed_laps_only():
+    from drivelab.eval.suites import Episode, Suite
+
+    suite = Suite("one-and-a-bit", 1, "a lap and part of another", (Episode("circuit", 2001, "intervene", 2000),))
+    row = evaluate(PurePursuit(), suite).episodes[0]
+    assert row["laps"] == 1 and row["lap_steps"] < row["steps"]
+    assert row["lap_time"] == pytest.approx(row["lap_steps"] * 0.05)
 
 
 def test_eval_json_and_report_files(tmp_path):
@@ -152,6 +171,10 @@ def test_eval_bad_input(tmp_path):
     assert proc.returncode == 2 and "no such driver file" in proc.stderr
     proc = cli("compare", str(tmp_path / "nothing"), check=False)
     assert proc.returncode == 2 and "not found" in proc.stderr
+    (tmp_path / "afile").write_text("keep me")
+    proc = cli("eval", "expert", "--suite", "road/val", "--out", str(tmp_path / "afile"), check=False)
+    assert proc.returncode == 2 and "is a file, not a folder" in proc.stderr  # before the suite runs
+    assert (tmp_path / "afile").read_text() == "keep me"
 
 
 def test_track_picture_draws_the_trajectory_where_the_car_went(tmp_path):

@@ -6,80 +6,138 @@ import pickle
 import numpy as np
 import pytest
 
+from drivelab import learn
 from drivelab.drivers.saved import load_driver
+from drivelab.learn import ConfigError, RunDir, RunDirError
 from drivelab.learn.es import Adam
-from drivelab.learn.evolution import EvolutionConfig, preset_config, ranks_centered, run, sweep_values
-from drivelab.learn.rundir import RunDir, RunDirError
+from drivelab.learn.evolution import ranks_centered
 from tests.conftest import cli
 
-FAST = dict(pop=16, episode_steps=300, val_steps=300, val_episodes=2)
+FAST = dict(pop=16, episode_steps=300, val_steps=300, val_episodes=2, eval_suites=[])
 
 
 def fast_config(method, budget=60_000, **kw):
-    return preset_config("rays", method, budget_steps=budget, **{**FAST, **kw})
+    return learn.make_config(method, preset="rays", budget_steps=budget, **{**FAST, **kw})
+
+
+def run(config, out, resume=False):
+    return learn.run(config, out, resume=resume)
+
+
+def rows_of(result):
+    return RunDir(result.out).metrics()
+
+
+def best_theta(result):
+    return np.concatenate([v.detach().numpy().ravel() for v in result.driver.model.parameters()])
 
 
 @pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
 def test_each_method_improves_on_its_first_generation(method, tmp_path):
     result = run(fast_config(method, budget=120_000), tmp_path / method)
-    rows = result.run_dir.metrics()
-    assert len(rows) == result.generations >= 3
-    assert result.steps >= 120_000 and rows[-1]["steps"] == result.steps
+    rows, r = rows_of(result), result.result
+    assert len(rows) == r["generations"] >= 3
+    assert r["steps"] >= 120_000 and rows[-1]["steps"] == r["steps"]
     assert rows[-1]["val_best"] > rows[0]["val"], [r["val"] for r in rows]
-    assert result.best_val == max(r["val"] for r in rows)
+    assert r["best_val"] == max(row["val"] for row in rows)
 
 
 def test_same_seed_same_run_other_seed_other_run(tmp_path):
-    a = run(fast_config("ga"), tmp_path / "a")
-    b = run(fast_config("ga"), tmp_path / "b")
-    c = run(fast_config("ga", seed=1), tmp_path / "c")
+    a = run(fast_config("ga", budget=30_000, eval_suites=["road/val"]), tmp_path / "a")
+    b = run(fast_config("ga", budget=30_000, eval_suites=["road/val"]), tmp_path / "b")
+    c = run(fast_config("ga", budget=30_000, seed=1), tmp_path / "c")
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
-    assert strip(a.run_dir.metrics()) == strip(b.run_dir.metrics())
-    assert np.array_equal(a.best_theta, b.best_theta)
-    assert strip(a.run_dir.metrics()) != strip(c.run_dir.metrics())
+    assert strip(rows_of(a)) == strip(rows_of(b))
+    assert np.array_equal(best_theta(a), best_theta(b))
+    assert strip(rows_of(a)) != strip(rows_of(c))
+    assert a.result["eval"] == b.result["eval"]
 
 
-@pytest.mark.parametrize("method", ["es", "ga", "cmaes"])
+@pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
 def test_resume_ends_like_the_uninterrupted_run(method, tmp_path):
-    whole = run(fast_config(method, budget=80_000), tmp_path / "whole")
-    run(fast_config(method, budget=30_000), tmp_path / "split")
-    # kill after the checkpoint: a stray metrics row the resume must drop
+    whole = run(fast_config(method, budget=40_000), tmp_path / "whole")
+    run(fast_config(method, budget=15_000), tmp_path / "split")
+    # killed after the checkpoint: a stray metrics row and a torn last line the resume must drop
     RunDir(tmp_path / "split").log({"generation": 999, "steps": 0})
-    resumed = run(fast_config(method, budget=80_000), tmp_path / "split", resume=True)
-    assert resumed.generations == whole.generations and resumed.steps == whole.steps
-    assert resumed.best_val == whole.best_val
-    assert np.array_equal(resumed.best_theta, whole.best_theta)
-    gens = [r["generation"] for r in resumed.run_dir.metrics()]
-    assert gens == list(range(1, whole.generations + 1))
+    with (tmp_path / "split" / "metrics.jsonl").open("a") as f:
+        f.write('{"generation": 1000, "ste')
+    resumed = run(fast_config(method, budget=40_000), tmp_path / "split", resume=True)
+    for key in ("generations", "steps", "best_val", "eval"):
+        assert resumed.result[key] == whole.result[key], key
+    assert np.array_equal(best_theta(resumed), best_theta(whole))
+    gens = [r["generation"] for r in rows_of(resumed)]
+    assert gens == list(range(1, whole.result["generations"] + 1))
+
+
+@pytest.mark.parametrize("method,change,named", [
+    ("es", {"es": {"lr": 0.5}}, "es.lr"), ("ga", {"ga": {"truncation": 4}}, "ga.truncation"),
+    ("rs", {"pop": 8}, "pop"), ("cmaes", {"sigma": 0.3}, "sigma"), ("es", {"reward": "cte_delta"}, "reward")])
+def test_resume_refuses_a_changed_setting_by_name(method, change, named, tmp_path):
+    quick = dict(pop=12, episode_steps=150, val_steps=150)
+    run(fast_config(method, budget=4_000, **quick), tmp_path / "run")
+    with pytest.raises(ConfigError, match=f"{named} was .* now"):
+        run(fast_config(method, budget=8_000, **{**quick, **change}), tmp_path / "run", resume=True)
+    # the budget, the suites and the compute settings may change
+    more = run(fast_config(method, budget=8_000, eval_suites=[], threads=1, **quick), tmp_path / "run", resume=True)
+    assert more.result["steps"] >= 8_000 and more.result["eval"] == {}
 
 
 def test_run_directory_layout_and_refusals(tmp_path):
     out = tmp_path / "run"
-    run(fast_config("rs", budget=10_000), out)
-    assert (out / "config.yaml").is_file() and (out / "checkpoints" / "last.pkl").is_file()
+    result = run(fast_config("rs", budget=10_000, eval_suites=["road/val"]), out)
+    for name in ("config.yaml", "metrics.jsonl", "checkpoints/last.pkl", "driver.pt", "learning_curve.png",
+                 "result.json", "eval/road_val/results.json"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "result.json").read_text()) == result.result
+    entry = result.result["eval"]["road/val"]
+    assert entry["suite_version"] == 1 and entry["n_episodes"] == 20 and len(entry["track_seeds"]) == 20
     saved = RunDir(out).read_config()
-    assert saved["method"] == "rs" and len(saved["policy"]["model"]["norm"][0]) == 16  # measured input norm
+    assert saved["method"] == "rs" and "norm" not in saved["policy"]["model"]  # config.yaml holds the settings
+    assert len(load_driver(out).model_spec["norm"][0]) == 16  # the driver holds the measured input norm
     with pytest.raises(RunDirError, match="already holds a run"):
         run(fast_config("rs", budget=10_000), out)
     with pytest.raises(RunDirError, match="nothing to resume"):
         run(fast_config("rs", budget=10_000), tmp_path / "empty", resume=True)
     with pytest.raises(RunDirError, match="not es"):
         run(fast_config("es", budget=20_000), out, resume=True)
+    # a run that fails before its first checkpoint leaves nothing, so it can be started again
+    with pytest.raises(ValueError, match="unknown model 'nope'"):
+        run(fast_config("rs", budget=10_000, policy={"model": {"name": "nope"}}), tmp_path / "never")
+    assert not (tmp_path / "never").exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(RunDirError, match="is a file"):
+        run(fast_config("rs", budget=10_000), tmp_path / "file")
 
 
 def test_config_errors_name_the_field():
-    with pytest.raises(ValueError, match="pop must be even"):
+    from drivelab.learn.ga import Config as GAConfig
+
+    with pytest.raises(ConfigError, match="pop must be even"):
         fast_config("es", pop=15)
-    with pytest.raises(ValueError, match="budget"):
-        EvolutionConfig(method="ga", preset="rays", policy={"model": {"name": "mlp", "sizes": [16, 1]}})
-    with pytest.raises(ValueError, match="extra_forbidden|Extra inputs"):
+    with pytest.raises(ValueError, match="give a budget"):
+        GAConfig(preset="rays", policy={"model": {"name": "mlp", "sizes": [16, 1]}})
+    with pytest.raises(ConfigError, match="sigmaa: Extra inputs"):
         fast_config("ga", sigmaa=0.1)
-    with pytest.raises(ValueError, match="unknown preset 'atari'"):
-        preset_config("atari", "es", budget_steps=1)
-    assert sweep_values("sigma=0.1,0.2", "rays", "es") == [0.1, 0.2]
-    assert len(sweep_values("sigma", "seed001", "ga")) == 3
-    with pytest.raises(ValueError, match="only sigma"):
-        sweep_values("lr=1", "rays", "es")
+    with pytest.raises(ConfigError, match="es.lrr: Extra inputs"):
+        fast_config("es", es={"lrr": 0.1})
+    with pytest.raises(ConfigError, match="ga: Extra inputs"):  # another method's section
+        fast_config("es", ga={"truncation": 3})
+    with pytest.raises(ConfigError, match="unknown preset 'atari'"):
+        learn.make_config("es", preset="atari", budget_steps=1)
+    with pytest.raises(ConfigError, match="unknown method 'neet'"):
+        learn.make_config("neet")
+    assert len(learn.METHODS["ga"].load().default_sweep("seed001", "sigma")) == 3
+
+
+def test_every_experiment_file_in_configs_validates():
+    import pathlib
+
+    files = sorted(pathlib.Path(__file__).resolve().parents[1].glob("configs/*.yaml"))
+    assert len(files) >= 4
+    for path in files:
+        method = learn.rundir.read_config_file(path).get("method", "bc")
+        config = learn.make_config(method, file=path)
+        assert config.method == method
 
 
 def test_ga_carries_its_elite_unmodified(tmp_path):
@@ -87,11 +145,12 @@ def test_ga_carries_its_elite_unmodified(tmp_path):
     from drivelab.parallel import FlatParams
 
     result = run(fast_config("ga", budget=30_000), tmp_path / "ga")
-    state = pickle.loads((tmp_path / "ga" / "checkpoints" / "last.pkl").read_bytes())["strategy"]
+    checkpoint = pickle.loads((tmp_path / "ga" / "checkpoints" / "last.pkl").read_bytes())
     config = result.config
-    ga = GA(config, FlatParams(config.policy.model))
+    ga = GA(config, FlatParams(config.policy.spec(checkpoint["norm"]).model))
+    state = checkpoint["strategy"]
     ga.load_state(state)
-    genomes, _ = ga.ask(result.generations + 1)
+    genomes, _ = ga.ask(result.result["generations"] + 1)
     assert genomes[-1] == ga.elite and len(genomes) == config.pop
     from drivelab.parallel import Genome
 
@@ -105,7 +164,7 @@ def test_cmaes_goes_diagonal_for_the_seed001_cnn():
     from drivelab.learn.cmaes import CMAES
     from drivelab.parallel import FlatParams
 
-    config = preset_config("seed001", "cmaes", budget_steps=1, pop=4)
+    config = learn.make_config("cmaes", preset="seed001", budget_steps=1, pop=4)
     strategy = CMAES(config, FlatParams(config.policy.model))
     genomes, vectors = strategy.ask(1)
     assert vectors.shape == (4, 1_263_791) and strategy.es.opts["CMA_diagonal"] is True
@@ -121,11 +180,12 @@ def test_centered_ranks_and_adam():
 
 def test_cli_trains_saves_and_evaluates(tmp_path):
     out = tmp_path / "es"
-    proc = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--pop", "16", "--out", str(out),
+    proc = cli("train", "es", "--preset", "rays", "--budget-steps", "20000", "--pop", "16", "--out", str(out),
                "--eval-suite", "road/val,seed001", "--json")
     data = json.loads(proc.stdout)
-    assert data["method"] == "es" and data["steps"] >= 40_000 and set(data["eval"]) == {"road/val", "seed001"}
-    assert data["eval"]["seed001"]["mlhp_mean"] is not None
+    assert data["method"] == "es" and data["steps"] >= 20_000 and set(data["eval"]) == {"road/val", "seed001"}
+    assert data["eval"]["seed001"]["summary"]["mlhp_mean"] is not None
+    assert json.loads((out / "result.json").read_text()) == data  # --json prints exactly result.json
     assert (out / "learning_curve.png").stat().st_size > 0
     assert (out / "eval" / "road_val" / "results.json").is_file()
     drv = load_driver(out)  # the saved driver rebuilds its network, input norm included
@@ -133,11 +193,19 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
     assert drv.act(obs).shape == (2, 1)
     ev = cli("eval", str(out / "driver.pt"), "--suite", "road/val", "--json")
     assert json.loads(ev.stdout)["n_episodes"] == 20
+    drove = json.loads(cli("drive", str(out), "--steps", "200", "--json").stdout)  # a run directory as DRIVER
+    assert drove["steps"] == 200 and drove["distance"] > 50
     again = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--out", str(out), check=False)
     assert again.returncode == 2 and "already holds a run" in again.stderr
-    more = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "60000", "--eval-suite", "road/val",
+    more = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "30000", "--eval-suite", "",
                "--json")
-    assert json.loads(more.stdout)["steps"] >= 60_000
+    assert json.loads(more.stdout)["steps"] >= 30_000
+    changed = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "70000", "--lr", "0.5", check=False)
+    assert changed.returncode == 2 and "es.lr was 0.03, now 0.5" in changed.stderr
+    other = cli("train", "ga", "--out", str(out), "--resume", "--budget-steps", "70000", check=False)
+    assert other.returncode == 2 and "holds a es run, not ga" in other.stderr
+    bc = cli("train", "bc", "--out", str(out), "--resume", "--epochs", "3", check=False)
+    assert bc.returncode == 2 and "holds a es run, not bc" in bc.stderr and len(bc.stderr.splitlines()) == 1
     wrong = cli("train", "es", "--preset", "rays", "--budget-steps", "10", "--eval-suite", "road/tset",
                 "--out", str(tmp_path / "y"), check=False)
     assert wrong.returncode == 2 and "unknown suite 'road/tset'" in wrong.stderr
@@ -157,6 +225,6 @@ def test_cli_sweep_runs_one_directory_per_sigma(tmp_path):
 
 
 def test_plain_es_of_seed001_learns_too(tmp_path):
-    result = run(fast_config("es", budget=100_000, es_variant="plain", lr=0.05, pop=15), tmp_path / "plain")
-    rows = result.run_dir.metrics()
+    result = run(fast_config("es", budget=100_000, es={"variant": "plain", "lr": 0.05}, pop=15), tmp_path / "plain")
+    rows = rows_of(result)
     assert rows[-1]["val_best"] > rows[0]["val"], [r["val"] for r in rows]

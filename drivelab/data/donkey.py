@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from .images import DataError
-from .log import DrivingLog, make_log
+from .log import DrivingLog, check_labels, make_log
 
 
 def read_tub(root: str | Path, skip_bad: bool = False, check_images: bool = True) -> DrivingLog:
@@ -66,6 +66,8 @@ def _record(rec: dict, root: Path, path: Path, lineno: int, check_images: bool) 
         raise DataError(f"{where}: bad record ({type(exc).__name__}: {exc})") from None
     if check_images and not image.is_file():
         raise DataError(f"{where}: image {image.name!r} not found in {root / 'images'}")
-    return {"center": str(image), "steering": angle, "throttle": throttle, "brake": 0.0,
-            "speed": float("nan"), "_index": index}
+    row = {"center": str(image), "steering": angle, "throttle": throttle, "brake": 0.0,
+           "speed": float("nan"), "_index": index}
+    check_labels(row, where)
+    return row
 

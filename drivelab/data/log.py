@@ -49,6 +49,21 @@ class DrivingLog:
                           self.recovery[idx], list(self.sources), self.skipped)
 
 
+LABEL_RANGES = {"steering": (-1.0, 1.0), "throttle": (-1.0, 1.0), "brake": (0.0, 1.0)}
+
+
+def check_labels(row: dict, where: str) -> None:
+    """A label outside its range (or not a finite number) makes a bad row, never a silently
+    clipped one: raises a DataError naming the row and the field."""
+    from .images import DataError
+
+    for name, (lo, hi) in LABEL_RANGES.items():
+        if name in row:
+            v = row[name]
+            if not np.isfinite(v) or not lo - 1e-3 <= v <= hi + 1e-3:
+                raise DataError(f"{where}: {name} {v!r} is outside [{lo:g}, {hi:g}]")
+
+
 def make_log(rows: list[dict], source: str, skipped: int = 0) -> DrivingLog:
     """Rows of ``{center, left, right, steering, throttle, brake, speed, recovery, episode, step}``."""
     n = len(rows)

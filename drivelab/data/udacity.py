@@ -24,7 +24,7 @@ import numpy as np
 
 from ..files import atomic_write as write_atomic
 from .images import DEFAULT_JPEG_QUALITY, DataError, encode
-from .log import CAMERAS, DrivingLog, make_log
+from .log import CAMERAS, DrivingLog, check_labels, make_log
 
 COLUMNS = ("center", "left", "right", "steering", "throttle", "brake", "speed")
 MPH = 0.44704  # m/s per mph
@@ -66,7 +66,7 @@ def read_udacity(root: str | Path, skip_bad: bool = False, speed_unit: str = "au
     meta = _read_meta(root / META)
     header = _has_header(csv_path)
     rows, skipped = [], 0
-    with csv_path.open(newline="") as f:
+    with csv_path.open(newline="", errors="surrogateescape") as f:
         for lineno, fields in enumerate(csv.reader(f), 1):
             if not fields or all(not x.strip() for x in fields):
                 continue
@@ -85,12 +85,14 @@ def read_udacity(root: str | Path, skip_bad: bool = False, speed_unit: str = "au
 
 
 def _has_header(csv_path: Path) -> bool:
-    with csv_path.open() as f:
+    with csv_path.open(errors="surrogateescape") as f:
         return f.readline().split(",")[0].strip().lower() == "center"
 
 
 def _parse_row(root, fields, csv_path, lineno, speed_unit, check_images) -> dict:
     where = f"{csv_path}: row {lineno}"
+    if any("\udc80" <= c <= "\udcff" for x in fields for c in x):  # undecodable bytes, kept by surrogateescape
+        raise DataError(f"{where}: not UTF-8 text")
     if len(fields) < len(COLUMNS):
         raise DataError(f"{where}: {len(fields)} columns, expected {len(COLUMNS)} ({','.join(COLUMNS)})")
     row: dict = {}
@@ -101,6 +103,7 @@ def _parse_row(root, fields, csv_path, lineno, speed_unit, check_images) -> dict
             raise DataError(f"{where}: {name} {fields[k]!r} is not a number") from None
         if not np.isfinite(row[name]):
             raise DataError(f"{where}: {name} is {fields[k]!r}")
+    check_labels(row, where)
     if speed_unit == "mph":
         row["speed"] *= MPH
     for k, cam in enumerate(CAMERAS):

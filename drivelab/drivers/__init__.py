@@ -1,4 +1,5 @@
-"""Drivers: experts (pure pursuit, Stanley), random, and (later) human and torch policies."""
+"""Drivers: experts (pure pursuit, Stanley), random, human (pygame, `human.py`), torch policies
+(`policy.py`) and driver files (`saved.py`). A driver maps a batch of observations to actions."""
 
 from .base import Driver, RandomDriver
 from .experts import PurePursuit, Stanley

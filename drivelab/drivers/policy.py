@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from ..envs import actions as A
-from ..models import build_model
+from ..models import build_model, resolve_device
 from .preprocess import Preprocess, normalize
 
 VECTOR_OBS = ("rays", "proprio", "state")
@@ -45,7 +45,8 @@ class TorchDriver:
 
     def __init__(self, model_spec: dict, obs_mode="rays", action_mode: str = "steer", state_dict=None,
                  camera_shape=(80, 80), cameras=("center",), output: str | None = None,
-                 preprocessing: dict | None = None, memory=(1, 1), state_input: str | None = None):
+                 preprocessing: dict | None = None, memory=(1, 1), state_input: str | None = None,
+                 device: str = "cpu"):
         modes = [obs_mode] if isinstance(obs_mode, str) else list(obs_mode)
         for m in modes:
             if m != "camera" and m not in VECTOR_OBS:
@@ -69,8 +70,15 @@ class TorchDriver:
         self.model = build_model(self.model_spec).eval()
         if state_dict is not None:
             self.model.load_state_dict(state_dict)
+        self.to(device)
         self._history: list[np.ndarray] = []
         self._previous: np.ndarray | None = None
+
+    def to(self, device) -> "TorchDriver":
+        """Run the model on ``device`` (``auto``: CUDA when present); inputs move once per step."""
+        self.device = resolve_device(device)
+        self.model.to(self.device)
+        return self
 
     def reset(self, n: int) -> None:
         self._history = []
@@ -129,7 +137,8 @@ class TorchDriver:
 
     @torch.no_grad()
     def act(self, obs, state=None) -> np.ndarray:
-        actions = self.actions(self.model(*self.inputs(obs)).numpy())
+        inputs = [x.to(self.device, non_blocking=True) for x in self.inputs(obs)]
+        actions = self.actions(self.model(*inputs).cpu().numpy())
         if self.state_input == "previous_action":
             a = np.asarray(actions, dtype=np.float32).reshape(len(actions), -1)
             self._previous = np.concatenate([a, np.zeros((len(a), 2), np.float32)], axis=1)[:, :2]
@@ -144,11 +153,11 @@ class TorchDriver:
                 "throttle": "controller" if self.action_mode in ("steer", "discrete") else "model"}
 
     def state(self) -> dict:
-        return {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        return {k: v.detach().to("cpu", copy=True) for k, v in self.model.state_dict().items()}
 
     @classmethod
-    def from_file(cls, config: dict, state: dict) -> "TorchDriver":
+    def from_file(cls, config: dict, state: dict, device: str = "cpu") -> "TorchDriver":
         return cls(config["model"], config["obs_mode"], config["action_mode"], state_dict=state,
                    camera_shape=config.get("camera_shape", (80, 80)), cameras=config.get("cameras", ("center",)),
                    output=config.get("output"), preprocessing=config.get("preprocessing"),
-                   memory=config.get("memory", (1, 1)), state_input=config.get("state_input"))
+                   memory=config.get("memory", (1, 1)), state_input=config.get("state_input"), device=device)

@@ -45,8 +45,9 @@ def save_driver(driver, path: str | Path) -> Path:
     return path
 
 
-def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0):
-    """A driver from a built-in name, a driver file, or a run directory."""
+def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0, device: str = "cpu"):
+    """A driver from a built-in name, a driver file, or a run directory (torch drivers
+    run on ``device``: cpu, cuda, or auto)."""
     name = str(spec)
     if name in BUILTIN and not Path(name).exists():
         drv = builtin_driver(name, action_mode, seed=seed)
@@ -61,20 +62,26 @@ def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0
     try:
         payload = torch.load(path, weights_only=True, map_location="cpu")
     except Exception as exc:  # noqa: BLE001 - any unpickling failure is a corrupt file
-        raise DriverFileError(f"{path}: not a readable driver file ({type(exc).__name__}: {exc})") from None
+        # torch's own advice (reload with weights_only=False) is unsafe for files from others: not repeated
+        reason = str(exc).split("\n")[0].split(" (1) ")[0].strip().rstrip(".")
+        raise DriverFileError(f"{path}: not a readable driver file ({type(exc).__name__}: {reason})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise DriverFileError(f"{path}: not a drivelab driver file (format {payload.get('format') if isinstance(payload, dict) else type(payload).__name__!r})")
     if payload.get("version") != VERSION:
         raise DriverFileError(f"{path}: driver file version {payload.get('version')!r}, this drivelab reads version {VERSION}")
     kind, config = payload.get("kind"), payload.get("config", {})
     if kind == "builtin":
-        drv = builtin_driver(config["name"], config.get("action_mode", action_mode), seed=seed)
-        drv.builtin_name = config["name"]
+        name = config.get("name") if isinstance(config, dict) else None
+        if name not in BUILTIN:
+            raise DriverFileError(f"{path}: a builtin driver file needs config.name, one of {', '.join(sorted(BUILTIN))}"
+                                  f" (got {name!r})")
+        drv = builtin_driver(name, config.get("action_mode", action_mode), seed=seed)
+        drv.builtin_name = name
         return drv
     kinds = _kinds()
     if kind not in kinds:
         raise DriverFileError(f"{path}: unknown driver kind {kind!r}; this drivelab knows {', '.join(['builtin', *kinds])}")
     try:
-        return kinds[kind].from_file(config, payload.get("state", {}))
+        return kinds[kind].from_file(config, payload.get("state", {}), device=device)
     except (KeyError, ValueError, RuntimeError) as exc:
         raise DriverFileError(f"{path}: driver config or state does not fit its kind {kind!r}: {exc}") from None

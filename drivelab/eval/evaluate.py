@@ -65,6 +65,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     live = np.ones(n, dtype=bool)
     crashed = np.zeros(n, dtype=bool)
     eq1_sum = np.zeros(n)
+    lap_steps = np.zeros(n)  # steps up to each episode's last completed lap (lap time excludes a partial lap)
     steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
     obs = core.observe()
     while live.any():
@@ -75,6 +76,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         if keep_trajectories:
             steps_log.append((live.copy(), np.stack([st[W.X], st[W.Y], np.minimum(cte, 99.0)], axis=1),
                               ev[W.E_INTERVENED] != 0))
+        lap_steps = np.where(live & (ev[W.E_LAP] != 0), st[W.STEPS], lap_steps)
         crashed |= live & terminated & (st[W.FINISHED] == 0)
         ended = live & (terminated | (st[W.LAPS] >= laps_goal) | (st[W.STEPS] >= max_steps))
         core.world.freeze(ended)  # finished episodes wait in place
@@ -91,7 +93,8 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         rows.append({
             "track_seed": e.track_seed, "steps": steps, "distance": float(st[W.DISTANCE, i]),
             "progress": float(st[W.PROGRESS, i]), "mlhp": m, "eval": M.eval_score(st[W.DISTANCE, i], m),
-            "laps": laps, "lap_time": M.lap_time(steps, laps) if closed else None,
+            "laps": laps, "lap_time": M.lap_time(int(lap_steps[i]), laps) if closed else None,
+            "lap_steps": int(lap_steps[i]),
             "interventions": int(st[W.INTERVENTIONS, i]), "finished": bool(st[W.FINISHED, i]),
             "crashed": bool(crashed[i]), "checkpoints": int(st[W.CHECKPOINTS, i]),
             "progress_vs_expert": None if expert is None else
@@ -125,7 +128,7 @@ def _summary(rows: list[dict], suite: Suite) -> dict:
         "finished_fraction": float(np.mean([r["finished"] for r in rows])) if open_road else None,
         "interventions": interventions if intervene else None,
         "interventions_per_lap": M.interventions_per_lap(interventions, laps) if intervene and not open_road else None,
-        "lap_time_mean": M.lap_time(steps, laps) if not open_road else None,
+        "lap_time_mean": M.lap_time(sum(r["lap_steps"] for r in rows), laps) if not open_road else None,
         "interventions_per_km": M.interventions_per_km(interventions, distance) if intervene and open_road else None,
         "interventions_per_5min": M.interventions_per_5min(interventions, steps) if intervene else None,
         "autonomy": M.autonomy(interventions, steps) if intervene else None,

@@ -104,20 +104,25 @@ def _save(plt, fig, path: str | Path) -> Path:
     return path
 
 
-def plot_curves(rows: list[dict], x: str, series: list[tuple[str, str]], path: str | Path,
-                title: str = "", xlabel: str | None = None) -> Path:
-    """Learning curves: one line per (key, label) of ``rows`` (a metrics.jsonl), against ``x``."""
+def plot_curves(rows: list[dict], x: tuple[str, str], panels: list[tuple[str, list[tuple[str, str]]]],
+                path: str | Path, title: str = "") -> Path:
+    """Learning curves from ``rows`` (a metrics.jsonl): one labelled panel per (y label,
+    [(key, legend)]), all against ``x = (key, axis label)``."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
-    xs = [r.get(x) for r in rows]
-    for key, label in series:
-        pts = [(a, r.get(key)) for a, r in zip(xs, rows) if a is not None and r.get(key) is not None]
-        if pts:
-            ax.plot(*zip(*pts), label=label, lw=1.5)
-    ax.set_xlabel(xlabel or x)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.6 * len(panels) + 0.6), dpi=100, sharex=True,
+                             squeeze=False)
+    xkey, xlabel = x
+    xs = [r.get(xkey) for r in rows]
+    for ax, (ylabel, series) in zip(axes[:, 0], panels):
+        for key, label in series:
+            pts = [(a, r.get(key)) for a, r in zip(xs, rows) if a is not None and r.get(key) is not None]
+            if pts:
+                ax.plot(*zip(*pts), label=label, lw=1.5, marker="." if len(pts) < 30 else None)
+        ax.set_ylabel(ylabel, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel(xlabel)
+    axes[0, 0].set_title(title)
     return _save(plt, fig, path)
 
 

@@ -1,1 +1,59 @@
-"""Learners: one module per method (es, ga, rs, cmaes, bc, ...), built from shared pieces."""
+"""Learners: one module per method, one registry, one entry point.
+
+    from drivelab import learn
+    config = learn.make_config("es", preset="rays", budget_steps=200_000, es={"lr": 0.03})
+    result = learn.run(config, "runs/es")          # the whole run directory, evaluated
+    result.result["eval"]["road/test"]["summary"]["mlhp_mean"]
+
+:data:`METHODS` is the only list of methods: name -> the module holding the method's
+config model (``Config``), its defaults (``defaults(preset)``) and its loop
+(``train``). Adding a method is one module in ``learn/`` plus one line here; the CLI's
+``drivelab train METHOD`` picks it up.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from .base import ConfigError, LearnerConfig, RunResult, Trained, load_config_source, run
+from .rundir import RunDir, RunDirError
+
+
+@dataclass(frozen=True)
+class Method:
+    module: str  # drivelab/learn/<module>.py
+    title: str  # one line for --help
+
+    def load(self):
+        return importlib.import_module(f"{__name__}.{self.module}")
+
+    @property
+    def config(self) -> type[LearnerConfig]:
+        return self.load().Config
+
+    def defaults(self, preset: str | None) -> dict:
+        return self.load().defaults(preset)
+
+    def train(self, *args, **kwargs) -> Trained:
+        return self.load().train(*args, **kwargs)
+
+
+METHODS: dict[str, Method] = {
+    "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (seed 000, 002)"),
+    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of seed 001 (es.variant)"),
+    "ga": Method("ga", "The simple genetic algorithm of Such et al. (seed 001)"),
+    "rs": Method("rs", "Random search (seed 001)"),
+    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
+}
+
+
+def make_config(method: str, preset: str | None = None, file=None, resume_from=None, **overrides) -> LearnerConfig:
+    """A validated config for ``method``: the preset's defaults, then ``file`` (an
+    experiment YAML), then ``overrides`` (nested sections as dicts: ``es={"lr": 0.1}``).
+    ``resume_from=RUN_DIR`` starts from the run's saved config.yaml instead."""
+    return load_config_source(method, preset, file, resume_from, overrides)
+
+
+__all__ = ["METHODS", "Method", "make_config", "run", "RunResult", "Trained", "LearnerConfig", "ConfigError",
+           "RunDir", "RunDirError"]

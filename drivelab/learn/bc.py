@@ -19,11 +19,11 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal, Optional
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from ..data import read_datasets
 from ..data.balance import drop_before_recovery, flatten, upsample
@@ -32,16 +32,18 @@ from ..data.transforms import Augment
 from ..drivers.policy import TorchDriver
 from ..drivers.preprocess import Preprocess
 from ..eval.metrics import steering_metrics
-from ..models import build_model, count_parameters
-from .rundir import RunDir, RunDirError, SuiteNames
+from ..files import atomic_write
+from ..models import build_model, count_parameters, resolve_device
+from .base import ConfigError, LearnerConfig, Trained
+from .rundir import RunDirError, SuiteNames
 
 MODEL_INPUTS = {"cnn_mlp": "image_vector"}
 
 
-class BCConfig(BaseModel):
+class Config(LearnerConfig):
     """Every setting of a behavior-cloning run (``config.yaml`` holds exactly this)."""
 
-    model_config = ConfigDict(extra="forbid")
+    method: Literal["bc"] = "bc"
     data: list[str]
     model: str = "pilotnet"
     model_kwargs: dict = {}
@@ -60,7 +62,7 @@ class BCConfig(BaseModel):
     momentum: float = 0.9
     weight_decay: float = Field(5e-4, ge=0, description="L2 on every layer (seed 002)")
     loss: Literal["mae", "mse"] = "mae"
-    epochs: int = Field(10, ge=1)
+    epochs: int = Field(10, ge=1, description="the budget: epochs to train (a resumed run may raise it)")
     batch_size: int = Field(128, ge=1)
     val_fraction: float = Field(0.2, gt=0, lt=1)
     patience: int = Field(3, ge=1, description="epochs without a better validation loss before stopping")
@@ -68,6 +70,24 @@ class BCConfig(BaseModel):
     skip_bad: bool = False
     cache_dir: str | None = None
     eval_suites: SuiteNames = ["circuit/val"]
+
+    FLAGS: ClassVar[dict] = {
+        "data": ("data", Optional[list[str]], "recordings (Udacity layout or Donkey tubs); repeat for several"),
+        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet | vgg | densenet_bc"),
+        "targets": ("targets", Optional[str], "steering | steering_throttle"),
+        "cameras": ("cameras", Optional[str], "cameras to train on, comma list of center,left,right"),
+        "memory": ("memory", Optional[str], "n,m: n frames m rows apart (seed 002 §3.4)"),
+        "epochs": ("epochs", Optional[int], "epochs to train"),
+        "batch-size": ("batch_size", Optional[int], "images per step"),
+        "lr": ("lr", Optional[float], "learning rate"),
+        "optimizer": ("optimizer", Optional[str], "adam | sgd"),
+        "loss": ("loss", Optional[str], "mae | mse"),
+        "weight-decay": ("weight_decay", Optional[float], "L2 on every layer"),
+        "balance": ("balance", Optional[str], "upsample | flatten | none"),
+        "augment": ("augment", Optional[bool], "augment the training images"),
+        "patience": ("patience", Optional[int], "epochs without a better validation loss before stopping"),
+        "skip-bad": ("skip_bad", Optional[bool], "skip malformed rows and missing images"),
+    }
 
     throttle: Literal["controller", "model"] | None = None  # None: model if it predicts throttle
 
@@ -105,37 +125,42 @@ def _jpeg_quality(data: list[str]) -> int | None:
     return None
 
 
-def _batches(ds, order, batch_size):
+def _batches(ds, order, batch_size, device=None):
+    """Batches of the dataset in ``order``, moved to ``device`` once per batch."""
+    device = device or torch.device("cpu")
     for k in range(0, len(order), batch_size):
         items = [ds[int(i)] for i in order[k:k + batch_size]]
         inputs = [torch.stack([it[0][j] for it in items]) for j in range(len(items[0][0]))]
         # channels-last convolutions are about 1.5x faster on CPU (measured, PilotNet)
-        inputs = [x.contiguous(memory_format=torch.channels_last) if x.dim() == 4 else x for x in inputs]
-        yield inputs, torch.stack([it[1] for it in items])
+        inputs = [(x.contiguous(memory_format=torch.channels_last) if x.dim() == 4 else x)
+                  .to(device, non_blocking=True) for x in inputs]
+        yield inputs, torch.stack([it[1] for it in items]).to(device, non_blocking=True)
 
 
-def _predict(model, ds, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
+def _predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
     model.eval()
     preds, trues = [], []
     with torch.no_grad():
-        for inputs, y in _batches(ds, np.arange(len(ds)), batch_size):
-            preds.append(model(*inputs).numpy())
-            trues.append(y.numpy())
+        for inputs, y in _batches(ds, np.arange(len(ds)), batch_size, device):
+            preds.append(model(*inputs).cpu().numpy())
+            trues.append(y.cpu().numpy())
     return np.concatenate(preds), np.concatenate(trues)
 
 
-def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) -> dict:
-    """Train, checkpoint every epoch, save the best driver. Returns the run's summary."""
-    run_dir = RunDir(out)
-    if resume:
-        run_dir.start(None, resume=True)
-        saved = run_dir.read_config()
-        config = BCConfig(**{**saved, "epochs": max(config.epochs, saved.get("epochs", 0))})
-    else:
-        run_dir.start(config.model_dump(), resume=False)
+def defaults(preset: str | None) -> dict:
+    if preset is not None:
+        raise ConfigError(f"bc has no presets (got {preset!r}); its experiment files are in configs/")
+    return {}
+
+
+def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
+    """Train, checkpoint every epoch, keep the best epoch's driver."""
+    device = resolve_device(config.device)
+    if not resume:
+        run_dir.write_config(config.model_dump())
     torch.manual_seed(config.seed)
     data = read_datasets(config.data, skip_bad=config.skip_bad)
-    if data.skipped and log:
+    if data.skipped:
         log(f"skipped {data.skipped} bad rows")
     cameras = [c for c in config.cameras if c in data.cameras]
     if "center" not in cameras:
@@ -152,7 +177,13 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
         train_rows = train_rows[upsample(data.steering[train_rows], rng)]
     cache_dir = config.cache_dir or str(Path(config.data[0]) / ".drivelab_cache")
     t0 = time.perf_counter()
-    cache = DecodedCache(data, cameras, pre, cache_dir, progress=progress)
+    decoded = [0]
+
+    def decoding(k):
+        decoded[0] += k
+        progress(decoded[0], None, "decoding images into the cache")
+
+    cache = DecodedCache(data, cameras, pre, cache_dir, progress=decoding)
     decode_s = time.perf_counter() - t0
     inputs = MODEL_INPUTS.get(config.model, "image")
     augment = Augment() if config.augment else None
@@ -162,21 +193,22 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
     val_ds = DrivingDataset(data, pre, ["center"], cache, targets=config.targets, memory=tuple(config.memory),
                             rows=val_rows, inputs=inputs)
     spec = config.model_spec()
-    model = build_model(spec).to(memory_format=torch.channels_last)
+    model = build_model(spec).to(device=device, memory_format=torch.channels_last)
     opt = (torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
            if config.optimizer == "adam" else
            torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
                            weight_decay=config.weight_decay))
     loss_fn = torch.nn.L1Loss() if config.loss == "mae" else torch.nn.MSELoss()
     start, best, best_state, stale, elapsed = 0, float("inf"), None, 0, 0.0
-    if resume and run_dir.checkpoint_path.is_file():
+    if resume:
         ck = run_dir.load_checkpoint()
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, best, best_state, stale, elapsed = ck["epoch"], ck["best"], ck["best_state"], ck["stale"], ck["elapsed"]
         run_dir.truncate_metrics(lambda r: r["epoch"] <= start)
+    total_images = config.epochs * len(train_ds)
     for epoch in range(start, config.epochs):
-        if stale >= config.patience:
+        if stale >= config.patience or (config.budget_minutes is not None and elapsed >= 60 * config.budget_minutes):
             break
         t_epoch = time.perf_counter()
         torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
@@ -184,48 +216,56 @@ def train(config: BCConfig, out, resume: bool = False, progress=None, log=None) 
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
         total, seen = 0.0, 0
-        for xb, yb in _batches(train_ds, order, config.batch_size):
+        for xb, yb in _batches(train_ds, order, config.batch_size, device):
             loss = loss_fn(model(*xb), yb)
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(yb)
             seen += len(yb)
-            if progress is not None:
-                progress(len(yb))
-        pred, true = _predict(model, val_ds)
+            progress(epoch * len(train_ds) + seen, total_images, f"epoch {epoch + 1}/{config.epochs}")
+        pred, true = _predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
         train_s = time.perf_counter() - t_epoch
         elapsed += train_s
         better = val_loss < best
         if better:
             best, stale = val_loss, 0
-            best_state = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
+            best_state = {k: v.detach().to("cpu", copy=True).contiguous() for k, v in model.state_dict().items()}
         else:
             stale += 1
         row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,
                "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(elapsed, 2),
                **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
         run_dir.log(row)
-        run_dir.save_checkpoint({"epoch": epoch + 1, "model": model.state_dict(), "optimizer": opt.state_dict(),
+        run_dir.save_checkpoint({"epoch": epoch + 1, "model": _cpu(model.state_dict()), "optimizer": opt.state_dict(),
                                  "best": best, "best_state": best_state, "stale": stale, "elapsed": elapsed})
-        if log:
-            log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
-                f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
+        log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
+            f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
     if best_state is None:
         raise RunDirError(f"{run_dir.path}: no epoch finished")
     model.load_state_dict(best_state)
-    pred, true = _predict(model, val_ds)
+    pred, true = _predict(model, val_ds, device)
     offline = steering_metrics(pred[:, 0], true[:, 0])
+    atomic_write(run_dir.path / "offline.json", json.dumps(offline, indent=2) + "\n")
     throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
     driver = TorchDriver(spec, "camera", "continuous" if throttle == "model" else "steer", state_dict=best_state,
                          camera_shape=_frame_shape(cache, data), cameras=("center",), output="clip",
                          preprocessing=pre.to_dict(), memory=tuple(config.memory),
-                         state_input="previous_action" if inputs == "image_vector" else None)
-    return {"run_dir": run_dir, "driver": driver, "offline": offline, "best_val_loss": best,
-            "epochs": len(run_dir.metrics()), "train_s": elapsed, "decode_s": decode_s,
-            "cache_built": cache.built, "n_train": len(train_ds), "n_val": len(val_ds),
-            "parameters": count_parameters(model), "config": config}
+                         state_input="previous_action" if inputs == "image_vector" else None, device=config.device)
+    rows = run_dir.metrics()
+    summary = {"model": config.model, "epochs": len(rows), "train_s": round(elapsed, 2), "decode_s": round(decode_s, 2),
+               "cache_built": cache.built, "parameters": count_parameters(model), "n_train": len(train_ds),
+               "n_val": len(val_ds), "best_val_loss": best, "offline": offline,
+               "budget": {"epochs": config.epochs, "minutes": config.budget_minutes}}
+    return Trained(config, driver, summary, ("epoch", "epoch"),
+                   [(f"loss ({config.loss.upper()})", [("train_loss", "train"), ("val_loss", "validation")]),
+                    ("validation steering error", [("val_mae", "MAE"), ("val_balanced_mae", "balanced MAE")])],
+                   f"{config.model} behavior cloning (seed {config.seed})")
+
+
+def _cpu(state: dict) -> dict:
+    return {k: v.detach().to("cpu") for k, v in state.items()}
 
 
 def _frame_shape(cache: DecodedCache, data) -> tuple[int, int]:

@@ -1,4 +1,4 @@
-"""CMA-ES through pycma (``cma``): ask / tell, sep-CMA (diagonal) above 1,000 parameters.
+"""CMA-ES through pycma (``cma``): ask / tell, sep-CMA (diagonal) above ``cmaes.diagonal_above`` (1,000) parameters.
 
 Candidates are not seed chains, so they ship as vectors (``Genome(base=i)``). pycma
 minimises, so it is told the negated fitness; a failed individual (-inf) is told the
@@ -10,13 +10,31 @@ one did.
 from __future__ import annotations
 
 import pickle
+from typing import Literal
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from ..parallel import Genome
-from .evolution import SAMPLE, Strategy, rng
+from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng
+from .evolution import train  # the shared loop is this method's loop
 
-DIAGONAL_ABOVE = 1000
+
+class CMAESSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    diagonal_above: int = Field(1000, ge=0, description="sep-CMA (diagonal covariance) above this many parameters")
+
+
+class Config(EvolutionConfig):
+    method: Literal["cmaes"] = "cmaes"
+    cmaes: CMAESSettings = CMAESSettings()
+
+    def make_strategy(self, flat):
+        return CMAES(self, flat)
+
+
+defaults = defaults_for("cmaes")
+default_sweep = default_sweep_for("cmaes")
 
 
 class _Randn:
@@ -41,7 +59,7 @@ class CMAES(Strategy):
             raise RuntimeError("CMA-ES needs pycma: pip install cma") from None
         self.randn = _Randn()
         opts = {"popsize": config.pop, "randn": self.randn, "verbose": -9,
-                "CMA_diagonal": flat.dim > DIAGONAL_ABOVE, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9}
+                "CMA_diagonal": flat.dim > config.cmaes.diagonal_above, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9}
         self.es = cma.CMAEvolutionStrategy(flat.initial(config.seed).astype(np.float64), config.sigma, opts)
         self.candidates: np.ndarray | None = None
 
@@ -66,3 +84,5 @@ class CMAES(Strategy):
     def load_state(self, state):
         self.es = pickle.loads(state["es"])
         self.randn = self.es.opts["randn"]  # the one object pycma's sampler also holds
+
+__all__ = ["Config", "defaults", "default_sweep", "train", "CMAES"]

@@ -13,10 +13,40 @@ generation, the individuals as seeds.
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal, Optional
+
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..parallel import Genome, noise
-from .evolution import SAMPLE, Strategy, ranks_centered, rng, seeds
+from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, ranks_centered, rng, seeds
+from .evolution import train  # the shared loop is this method's loop
+
+
+class ESSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    variant: Literal["openai", "plain"] = "openai"
+    lr: float = Field(0.01, gt=0.0, description="step size (Adam for openai, plain SGD for plain)")
+    l2: float = Field(0.005, ge=0.0, description="weight decay (openai)")
+
+
+class Config(EvolutionConfig):
+    method: Literal["es"] = "es"
+    es: ESSettings = ESSettings()
+    FLAGS: ClassVar[dict] = {**EvolutionConfig.FLAGS, "lr": ("es.lr", Optional[float], "ES step size")}
+
+    @model_validator(mode="after")
+    def _mirrored(self):
+        if self.es.variant == "openai" and self.pop % 2:
+            raise ValueError(f"pop {self.pop}: OpenAI ES samples mirrored pairs, so pop must be even")
+        return self
+
+    def make_strategy(self, flat):
+        return ES(self, flat)
+
+
+defaults = defaults_for("es")
+default_sweep = default_sweep_for("es")
 
 
 class Adam:
@@ -39,12 +69,12 @@ class ES(Strategy):
     def __init__(self, config, flat):
         super().__init__(config, flat)
         self.center = flat.initial(config.seed)
-        self.adam = Adam(flat.dim, config.lr)
+        self.adam = Adam(flat.dim, config.es.lr)
         self.noise_seeds: list[int] = []
 
     def ask(self, generation):
         c = self.config
-        mirrored = c.es_variant == "openai"
+        mirrored = c.es.variant == "openai"
         self.noise_seeds = seeds(rng(c.seed, generation, SAMPLE), c.pop // 2 if mirrored else c.pop)
         base = Genome(base=0)
         if mirrored:
@@ -56,7 +86,7 @@ class ES(Strategy):
     def tell(self, generation, genomes, result, evaluate, val_task):
         c = self.config
         fit = result.fitness
-        if c.es_variant == "openai":
+        if c.es.variant == "openai":
             r = ranks_centered(fit).reshape(-1, 2)
             weights = r[:, 0] - r[:, 1]
         else:
@@ -68,11 +98,11 @@ class ES(Strategy):
         for w, s in zip(weights, self.noise_seeds):
             if w != 0.0:
                 grad += np.float32(w) * noise(s, self.flat.dim)
-        if c.es_variant == "openai":
+        if c.es.variant == "openai":
             grad /= len(fit)
-            self.center = self.center + self.adam.step(-grad + np.float32(c.l2) * self.center)
+            self.center = self.center + self.adam.step(-grad + np.float32(c.es.l2) * self.center)
         else:
-            self.center = self.center + np.float32(c.lr / (len(fit) * c.sigma)) * grad
+            self.center = self.center + np.float32(c.es.lr / (len(fit) * c.sigma)) * grad
 
     def solution(self):
         return Genome(base=0), self.center[None], None
@@ -82,3 +112,5 @@ class ES(Strategy):
 
     def load_state(self, state):
         self.center, self.adam.m, self.adam.v, self.adam.t = state["center"], state["m"], state["v"], state["t"]
+
+__all__ = ["Config", "defaults", "default_sweep", "train", "ES"]

@@ -20,17 +20,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Callable, ClassVar, Literal, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..envs.drive import parse_tracks
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
+from ..sim.tracks import track_set
+from .base import ConfigError, LearnerConfig, Trained
 from .presets import PRESETS
-from .rundir import RunDir, RunDirError, SuiteNames
+from .rundir import RunDirError
 
-METHODS = ("es", "ga", "rs", "cmaes")
 # rng purposes: one independent stream per use within a generation
 TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
 
@@ -44,18 +44,18 @@ class PolicyConfig(BaseModel):
     camera_shape: list[int] = [80, 80]
     cameras: list[str] = ["center"]
 
-    def spec(self) -> PolicySpec:
+    def spec(self, norm: list | None = None) -> PolicySpec:
+        """The population's policy; ``norm`` = measured input (means, stds), if any."""
         obs = self.obs_mode if isinstance(self.obs_mode, str) else tuple(self.obs_mode)
-        return PolicySpec(self.model, obs, self.action_mode, tuple(self.camera_shape), tuple(self.cameras))
+        model = self.model if norm is None else {**self.model, "norm": norm}
+        return PolicySpec(model, obs, self.action_mode, tuple(self.camera_shape), tuple(self.cameras))
 
 
-class EvolutionConfig(BaseModel):
-    """Every setting of a neuroevolution run (``config.yaml`` holds exactly this)."""
+class EvolutionConfig(LearnerConfig):
+    """The settings every neuroevolution method shares; each method's own knobs are in
+    its section (``es:``, ``ga:``) of its ``Config`` (es.py, ga.py, rs.py, cmaes.py)."""
 
-    model_config = ConfigDict(extra="forbid")
-    method: Literal["es", "ga", "rs", "cmaes"]
     preset: str
-    seed: int = 0
     policy: PolicyConfig
     # episodes
     style: Literal["road", "circuit", "ninety"] = "road"
@@ -68,47 +68,57 @@ class EvolutionConfig(BaseModel):
     val_steps: int = Field(1200, ge=1)
     # population
     pop: int = Field(32, ge=2)
-    sigma: float = Field(0.02, ge=0.0)
-    lr: float = Field(0.01, gt=0.0, description="ES step size (Adam for openai, plain SGD for plain)")
-    l2: float = Field(0.005, ge=0.0, description="ES weight decay (openai)")
-    es_variant: Literal["openai", "plain"] = "openai"
-    truncation: int = Field(10, ge=1, description="GA: parents are the top T")
-    elite_candidates: int = Field(3, ge=1, description="GA: top candidates re-evaluated for the elite")
+    sigma: float = Field(0.02, ge=0.0, description="mutation / sampling noise")
     # budget and compute
     budget_steps: int | None = Field(None, ge=1)
-    budget_minutes: float | None = Field(None, gt=0)
     backend: Literal["local", "pool", "ray"] = "local"
-    workers: int | None = None
-    threads: int | None = None
+    workers: int | None = Field(None, ge=1)
     address: str | None = None
     chunk: int = Field(16, ge=1, description="individuals per batched network call (fixed batch shape)")
-    eval_suites: SuiteNames = ["road/test"]
 
+    FLAGS: ClassVar[dict] = {
+        "sigma": ("sigma", Optional[float], "mutation / sampling noise"),
+        "pop": ("pop", Optional[int], "population size"),
+        "reward": ("reward", Optional[str], "training reward: cte (Eq. 1) | cte_delta (Eq. 2) | donkey | checkpoints | safe"),
+        "budget-steps": ("budget_steps", Optional[int], "environment steps to spend"),
+        "backend": ("backend", Optional[str], "local | pool | ray"),
+        "workers": ("workers", Optional[int], "pool / ray workers (default: one per core)"),
+        "address": ("address", Optional[str], "ray: address of a running cluster"),
+    }
+    NEEDS_SIGMA: ClassVar[bool] = True
 
     @model_validator(mode="after")
     def _checks(self):
         if self.budget_steps is None and self.budget_minutes is None:
             raise ValueError("give a budget: budget_steps and/or budget_minutes")
-        if self.method == "es" and self.es_variant == "openai" and self.pop % 2:
-            raise ValueError(f"pop {self.pop}: OpenAI ES samples mirrored pairs, so pop must be even")
-        if self.method == "ga" and self.truncation > self.pop - 1:
-            raise ValueError(f"truncation {self.truncation} must be below pop {self.pop}")
-        if self.method in ("es", "ga", "cmaes") and self.sigma <= 0:
+        if self.NEEDS_SIGMA and self.sigma <= 0:
             raise ValueError(f"{self.method} needs sigma > 0")
         return self
 
+    def make_strategy(self, flat: FlatParams) -> "Strategy":
+        raise NotImplementedError
 
-def preset_config(preset: str, method: str, **overrides) -> EvolutionConfig:
-    """A preset's settings for one method, with the caller's overrides (None = keep)."""
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
-    p = PRESETS[preset]
-    data = {k: v for k, v in p.items() if k not in ("methods", "sweep")}
-    data.update(p["methods"][method])
-    data.update({k: v for k, v in overrides.items() if v is not None})
-    return EvolutionConfig(method=method, preset=preset, **data)
+
+def defaults_for(method: str):
+    """The ``defaults(preset)`` of a method module: the preset's common settings and
+    the method's own (see presets.py)."""
+    def defaults(preset: str | None) -> dict:
+        preset = preset or "rays"
+        if preset not in PRESETS:
+            raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
+        p = PRESETS[preset]
+        return {"preset": preset, **{k: v for k, v in p.items() if k not in ("methods", "sweep")},
+                **p["methods"].get(method, {})}
+    return defaults
+
+
+def default_sweep_for(method: str):
+    def default_sweep(preset: str | None, key: str) -> list:
+        sweeps = PRESETS[preset or "rays"].get("sweep", {}).get(method, {})
+        if key not in sweeps:
+            raise ConfigError(f"--sweep {key}: the preset has no default values for {key}; give them: {key}=a,b,c")
+        return list(sweeps[key])
+    return default_sweep
 
 
 # -- the pieces strategies see ------------------------------------------------------
@@ -158,7 +168,7 @@ class Strategy:
 
 
 def train_task(config: EvolutionConfig, generation: int) -> RolloutTask:
-    pool = parse_tracks(config.style, f"{config.style}/train")
+    pool = track_set(config.style, f"{config.style}/train")
     g = rng(config.seed, generation, TRAIN_EPISODES)
     tracks = tuple(int(pool[i]) for i in g.integers(0, len(pool), size=config.episodes))
     return RolloutTask(config.style, tracks, tuple(seeds(g, config.episodes)), config.episode_steps,
@@ -167,75 +177,45 @@ def train_task(config: EvolutionConfig, generation: int) -> RolloutTask:
 
 def val_task(config: EvolutionConfig) -> RolloutTask:
     """Fixed validation episodes: the first val tracks, from their start, Eq. 1 reward."""
-    tracks = tuple(parse_tracks(config.style, f"{config.style}/val")[:config.val_episodes])
+    tracks = tuple(track_set(config.style, f"{config.style}/val")[:config.val_episodes])
     return RolloutTask(config.style, tracks, tuple(range(len(tracks))), config.val_steps, "cte",
                        config.cte_limit, False)
 
 
 # -- the loop -------------------------------------------------------------------------
-@dataclass
-class EvolutionResult:
-    config: EvolutionConfig  # as run (with the measured input norm)
-    run_dir: RunDir
-    generations: int
-    steps: int
-    best_val: float
-    best_theta: np.ndarray
-    elapsed: float
-
-
-def strategy_for(config: EvolutionConfig, flat: FlatParams) -> Strategy:
-    from .cmaes import CMAES
-    from .es import ES
-    from .ga import GA
-    from .rs import RandomSearch
-
-    return {"es": ES, "ga": GA, "rs": RandomSearch, "cmaes": CMAES}[config.method](config, flat)
-
-
-def run(config: EvolutionConfig, out, resume: bool = False, progress=None, log=None) -> EvolutionResult:
-    """Train until the budget is spent; checkpoint every generation; resume where it stopped.
-
-    ``progress(row)`` is called with each generation's metrics row; ``log(msg)`` with
-    notes (failed individuals).
-    """
-    run_dir = RunDir(out)
-    start_steps = 0
-    if resume:
-        run_dir.start(None, resume=True)  # there must be a checkpoint
-        saved = run_dir.read_config()
-        if saved.get("method") != config.method:
-            raise RunDirError(f"{run_dir.path}: holds a {saved.get('method')} run, not {config.method}")
-        config = EvolutionConfig(**{**saved, "budget_steps": config.budget_steps,
-                                    "budget_minutes": config.budget_minutes, "eval_suites": config.eval_suites})
-    else:
-        run_dir.start(None, resume=False, write=False)  # fail before any work if OUT holds a run
-        if config.policy.normalize and "norm" not in config.policy.model:
-            config, start_steps = measure_input_norm(config)
-    run_dir.start(config.model_dump(), resume)
-    spec = config.policy.spec()
-    flat = FlatParams(spec.model)
-    strategy = strategy_for(config, flat)
-    vtask = val_task(config)
-    generation, steps, elapsed = 0, start_steps, 0.0
+def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trained:
+    """Evolve until the budget is spent; checkpoint every generation; resume where it stopped."""
+    generation, steps, elapsed = 0, 0, 0.0
     best_val, best_theta = -np.inf, None
     if resume:
         ck = run_dir.load_checkpoint()
         if ck.get("method") != config.method:
             raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not {config.method}")
+        norm = ck.get("norm")
+    else:
+        run_dir.write_config(config.model_dump())
+        norm = None
+        if config.policy.normalize and "norm" not in config.policy.model:
+            progress(0, config.budget_steps, "measuring input moments (generation 0)")
+            norm, steps = measure_input_norm(config)
+    spec = config.policy.spec(norm)
+    flat = FlatParams(spec.model)
+    strategy = config.make_strategy(flat)
+    vtask = val_task(config)
+    if resume:
         strategy.load_state(ck["strategy"])
         generation, steps, elapsed = ck["generation"], ck["steps"], ck["elapsed"]
         best_val, best_theta = ck["best_val"], ck["best_theta"]
         run_dir.truncate_metrics(lambda r: r["generation"] <= generation)
     evaluate = Evaluate(make_evaluator(config.backend, spec, chunk=config.chunk, workers=config.workers,
-                                       threads=config.threads, address=config.address), steps)
+                                       threads=config.threads, address=config.address, device=config.device), steps)
     try:
         while not _spent(config, evaluate.steps, elapsed):
             t0 = time.perf_counter()
             generation += 1
             genomes, vectors = strategy.ask(generation)
             result = evaluate(genomes, vectors, train_task(config, generation))
-            if result.failed.any() and log is not None:
+            if result.failed.any():
                 log(f"generation {generation}: {int(result.failed.sum())} individual(s) failed "
                     "(non-finite weights or outputs); fitness -inf")
             strategy.tell(generation, genomes, result, evaluate, vtask)
@@ -256,21 +236,34 @@ def run(config: EvolutionConfig, out, resume: bool = False, progress=None, log=N
             run_dir.log(row)
             run_dir.save_checkpoint({"method": config.method, "generation": generation, "steps": evaluate.steps,
                                      "elapsed": elapsed, "best_val": best_val, "best_theta": best_theta,
-                                     "strategy": strategy.state()})
-            if progress is not None:
-                progress(row)
+                                     "norm": norm, "strategy": strategy.state()})
+            progress(evaluate.steps, config.budget_steps,
+                     f"gen {generation}  best {_num(row['fitness_best'])}  mean {_num(row['fitness_mean'])}  "
+                     f"val {val:.1f}  {row['steps_per_s']:,.0f} steps/s")
     finally:
         evaluate.evaluator.close()
     if best_theta is None:
         raise RunDirError(f"{run_dir.path}: the budget was spent before the first generation ended")
-    return EvolutionResult(config, run_dir, generation, evaluate.steps, best_val, best_theta, elapsed)
+    summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(elapsed, 2),
+               "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes},
+               "pop": config.pop, "sigma": config.sigma, "best_val": best_val}
+    return Trained(config, spec.driver(best_theta).to(config.device), summary, ("steps", "environment steps"),
+                   [("training return per episode", [("fitness_best", "best individual"),
+                                                     ("fitness_mean", "population mean")]),
+                    ("validation return (Eq. 1, val tracks)", [("val", "current solution"),
+                                                               ("val_best", "best so far (kept)")])],
+                   f"{config.method} on preset {config.preset} (seed {config.seed})")
 
 
-def measure_input_norm(config: EvolutionConfig) -> tuple[EvolutionConfig, int]:
-    """Input means and stds from generation 0: ``pop`` networks from their initialisation
+def _num(x) -> str:
+    return "-" if x is None else f"{x:.1f}"
+
+
+def measure_input_norm(config: EvolutionConfig) -> tuple[list, int]:
+    """Input (means, stds) from generation 0: ``pop`` networks from their initialisation
     drive one generation's training episodes (the steps count against the budget)."""
     spec = config.policy.spec()
-    evaluator = make_evaluator("local", spec, chunk=config.chunk, threads=config.threads)
+    evaluator = make_evaluator("local", spec, chunk=config.chunk, threads=config.threads, device=config.device)
     try:
         genomes = [Genome(init_seed=s) for s in seeds(rng(config.seed, 0, SAMPLE), config.pop)]
         res = evaluator.evaluate(genomes, None, train_task(config, 0), obs_moments=True)
@@ -279,9 +272,7 @@ def measure_input_norm(config: EvolutionConfig) -> tuple[EvolutionConfig, int]:
     count, total, squares = res.obs_moments
     mean = total / max(count, 1)
     std = np.sqrt(np.maximum(squares / max(count, 1) - mean * mean, 0.0)) + 1e-3
-    policy = config.policy.model_copy(update={"model": {**config.policy.model,
-                                                        "norm": [mean.round(6).tolist(), std.round(6).tolist()]}})
-    return config.model_copy(update={"policy": policy}), int(res.steps.sum())
+    return [mean.round(6).tolist(), std.round(6).tolist()], int(res.steps.sum())
 
 
 def _spent(config: EvolutionConfig, steps: int, elapsed: float) -> bool:
@@ -295,16 +286,3 @@ def ranks_centered(x: np.ndarray) -> np.ndarray:
     r = np.empty(len(x))
     r[np.argsort(x, kind="stable")] = np.arange(len(x))
     return r / max(len(x) - 1, 1) - 0.5
-
-
-def sweep_values(sweep: str, preset: str, method: str) -> list[float]:
-    """``"sigma=a,b,c"`` (or ``"sigma"``: the preset's three values) -> the values."""
-    name, _, values = sweep.partition("=")
-    if name.strip() != "sigma":
-        raise ValueError(f"--sweep {sweep!r}: only sigma can be swept (sigma=a,b,c)")
-    if not values:
-        return list(PRESETS[preset]["sweep"][method])
-    try:
-        return [float(v) for v in values.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(f"--sweep {sweep!r}: values must be numbers, e.g. sigma=0.002,0.005,0.01") from None

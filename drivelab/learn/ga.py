@@ -12,10 +12,40 @@ integers, and the checkpoint stores only the chains.
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal, Optional
+
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..parallel import Genome
-from .evolution import PARENTS, SAMPLE, Strategy, rng, seeds
+from .evolution import PARENTS, SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng, seeds
+from .evolution import train  # the shared loop is this method's loop
+
+
+class GASettings(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    truncation: int = Field(10, ge=1, description="parents are the top T")
+    elite_candidates: int = Field(3, ge=1, description="top candidates re-evaluated on val episodes for the elite")
+
+
+class Config(EvolutionConfig):
+    method: Literal["ga"] = "ga"
+    ga: GASettings = GASettings()
+    FLAGS: ClassVar[dict] = {**EvolutionConfig.FLAGS,
+                             "truncation": ("ga.truncation", Optional[int], "parents are the top T")}
+
+    @model_validator(mode="after")
+    def _truncation(self):
+        if self.ga.truncation > self.pop - 1:
+            raise ValueError(f"truncation {self.ga.truncation} must be below pop {self.pop}")
+        return self
+
+    def make_strategy(self, flat):
+        return GA(self, flat)
+
+
+defaults = defaults_for("ga")
+default_sweep = default_sweep_for("ga")
 
 
 class GA(Strategy):
@@ -37,8 +67,8 @@ class GA(Strategy):
     def tell(self, generation, genomes, result, evaluate, val_task):
         c = self.config
         order = np.argsort(-result.fitness, kind="stable")
-        self.parents = [genomes[i] for i in order[:c.truncation]]
-        candidates = [genomes[i] for i in order[:c.elite_candidates]]
+        self.parents = [genomes[i] for i in order[:c.ga.truncation]]
+        candidates = [genomes[i] for i in order[:c.ga.elite_candidates]]
         if self.elite is not None and self.elite not in candidates:
             candidates.append(self.elite)
         val = evaluate(candidates, None, val_task).fitness
@@ -55,3 +85,5 @@ class GA(Strategy):
     def load_state(self, state):
         self.parents = [Genome.from_list(g) for g in state["parents"]]
         self.elite, self.elite_val = Genome.from_list(state["elite"]), state["elite_val"]
+
+__all__ = ["Config", "defaults", "default_sweep", "train", "GA"]

@@ -10,12 +10,13 @@ by means and stds measured on generation 0's episodes (Salimans et al. normalise
 observations the same way): the side rays move by a few thousandths of their range as
 the car drifts across its lane, too little for unnormalised weights to notice.
 
-Per-method defaults (``METHOD_DEFAULTS``) and where they come from:
+Each method's defaults are its ``Config``'s field defaults (es.py, ga.py, rs.py,
+cmaes.py); a preset sets only what differs. Where the values come from:
 
 =======  ========================================================================
 es       OpenAI ES (Salimans et al. 2017): mirrored sampling, centered ranks, Adam
          lr 0.01, l2 0.005, sigma 0.02 (seed001); the plain ES of seed 001 /
-         Karpathy's notebook: standardised returns, lr 0.001 ... (``es_variant``)
+         Karpathy's notebook: standardised returns (``es.variant: plain``)
 ga       Such et al. 2017: truncation T, sigma 0.002-0.005 for big nets (seed001:
          0.005), one elite picked among the top candidates re-evaluated on
          validation episodes
@@ -36,27 +37,28 @@ PRESETS: dict[str, dict] = {
         "style": "road", "episodes": 1, "episode_steps": 600, "val_episodes": 2, "val_steps": 600,
         "cte_limit": 1.75, "random_start": False, "chunk": 4, "budget_steps": 100_000,
         "eval_suites": ["seed001", "road/test"],
-        "methods": {
-            "es": {"pop": 32, "sigma": 0.02, "lr": 0.01},
-            "ga": {"pop": 32, "sigma": 0.005, "truncation": 8, "elite_candidates": 3},
-            "rs": {"pop": 32, "sigma": 0.0},
-            "cmaes": {"pop": 32, "sigma": 0.005},
+        "methods": {  # only what differs from each method's Config defaults
+            "es": {},
+            "ga": {"sigma": 0.005, "ga": {"truncation": 8}},
+            "rs": {},
+            "cmaes": {"sigma": 0.005},
         },
-        "sweep": {"es": [0.005, 0.02, 0.05], "ga": [0.002, 0.005, 0.01], "cmaes": [0.002, 0.005, 0.01],
-                  "rs": [0.0]},
+        "sweep": {"es": {"sigma": [0.005, 0.02, 0.05]}, "ga": {"sigma": [0.002, 0.005, 0.01]},
+                  "cmaes": {"sigma": [0.002, 0.005, 0.01]}},
     },
     "rays": {
         "policy": {"model": {"name": "mlp", "sizes": [16, 32, 1]}, "normalize": True, "obs_mode": ["rays", "proprio"],
                    "action_mode": "steer"},
         "style": "road", "episodes": 2, "episode_steps": 600, "val_episodes": 4, "val_steps": 1200,
         "cte_limit": 1.75, "random_start": True, "chunk": 16, "budget_steps": 2_000_000,
-        "eval_suites": ["road/test", "seed001"],
+        "eval_suites": ["road/test", "seed001"], "pop": 48, "sigma": 0.1,
         "methods": {
-            "es": {"pop": 48, "sigma": 0.1, "lr": 0.03},
-            "ga": {"pop": 48, "sigma": 0.1, "truncation": 10, "elite_candidates": 3},
-            "rs": {"pop": 48, "sigma": 0.0},
-            "cmaes": {"pop": 48, "sigma": 0.1},
+            "es": {"es": {"lr": 0.03}},
+            "ga": {},
+            "rs": {"sigma": 0.0},  # each network's own initialisation, as seed 001
+            "cmaes": {},
         },
-        "sweep": {"es": [0.05, 0.1, 0.2], "ga": [0.05, 0.1, 0.2], "cmaes": [0.05, 0.1, 0.2], "rs": [0.0]},
+        "sweep": {"es": {"sigma": [0.05, 0.1, 0.2]}, "ga": {"sigma": [0.05, 0.1, 0.2]},
+                  "cmaes": {"sigma": [0.05, 0.1, 0.2]}},
     },
 }

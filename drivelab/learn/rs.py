@@ -8,10 +8,27 @@ validation is what the run returns (the loop keeps it).
 
 from __future__ import annotations
 
+from typing import ClassVar, Literal
+
 import numpy as np
+from pydantic import Field
 
 from ..parallel import Genome
-from .evolution import SAMPLE, Strategy, rng, seeds
+from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng, seeds
+from .evolution import train  # the shared loop is this method's loop
+
+
+class Config(EvolutionConfig):
+    method: Literal["rs"] = "rs"
+    sigma: float = Field(0.0, ge=0.0, description="0: each network's own initialisation; > 0: N(0, sigma^2) weights")
+    NEEDS_SIGMA: ClassVar[bool] = False
+
+    def make_strategy(self, flat):
+        return RandomSearch(self, flat)
+
+
+defaults = defaults_for("rs")
+default_sweep = default_sweep_for("rs")
 
 
 class RandomSearch(Strategy):
@@ -40,3 +57,5 @@ class RandomSearch(Strategy):
 
     def load_state(self, state):
         self.best = Genome.from_list(state["best"])
+
+__all__ = ["Config", "defaults", "default_sweep", "train", "RandomSearch"]

@@ -2,7 +2,7 @@
 
 ``RUN_DIR/config.yaml``, ``metrics.jsonl`` (one JSON object per generation or epoch),
 ``checkpoints/last.pkl`` (everything needed to resume), ``driver.pt``,
-``learning_curve.png`` and ``eval/``. Every file is written to a temporary name and
+``learning_curve.png``, ``eval/`` and ``result.json``. Every file is written to a temporary name and
 renamed, so an interrupted run never leaves a half-written file behind.
 """
 
@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import json
 import pickle
+import shutil
 from pathlib import Path
-
 from typing import Annotated
 
 import yaml
 from pydantic import AfterValidator
-from ..files import atomic_write
+
+from ..files import atomic_write, check_writable_dir
 
 CHECKPOINT = "checkpoints/last.pkl"
+UNSTARTED = ("config.yaml", "metrics.jsonl", "checkpoints")  # what may be there before the first checkpoint
 
 
 def _known_suites(names: list[str]) -> list[str]:
@@ -56,21 +58,41 @@ class RunDir:
     def __init__(self, path: str | Path):
         self.path = Path(path)
 
-    # -- config ---------------------------------------------------------------------
-    def start(self, config: dict | None, resume: bool, write: bool = True) -> None:
-        """A fresh run needs an empty (or new) folder; a resumed one needs its checkpoint.
+    # -- starting and resuming -----------------------------------------------------
+    def unstarted(self) -> bool:
+        """True when OUT holds nothing but what a run writes before its first checkpoint
+        (config.yaml, metrics.jsonl): such a run never started and may be started again."""
+        if not self.path.exists():
+            return True
+        return not self.checkpoint_path.exists() and all(p.name in UNSTARTED for p in self.path.iterdir())
 
-        ``write=False`` only checks (before work that precedes the config)."""
-        if resume:
-            if not self.checkpoint_path.is_file():
-                raise RunDirError(f"{self.path}: nothing to resume (no {CHECKPOINT})")
-            return
-        if self.path.exists() and any(self.path.iterdir()):
+    def check_fresh(self) -> None:
+        """A fresh run needs a writable folder that holds no run; fails before any work."""
+        if self.path.exists() and not self.path.is_dir():
+            raise RunDirError(f"{self.path}: is a file, not a run directory; choose another --out")
+        if not self.unstarted():
             raise RunDirError(f"{self.path}: already holds a run; pass --resume to continue it, "
                               "or choose another --out")
-        if write:
-            self.path.mkdir(parents=True, exist_ok=True)
-            self.write_config(config)
+        try:
+            check_writable_dir(self.path)
+        except OSError as exc:
+            raise RunDirError(f"{self.path}: cannot write the run here ({exc.strerror or exc})") from None
+
+    def check_resumable(self) -> None:
+        if not self.checkpoint_path.is_file():
+            raise RunDirError(f"{self.path}: nothing to resume (no {CHECKPOINT})")
+
+    def discard_unstarted(self) -> None:
+        """Remove what a run that never checkpointed wrote (nothing else is touched)."""
+        if self.path.is_dir() and self.unstarted():
+            for name in UNSTARTED:
+                part = self.path / name
+                if part.is_dir():
+                    shutil.rmtree(part)  # no checkpoint in it: only temporary files
+                else:
+                    part.unlink(missing_ok=True)
+            if not any(self.path.iterdir()):
+                self.path.rmdir()
 
     def read_config(self) -> dict:
         return read_config_file(self.path / "config.yaml")
@@ -89,15 +111,18 @@ class RunDir:
             f.flush()
 
     def metrics(self) -> list[dict]:
+        """The rows of metrics.jsonl; a torn last line (a crash mid-append) is dropped."""
         if not self.metrics_path.is_file():
             return []
+        lines = [(k, line) for k, line in enumerate(self.metrics_path.read_text().splitlines(), 1) if line.strip()]
         rows = []
-        for k, line in enumerate(self.metrics_path.read_text().splitlines(), 1):
-            if line.strip():
-                try:
-                    rows.append(json.loads(line))
-                except json.JSONDecodeError as exc:
-                    raise RunDirError(f"{self.metrics_path}: line {k} is not JSON ({exc})") from None
+        for j, (k, line) in enumerate(lines):
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError as exc:
+                if j == len(lines) - 1:
+                    break
+                raise RunDirError(f"{self.metrics_path}: line {k} is not JSON ({exc})") from None
         return rows
 
     def truncate_metrics(self, keep) -> None:
@@ -119,24 +144,3 @@ class RunDir:
                 return pickle.load(f)
         except (OSError, pickle.UnpicklingError, EOFError) as exc:
             raise RunDirError(f"{self.checkpoint_path}: unreadable checkpoint ({exc})") from None
-
-
-def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,
-           progress=None) -> dict[str, dict]:
-    """Save ``driver.pt`` and evaluate it on each suite into ``eval/<suite>/``.
-
-    Returns each suite's summary (the JSON ``eval`` writes), keyed by suite name.
-    """
-    from ..drivers.saved import save_driver
-    from ..eval.evaluate import evaluate
-    from ..eval.report import write_report
-    from ..eval.suites import get_suite
-
-    save_driver(driver, run_dir.path / "driver.pt")
-    summaries = {}
-    for name in suites:
-        suite = get_suite(name)
-        result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=progress)
-        write_report(result, run_dir.path / "eval" / name.replace("/", "_"), driver=driver, videos=videos)
-        summaries[name] = result.to_json()["summary"]
-    return summaries

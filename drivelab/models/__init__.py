@@ -6,6 +6,7 @@ model that sees vector observations takes ``(N, F)`` floats (after the image, if
 
 from __future__ import annotations
 
+import torch
 from torch import nn
 
 from .atari import AtariCNN
@@ -29,8 +30,26 @@ def build_model(spec: dict) -> nn.Module:
         raise ValueError(f"model {name!r}: bad arguments {kwargs}: {exc}") from None
 
 
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(name: str | torch.device | None = "auto") -> torch.device:
+    """``auto``: CUDA when torch sees it, else the CPU; ``cuda`` without CUDA is an error."""
+    if isinstance(name, torch.device):
+        return name
+    name = name or "auto"
+    if name not in DEVICES and not str(name).startswith("cuda:"):
+        raise ValueError(f"device {name!r}: expected one of {', '.join(DEVICES)}")
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if str(name).startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"device {name!r}: torch sees no CUDA device here (use --device cpu or auto)")
+    return torch.device(name)
+
+
 def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters"]
+__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
+           "resolve_device", "DEVICES"]

@@ -53,9 +53,9 @@ def set_threads(n: int) -> None:
 class _Worker:
     """What every backend runs: materialise the genomes, drive them, return fitnesses."""
 
-    def __init__(self, spec: PolicySpec, chunk: int, threads: int):
+    def __init__(self, spec: PolicySpec, chunk: int, threads: int, device: str = "cpu"):
         set_threads(threads)
-        self.policy = BatchedPolicy(spec)
+        self.policy = BatchedPolicy(spec, device)
         self.chunk = chunk
         self.cache = GenomeCache()
         self.bank = TrackBank(capacity=64)
@@ -93,8 +93,8 @@ def _needed_vectors(genomes: list[Genome], vectors):
 class LocalEvaluator:
     name = "local"
 
-    def __init__(self, spec: PolicySpec, chunk: int = 16, threads: int | None = None):
-        self.worker = _Worker(spec, chunk, threads or os.cpu_count() or 1)
+    def __init__(self, spec: PolicySpec, chunk: int = 16, threads: int | None = None, device: str = "cpu"):
+        self.worker = _Worker(spec, chunk, threads or os.cpu_count() or 1, device)
         self.workers = 1
 
     def evaluate(self, genomes, vectors, task: RolloutTask, progress=None, obs_moments=False) -> RolloutResult:
@@ -108,9 +108,9 @@ class LocalEvaluator:
 _POOL_WORKER: _Worker | None = None
 
 
-def _pool_init(spec, chunk, threads):
+def _pool_init(spec, chunk, threads, device):
     global _POOL_WORKER
-    _POOL_WORKER = _Worker(spec, chunk, threads)
+    _POOL_WORKER = _Worker(spec, chunk, threads, device)
 
 
 def _pool_evaluate(genomes, vectors, task):
@@ -122,11 +122,12 @@ class PoolEvaluator:
 
     name = "pool"
 
-    def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1):
+    def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1,
+                 device: str = "cpu"):
         self.workers = workers or max(1, (os.cpu_count() or 1) // threads)
         self.chunk = chunk
         self.pool = mp.get_context("spawn").Pool(self.workers, initializer=_pool_init,
-                                                 initargs=(spec, chunk, threads))
+                                                 initargs=(spec, chunk, threads, device))
 
     def evaluate(self, genomes, vectors, task: RolloutTask, progress=None) -> RolloutResult:
         genomes = list(genomes)
@@ -148,7 +149,7 @@ class RayEvaluator:
     name = "ray"
 
     def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1,
-                 address: str | None = None):
+                 address: str | None = None, device: str = "cpu"):
         try:
             import ray
         except ImportError:
@@ -162,8 +163,9 @@ class RayEvaluator:
         n_cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers or max(1, n_cpus // threads)
         self.chunk = chunk
-        actor = ray.remote(num_cpus=threads)(_Worker)
-        self.actors = [actor.remote(spec, chunk, threads) for _ in range(self.workers)]
+        gpus = 1.0 / self.workers if device != "cpu" and ray.cluster_resources().get("GPU") else 0
+        actor = ray.remote(num_cpus=threads, num_gpus=gpus)(_Worker)
+        self.actors = [actor.remote(spec, chunk, threads, device) for _ in range(self.workers)]
 
     def evaluate(self, genomes, vectors, task: RolloutTask, progress=None) -> RolloutResult:
         genomes = list(genomes)
@@ -180,11 +182,12 @@ class RayEvaluator:
 
 
 def make_evaluator(backend: str, spec: PolicySpec, chunk: int = 16, workers: int | None = None,
-                   threads: int | None = None, address: str | None = None):
+                   threads: int | None = None, address: str | None = None, device: str = "cpu"):
+    """``device``: where the networks run (``auto``: CUDA when torch sees it)."""
     if backend == "local":
-        return LocalEvaluator(spec, chunk, threads)
+        return LocalEvaluator(spec, chunk, threads, device)
     if backend == "pool":
-        return PoolEvaluator(spec, chunk, workers, threads or 1)
+        return PoolEvaluator(spec, chunk, workers, threads or 1, device)
     if backend == "ray":
-        return RayEvaluator(spec, chunk, workers, threads or 1, address)
+        return RayEvaluator(spec, chunk, workers, threads or 1, address, device)
     raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")

@@ -1,6 +1,6 @@
 """Population rollouts: P individuals x E episodes as P*E cars in one World.
 
-The networks run batched across individuals: the parameters of a chunk of individuals
+The networks run batched across individuals (on the CPU or a CUDA device): the parameters of a chunk of individuals
 are stacked and the module is applied with ``torch.func.vmap(functional_call)`` - no
 Python loop over individuals per step. Every chunk has the same number of
 individuals (the last one padded), so an individual's actions, and so its fitness,
@@ -80,9 +80,10 @@ class BatchedPolicy:
     no per-step tracing), ``vmap(functional_call)`` for any other module.
     """
 
-    def __init__(self, spec: PolicySpec):
+    def __init__(self, spec: PolicySpec, device: str = "cpu"):
         self.spec = spec
-        self.driver = spec.driver()
+        self.driver = spec.driver().to(device)
+        self.device = self.driver.device
         self.flat = FlatParams(spec.model)
         model = self.driver.model
         buffers = dict(model.named_buffers())
@@ -134,7 +135,7 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     padded = np.concatenate([thetas, np.repeat(thetas[-1:], n_chunks * chunk - p, axis=0)])
     failed = ~np.isfinite(padded).all(axis=1)
     padded[failed] = 0.0
-    theta_t = torch.from_numpy(padded)
+    theta_t = torch.from_numpy(padded).to(policy.device)
     forwards = [policy.bind(theta_t[k * chunk:(k + 1) * chunk]) for k in range(n_chunks)]
     spec = policy.spec
     n = n_chunks * chunk * e
@@ -156,9 +157,9 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     moments = [0, 0.0, 0.0]
     while live.any():
         obs = _observe(core, live)
-        inputs = policy.driver.inputs(obs)
+        inputs = [x.to(policy.device, non_blocking=True) for x in policy.driver.inputs(obs)]  # once per step
         if obs_moments:
-            seen = inputs[-1][torch.from_numpy(live)].double()
+            seen = inputs[-1][torch.from_numpy(live).to(policy.device)].double().cpu()
             moments = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
         per_chunk = chunk * e
         for k in range(n_chunks):
@@ -166,7 +167,7 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
             if not live[rows].any():
                 continue
             out = forwards[k]([x[rows] for x in inputs])
-            out = out.reshape(per_chunk, -1).numpy()
+            out = out.reshape(per_chunk, -1).cpu().numpy()
             bad = ~np.isfinite(out).all(axis=1) & live[rows]
             if bad.any():  # a diverged individual: all its cars stop, it is marked failed
                 gone = np.unique(owner[rows][bad])

@@ -1,0 +1,167 @@
+"""``drivelab train METHOD``: one command per method of the registry, built from its config.
+
+Every command has the common options below plus the method's own flags (its
+``Config.FLAGS``: flag -> config path), ``--set KEY=VALUE`` for any other setting, and
+``--sweep KEY=a,b,c`` for one run per value. The command turns options into a config
+(``learn.make_config``), calls ``learn.run``, shows progress and prints the result.
+"""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+import yaml
+
+from .. import learn
+from .common import emit_json, err, fail, print_table, split_csv, summary_rows
+
+app = typer.Typer(help="Train a driver: drivelab train METHOD [--options] --out RUN_DIR.", no_args_is_help=True)
+
+# flag -> (config path, type, help); lists given as comma lists are split
+COMMON_FLAGS: dict[str, tuple[str, Any, str]] = {
+    "seed": ("seed", Optional[int], "the run's random seed (default 0)"),
+    "budget-minutes": ("budget_minutes", Optional[float], "stop at the first generation or epoch after this"),
+    "device": ("device", Optional[str], "where torch runs: auto (CUDA when present) | cpu | cuda"),
+    "threads": ("threads", Optional[int], "torch + numba threads (default: all cores locally, 1 per worker)"),
+    "eval-suite": ("eval_suites", Optional[str], "suites to evaluate the trained driver on (comma list)"),
+    "eval-videos": ("eval_videos", Optional[bool], "MP4s of the best and worst episode of each suite"),
+}
+LISTS = {"eval_suites": split_csv, "cameras": split_csv, "data": lambda v: [str(x) for x in v],
+         "memory": lambda v: [int(x) for x in split_csv(v)]}
+
+
+def set_path(tree: dict, path: str, value) -> None:
+    """``set_path(d, "es.lr", 0.1)`` -> ``d["es"]["lr"] = 0.1``."""
+    *parents, leaf = path.split(".")
+    for key in parents:
+        tree = tree.setdefault(key, {})
+    tree[leaf] = value
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, str]:
+    key, eq, value = text.partition("=")
+    if not eq or not key.strip():
+        fail(f"{option} {text!r}: expected KEY=VALUE, e.g. {option} es.lr=0.05")
+    return key.strip(), value
+
+
+def _overrides(flags: dict, given: dict, sets: list[str]) -> dict:
+    tree: dict = {}
+    for name, value in given.items():
+        if value is None:
+            continue
+        path = flags[name][0]
+        try:
+            value = LISTS[path](value) if path in LISTS else value
+        except ValueError:
+            fail(f"--{name} {value!r}: expected a comma list of whole numbers, such as 2,4")
+        set_path(tree, path, value)
+    for item in sets:
+        key, value = parse_assignment(item, "--set")
+        set_path(tree, key, yaml.safe_load(value))
+    return tree
+
+
+def _sweep_runs(method: str, preset, out: Path, sweep: str | None, overrides: dict) -> list[tuple[Path, dict]]:
+    """One run per value of ``--sweep KEY=a,b,c`` (``KEY`` alone: the preset's values), each in OUT/KEY=V."""
+    if sweep is None:
+        return [(out, overrides)]
+    key, eq, values = sweep.partition("=")
+    key = key.strip()
+    module = learn.METHODS[method].load()
+    if not eq:
+        if not hasattr(module, "default_sweep"):
+            fail(f"--sweep {sweep!r}: give the values, e.g. --sweep {key}=a,b,c")
+        try:
+            vals = module.default_sweep(preset, key)
+        except ValueError as exc:
+            fail(str(exc))
+    else:
+        vals = [yaml.safe_load(v) for v in split_csv(values)]
+        if not vals:
+            fail(f"--sweep {sweep!r}: no values")
+    runs = []
+    for v in vals:
+        tree = {**overrides}
+        set_path(tree, key, v)
+        runs.append((out / f"{key}={v:g}" if isinstance(v, (int, float)) else out / f"{key}={v}", tree))
+    return runs
+
+
+def _train_one(method: str, preset, config_file, out: Path, overrides: dict, resume: bool) -> dict:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    try:
+        config = learn.make_config(method, preset, config_file, resume_from=out if resume else None, **overrides)
+    except (ValueError, OSError) as exc:
+        fail(str(exc))
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[status]}"),
+                  TimeElapsedColumn(), console=err) as bar:
+        task = bar.add_task(f"{method} -> {out}", total=None, status="starting")
+
+        def progress(done, total, status):
+            bar.update(task, completed=done, total=total, status=status)
+
+        try:
+            return learn.run(config, out, resume=resume, progress=progress, log=err.print).result
+        except (ValueError, RuntimeError, OSError) as exc:
+            fail(str(exc))
+
+
+def _show(result: dict) -> None:
+    used = f"{result['steps']:,} steps" if "steps" in result else f"{result.get('epochs')} epochs"
+    rows = [(k, f"{v:.4f}") for k, v in (result.get("offline") or {}).items() if v is not None]
+    for suite, entry in result["eval"].items():
+        rows += summary_rows(entry["summary"], f"{suite}: ")
+    print_table(f"{result['method']}" + (f" ({result['preset']})" if result.get("preset") else "")
+                + f" -> {result['out']}: {used}, {result['wall_s']:.0f} s", rows)
+
+
+def command_for(method: str):
+    """The ``drivelab train METHOD`` command: common options + the method's flags."""
+    entry = learn.METHODS[method]
+    flags = {**COMMON_FLAGS, **entry.config.FLAGS}
+    params = [
+        inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, annotation=Path, default=typer.Option(
+            ..., help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, result.json)")),
+        inspect.Parameter("preset", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
+                          default=typer.Option(None, help="a preset of the method (see its module)")),
+        inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
+                          default=typer.Option(None, "--config", help="experiment YAML (configs/); flags override it")),
+        *[inspect.Parameter(name.replace("-", "_"), inspect.Parameter.KEYWORD_ONLY, annotation=typ,
+                            default=typer.Option(None, help=text)) for name, (_, typ, text) in flags.items()],
+        inspect.Parameter("set", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],
+                          default=typer.Option(None, "--set", help="any other setting: KEY=VALUE (e.g. es.l2=0.01)")),
+        inspect.Parameter("sweep", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
+                          default=typer.Option(None, help="KEY=a,b,c: one run per value in OUT/KEY=V")),
+        inspect.Parameter("resume", inspect.Parameter.KEYWORD_ONLY, annotation=bool, default=typer.Option(
+            False, help="continue the run in OUT from its last checkpoint (only budget, evaluation and compute may change)")),
+        inspect.Parameter("json_out", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
+                          default=typer.Option(False, "--json", help="print one JSON object on stdout")),
+    ]
+
+    def command(**kw):
+        out, preset, config_file = kw.pop("out"), kw.pop("preset"), kw.pop("config_file")
+        sets, sweep, resume, json_out = kw.pop("set") or [], kw.pop("sweep"), kw.pop("resume"), kw.pop("json_out")
+        if resume and (preset or config_file):
+            fail("--resume continues the run's saved config.yaml; drop --preset / --config")
+        overrides = _overrides({k.replace("-", "_"): v for k, v in flags.items()}, kw, sets)
+        results = [_train_one(method, preset, config_file, run_out, tree, resume)
+                   for run_out, tree in _sweep_runs(method, preset, out, sweep, overrides)]
+        if json_out:
+            emit_json(results[0] if sweep is None else {"sweep": results})
+            return
+        for r in results:
+            _show(r)
+
+    command.__signature__ = inspect.Signature(params)
+    command.__annotations__ = {p.name: p.annotation for p in params}
+    command.__doc__ = f"{entry.title}; evaluates the trained driver on the config's suites."
+    return command
+
+
+for _name in learn.METHODS:
+    app.command(_name)(command_for(_name))

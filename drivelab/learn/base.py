@@ -1,0 +1,233 @@
+"""What every learner shares: the config base, the run (train -> curve -> driver -> eval
+-> result.json), resume checks and the result.
+
+A method module (``es.py``, ``bc.py``, ...) provides ``Config`` (a subclass of
+:class:`LearnerConfig`) and ``train(config, run_dir, resume, progress, log) ->
+Trained``; :func:`run` does the rest, the same way for every method:
+
+    check OUT (a fresh run needs it free; a resumed one may change only the budget,
+        the evaluation and how it computes)
+    trained  <- method.train(...)            # writes config.yaml, metrics.jsonl, checkpoints/
+    learning_curve.png                       # from metrics.jsonl, the method's panels
+    driver.pt and eval/<suite>/              # the trained driver on the config's suites
+    result.json                              # exactly what ``drivelab train ... --json`` prints
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+import drivelab
+
+from ..files import atomic_write
+from .rundir import RunDir, RunDirError, SuiteNames, read_config_file
+
+Progress = Callable[[float, float | None, str], None]  # (done, total or None, status)
+
+
+class ConfigError(ValueError):
+    """A config that does not validate, or a resumed run that changes a fixed setting."""
+
+
+class LearnerConfig(BaseModel):
+    """The fields every method has; a method's own settings live in its section."""
+
+    model_config = ConfigDict(extra="forbid")
+    method: str
+    seed: int = Field(0, description="the run's random seed")
+    budget_minutes: float | None = Field(None, gt=0, description="stop at the first generation or epoch after this")
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="where torch runs; auto: CUDA when torch sees it")
+    threads: int | None = Field(None, ge=1, description="torch + numba threads (default: all cores locally)")
+    eval_suites: SuiteNames = Field(["road/test"], description="suites the trained driver is evaluated on")
+    eval_videos: bool = Field(False, description="MP4s of the best and worst episode of each suite")
+
+    # Settings a resumed run may change: the budget, the evaluation and how it computes
+    # (results do not depend on the device, the threads or the backend). Methods add theirs.
+    RESUMABLE: ClassVar[tuple[str, ...]] = ("budget_steps", "budget_minutes", "epochs", "eval_suites", "eval_videos",
+                                            "device", "threads", "backend", "workers", "address")
+    # CLI flags of the method beyond the common ones: flag -> (config path, type, help)
+    FLAGS: ClassVar[dict[str, tuple[str, Any, str]]] = {}
+
+    def preset_name(self) -> str | None:
+        return getattr(self, "preset", None)
+
+
+@dataclass
+class Trained:
+    """What a method's ``train`` hands back to :func:`run`."""
+
+    config: LearnerConfig
+    driver: Any
+    summary: dict  # method-specific numbers for result.json (steps, generations, epochs, offline metrics...)
+    curve_x: tuple[str, str]  # (metrics.jsonl key, axis label)
+    curve_panels: list[tuple[str, list[tuple[str, str]]]]  # (y label, [(metrics key, legend)])
+    curve_title: str = ""
+
+
+@dataclass
+class RunResult:
+    out: Path
+    result: dict  # result.json
+    driver: Any = field(repr=False)
+    config: LearnerConfig = field(repr=False, default=None)
+
+
+# -- configs ------------------------------------------------------------------------
+def deep_merge(base: dict, update: dict) -> dict:
+    """``update`` over ``base``; nested mappings merge, ``None`` in ``update`` keeps ``base``."""
+    out = dict(base)
+    for key, value in update.items():
+        if value is None:
+            continue
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def validate(cls: type[LearnerConfig], data: dict, source: str) -> LearnerConfig:
+    """Build a config; a validation error names the source and each field at fault."""
+    try:
+        return cls(**data)
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: " + "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'config'}: {e['msg']}" for e in exc.errors())) from None
+
+
+def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and value and key != "model":
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def check_resume(saved: LearnerConfig, config: LearnerConfig, where: Path) -> None:
+    """A resumed run continues the saved one: only RESUMABLE settings may differ."""
+    a, b = flatten(saved.model_dump()), flatten(config.model_dump())
+    changed = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k) and k.split(".")[0] not in config.RESUMABLE]
+    if changed:
+        k = changed[0]
+        raise ConfigError(f"{where}: a resumed run may change only its budget, evaluation and compute settings; "
+                          f"{k} was {a.get(k)!r}, now {b.get(k)!r}" + (f" (and {len(changed) - 1} more)" if len(changed) > 1 else "")
+                          + ". Start a new run in another --out to change it")
+
+
+# -- the run ------------------------------------------------------------------------
+def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | None = None,
+        log: Callable[[str], None] | None = None) -> RunResult:
+    """Train ``config`` into the run directory ``out`` and evaluate the result.
+
+    Writes config.yaml, metrics.jsonl, checkpoints/, learning_curve.png, driver.pt,
+    eval/<suite>/ and result.json. ``resume=True`` continues the run in ``out`` from its
+    last checkpoint (``config`` may differ from the saved one only in the budget, the
+    evaluation suites and the compute settings). ``progress(done, total, status)`` and
+    ``log(message)`` report as it goes.
+    """
+    from . import METHODS
+
+    if config.method not in METHODS:
+        raise ConfigError(f"unknown method {config.method!r}; expected one of {', '.join(METHODS)}")
+    method = METHODS[config.method]
+    progress = progress or (lambda done, total, status: None)
+    log = log or (lambda message: None)
+    run_dir = RunDir(out)
+    if resume:
+        run_dir.check_resumable()
+        data = run_dir.read_config()
+        if data.get("method") != config.method:
+            raise RunDirError(f"{run_dir.path}: holds a {data.get('method')} run, not {config.method}")
+        check_resume(validate(method.config, data, str(run_dir.path / "config.yaml")), config, run_dir.path)
+    else:
+        run_dir.check_fresh()
+    t0 = time.perf_counter()
+    try:
+        trained = method.train(config, run_dir, resume=resume, progress=progress, log=log)
+    except BaseException:
+        if not resume:
+            run_dir.discard_unstarted()  # a run that never checkpointed leaves nothing behind
+        raise
+    from ..eval.plots import plot_curves
+
+    rows = run_dir.metrics()
+    plot_curves(rows, trained.curve_x, trained.curve_panels, run_dir.path / "learning_curve.png",
+                title=trained.curve_title)
+    config = trained.config
+    log(f"evaluating the trained driver on {', '.join(config.eval_suites)}")
+    evaluations = finish(run_dir, trained.driver, config.eval_suites, seed=config.seed, videos=config.eval_videos,
+                         progress=progress)
+    result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
+              "reward": getattr(config, "reward", None), "seed": config.seed,
+              **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),
+              "drivelab_version": drivelab.__version__, "eval": evaluations}
+    atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
+    return RunResult(run_dir.path, result, trained.driver, config)
+
+
+def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,
+           progress: Progress | None = None) -> dict[str, dict]:
+    """Save ``driver.pt`` and evaluate it on each suite into ``eval/<suite>/``.
+
+    Returns, per suite, the evaluation entry of result.json: suite name and version,
+    episode count, seeds and the summary.
+    """
+    from ..drivers.saved import save_driver
+    from ..eval.evaluate import evaluate
+    from ..eval.report import write_report
+    from ..eval.suites import get_suite
+
+    save_driver(driver, run_dir.path / "driver.pt")
+    out = {}
+    for name in suites:
+        suite = get_suite(name)
+        cap = max(e.max_steps for e in suite.episodes)
+        done = [0]
+
+        def step(k, name=name):
+            done[0] += k
+            if progress is not None:
+                progress(done[0], cap, f"evaluating on {name}")
+
+        result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step)
+        write_report(result, run_dir.path / "eval" / name.replace("/", "_"), driver=driver, videos=videos)
+        data = result.to_json()
+        out[name] = {k: data[k] for k in ("suite", "suite_version", "n_episodes", "seed", "track_seeds", "summary")}
+    return out
+
+
+def load_config_source(method_name: str, preset: str | None = None, file: str | Path | None = None,
+                       resume_from: str | Path | None = None, overrides: dict | None = None) -> LearnerConfig:
+    """A method's config: the preset's defaults, then the experiment file, then the
+    overrides (``None`` keeps); or, resuming, the saved config.yaml, then the overrides."""
+    from . import METHODS
+
+    if method_name not in METHODS:
+        raise ConfigError(f"unknown method {method_name!r}; expected one of {', '.join(METHODS)}")
+    method = METHODS[method_name]
+    if resume_from is not None:
+        run_dir = RunDir(resume_from)
+        run_dir.check_resumable()
+        source = str(run_dir.path / "config.yaml")
+        data = run_dir.read_config()
+        if data.get("method") != method_name:
+            raise RunDirError(f"{run_dir.path}: holds a {data.get('method')} run, not {method_name}")
+    else:
+        data, source = {}, "options"
+        if file is not None:
+            data, source = read_config_file(file), str(file)
+            if data.pop("method", method_name) != method_name:
+                raise ConfigError(f"{file}: a config for another method than {method_name}")
+            preset = preset or data.pop("preset", None)
+        data = deep_merge(method.defaults(preset), data)
+    data = deep_merge(data, overrides or {})
+    data["method"] = method_name
+    return validate(method.config, data, source)

@@ -1,0 +1,117 @@
+"""The learner interface: one registry, one library call that writes the whole run
+directory, the same run through Python as through the CLI, and torch on a device."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab import learn
+from drivelab.learn import RunDir
+from tests.conftest import cli
+
+VOLATILE = {"out", "wall_s", "train_s", "elapsed_s", "steps_per_s", "images_per_s", "decode_s", "cache_built"}
+
+
+def strip(value):
+    if isinstance(value, dict):
+        return {k: strip(v) for k, v in value.items() if k not in VOLATILE}
+    if isinstance(value, list):
+        return [strip(v) for v in value]
+    return value
+
+
+def run_files(out):
+    return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and "checkpoints" not in p.parts)
+
+
+def test_the_registry_is_the_one_list_of_methods():
+    assert list(learn.METHODS) == ["bc", "es", "ga", "rs", "cmaes"]
+    for name, method in learn.METHODS.items():
+        assert method.config.model_fields["method"].default == name
+        assert callable(method.load().train) and callable(method.load().defaults)
+    help_text = cli("train", "--help").stdout
+    for name in learn.METHODS:
+        assert name in help_text
+
+
+@pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
+def test_python_api_and_cli_write_the_same_run(method, tmp_path):
+    settings = dict(budget_steps=4_000, pop=12, episode_steps=100, val_steps=100, val_episodes=2, seed=3)
+    api = learn.run(learn.make_config(method, preset="rays", eval_suites=["road/val"], **settings), tmp_path / "api")
+    proc = cli("train", method, "--preset", "rays", "--out", str(tmp_path / "cli"), "--budget-steps", "4000",
+               "--pop", "12", "--seed", "3", "--set", "episode_steps=100", "--set", "val_steps=100",
+               "--set", "val_episodes=2", "--eval-suite", "road/val", "--json")
+    printed = json.loads(proc.stdout)
+    assert run_files(tmp_path / "api") == run_files(tmp_path / "cli")
+    assert strip(api.result) == strip(printed)
+    assert strip(RunDir(tmp_path / "api").metrics()) == strip(RunDir(tmp_path / "cli").metrics())
+    assert (tmp_path / "api" / "config.yaml").read_text() == (tmp_path / "cli" / "config.yaml").read_text()
+
+
+def test_bc_through_python_and_cli_is_the_same_run(tmp_path):
+    from drivelab.data.record import record
+    from drivelab.drivers import PurePursuit
+
+    rec = tmp_path / "rec"
+    record(PurePursuit("continuous"), rec, style="circuit", laps=2, camera_shape=(80, 160), max_steps=40, seed=2)
+    kw = dict(data=[str(rec)], epochs=2, cameras=["center"], eval_suites=[])
+    api = learn.run(learn.make_config("bc", cache_dir=str(tmp_path / "c1"), **kw), tmp_path / "api")
+    proc = cli("train", "bc", "--data", str(rec), "--epochs", "2", "--cameras", "center", "--eval-suite", "",
+               "--set", f"cache_dir={tmp_path / 'c2'}", "--out", str(tmp_path / "cli"), "--json")
+    assert run_files(tmp_path / "api") == run_files(tmp_path / "cli")
+    assert strip(api.result) == strip(json.loads(proc.stdout))
+
+
+def test_simulator_imports_without_gymnasium_or_torch():
+    blocker = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('torch', 'gymnasium'):\n"
+        "            raise ImportError(f'{name} is blocked')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import drivelab.sim\n"
+        "from drivelab.sim.world import World\n"
+        "w = World(2)\n"
+        "w.reset([0, 1], [('road', 0), ('circuit', 1)])\n"
+        "w.step([0.0, 0.1], [0.5, 0.5])\n"
+        "assert 'torch' not in sys.modules and 'gymnasium' not in sys.modules\n"
+        "print('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", blocker], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+
+
+def test_device_setting_resolves_and_refuses_clearly():
+    from drivelab.models import resolve_device
+
+    assert resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="expected one of auto, cpu, cuda"):
+        resolve_device("tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="sees no CUDA device"):
+            resolve_device("cuda")
+    with pytest.raises(learn.ConfigError, match="device"):
+        learn.make_config("es", preset="rays", device="gpu")
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device (torch.cuda.is_available() is False)")
+def test_cuda_gives_the_cpu_numbers():
+    from drivelab.parallel import BatchedPolicy, RolloutTask, rollout
+
+    config = learn.make_config("es", preset="rays", budget_steps=1)
+    spec = config.policy.spec()
+    task = RolloutTask("road", (0, 1), (0, 1), 200)
+    results = {}
+    for device in ("cpu", "cuda"):
+        policy = BatchedPolicy(spec, device)
+        thetas = np.stack([policy.flat.initial(s) for s in range(8)])
+        results[device] = rollout(policy, thetas, task, chunk=4)
+    assert np.allclose(results["cpu"].fitness, results["cuda"].fitness, rtol=1e-3, atol=1e-2)
+    drv = spec.driver(thetas[0]).to("cuda")
+    obs = {"rays": np.full((3, 12), 0.2, np.float32), "proprio": np.zeros((3, 4), np.float32)}
+    assert np.allclose(drv.act(obs), spec.driver(thetas[0]).act(obs), atol=1e-5)
