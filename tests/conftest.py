@@ -6,6 +6,15 @@ import numpy as np
 import pytest
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _own_raster_cache(tmp_path_factory):
+    """The tests start from an empty on-disk raster cache of their own (subprocesses too)."""
+    import os
+
+    os.environ["DRIVELAB_CACHE_DIR"] = str(tmp_path_factory.mktemp("raster_cache"))
+    yield
+
+
 def write_csv(path, pts, header=True):
     lines = (["x,y"] if header else []) + [f"{x:.6f},{y:.6f}" for x, y in pts]
     path.write_text("\n".join(lines) + "\n")

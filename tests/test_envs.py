@@ -257,6 +257,9 @@ def test_results_do_not_depend_on_the_thread_count():
     from drivelab.sim import set_num_threads
     import numba
 
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba sees one core here (NUMBA_NUM_THREADS=1): 1 and 2 threads cannot be compared")
+
     def run():
         venv = DriveVectorEnv(8, style="circuit", obs_mode=["camera", "rays"], camera_shape=(24, 24))
         venv.reset(seed=3)
@@ -266,12 +269,32 @@ def test_results_do_not_depend_on_the_thread_count():
             obs, *_ = venv.step(drv.act(obs, venv.privileged()))
         return obs
 
-    before = numba.get_num_threads()
     try:
         set_num_threads(1)
         one = run()
         set_num_threads(numba.config.NUMBA_NUM_THREADS)
         many = run()
+        assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS  # the setting held
     finally:
-        set_num_threads(before)
+        set_num_threads(None)  # back to automatic
     assert np.array_equal(one["camera"], many["camera"]) and np.array_equal(one["rays"], many["rays"])
+
+
+def test_automatic_threads_leave_busy_cores_alone(monkeypatch):
+    import numba
+
+    from drivelab import sim
+
+    limit = numba.config.NUMBA_NUM_THREADS
+    sim.set_num_threads(None)
+    monkeypatch.setattr(sim, "_busy_elsewhere", lambda: float(limit + 3))  # a loaded machine
+    monkeypatch.setitem(sim._state, "checked", -1e9)
+    monkeypatch.setitem(sim._state, "busy", [])
+    assert sim.auto_threads() == 1
+    monkeypatch.setattr(sim, "_busy_elsewhere", lambda: 0.0)  # quiet again: all cores, once counted
+    monkeypatch.setitem(sim._state, "busy", [])
+    monkeypatch.setitem(sim._state, "checked", -1e9)
+    assert sim.auto_threads() == limit
+    sim.set_num_threads(1)
+    assert sim.auto_threads() == 1  # a fixed setting wins
+    sim.set_num_threads(None)

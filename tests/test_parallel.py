@@ -86,15 +86,12 @@ def test_camera_population_rollout_runs_batched():
     assert np.array_equal(a.fitness[1:], b.fitness)
 
 
-def test_all_three_backends_give_the_same_fitnesses():
+def _backend_results(backends):
     genomes = [Genome(init_seed=i) for i in range(6)] + [Genome(base=0).mutated(5, 0.1),
                                                          Genome(init_seed=3).mutated(7, 0.1).mutated(8, 0.1)]
     centre = FlatParams(MLP.model).initial(99)[None]
     results = {}
-    for backend in ("local", "pool", "ray"):
-        if backend == "ray":
-            ray = pytest.importorskip("ray")
-            ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    for backend in backends:
         ev = make_evaluator(backend, MLP, chunk=3, workers=2)
         try:
             results[backend] = ev.evaluate(genomes, centre, TASK)
@@ -102,9 +99,22 @@ def test_all_three_backends_give_the_same_fitnesses():
             assert np.array_equal(again.fitness, results[backend].fitness)
         finally:
             ev.close()
-            if backend == "ray":
-                ray.shutdown()
+    return results
+
+
+def test_local_and_process_pool_give_the_same_fitnesses():
+    results = _backend_results(("local", "pool"))
     assert np.array_equal(results["local"].fitness, results["pool"].fitness)
+    assert np.array_equal(results["local"].steps, results["pool"].steps)
+
+
+def test_ray_gives_the_local_fitnesses():
+    ray = pytest.importorskip("ray", reason="the ray backend needs Ray (extra 'ray')")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        results = _backend_results(("local", "ray"))
+    finally:
+        ray.shutdown()
     assert np.array_equal(results["local"].fitness, results["ray"].fitness)
     assert np.array_equal(results["local"].steps, results["ray"].steps)
 

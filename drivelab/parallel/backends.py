@@ -44,23 +44,27 @@ class GenomeCache:
         return thetas
 
 
-def set_threads(n: int) -> None:
-    """torch and numba share the cores: both get the same explicit count."""
-    torch.set_num_threads(n)
-    sim.set_num_threads(min(n, sim.numba.config.NUMBA_NUM_THREADS))
+def set_threads(n: int | None) -> None:
+    """torch and numba share the cores: both get the same explicit count; None: both
+    follow the idle cores (:func:`drivelab.sim.auto_threads`), checked per rollout."""
+    sim.set_num_threads(None if n is None else min(n, sim.numba.config.NUMBA_NUM_THREADS))
+    torch.set_num_threads(sim.auto_threads() if n is None else n)
 
 
 class _Worker:
     """What every backend runs: materialise the genomes, drive them, return fitnesses."""
 
-    def __init__(self, spec: PolicySpec, chunk: int, threads: int, device: str = "cpu"):
+    def __init__(self, spec: PolicySpec, chunk: int, threads: int | None, device: str = "cpu"):
         set_threads(threads)
+        self.threads = threads
         self.policy = BatchedPolicy(spec, device)
         self.chunk = chunk
         self.cache = GenomeCache()
         self.bank = TrackBank(capacity=64)
 
     def evaluate(self, genomes, vectors, task, progress=None, obs_moments=False) -> RolloutResult:
+        if self.threads is None:
+            torch.set_num_threads(sim.auto_threads())
         thetas = self.cache.build(self.policy.flat, list(genomes), vectors)
         return rollout(self.policy, thetas, task, self.chunk, progress=progress, bank=self.bank,
                        obs_moments=obs_moments)
@@ -94,7 +98,7 @@ class LocalEvaluator:
     name = "local"
 
     def __init__(self, spec: PolicySpec, chunk: int = 16, threads: int | None = None, device: str = "cpu"):
-        self.worker = _Worker(spec, chunk, threads or os.cpu_count() or 1, device)
+        self.worker = _Worker(spec, chunk, threads, device)  # None: the idle cores
         self.workers = 1
 
     def evaluate(self, genomes, vectors, task: RolloutTask, progress=None, obs_moments=False) -> RolloutResult:

@@ -3,8 +3,9 @@
 Every track in the bank lives in a *slot*. Its tiles, tile map and centreline sit in
 three shared pools (growable arrays), so the numba kernels see all tracks at once and a
 car changes track by changing its slot number: a reset onto a cached track is an index
-swap. Building a new track's raster costs a few tens of milliseconds (timed in the
-benchmark). When the bank is full, the least recently used slot that no car is on is
+swap. Building a new track and its raster costs a few milliseconds (timed in the
+benchmark); a track built once is kept in the on-disk cache (:mod:`.cache`), so later
+processes read it instead. When the bank is full, the least recently used slot that no car is on is
 evicted; if every slot is in use the bank grows rather than evict a live track.
 """
 
@@ -15,6 +16,7 @@ from collections import OrderedDict
 import numpy as np
 
 from . import raster as R
+from .cache import RasterCache
 from .tracks import Track, freeze_params, make_track
 
 RASTER_MARGIN = 4.0  # metres of grass kept in the raster beyond the road edge
@@ -29,13 +31,16 @@ class _Pool:
         self.used = 0
         self.blocks: dict[int, tuple[int, int]] = {}  # slot -> (start, size)
 
-    def add(self, slot: int, block: np.ndarray) -> None:
+    def add(self, slot: int, block: np.ndarray) -> bool:
+        """Append a slot's block; True when the pool compacted (every start moved)."""
         n = len(block)
-        if self.used + n > len(self.data):
+        compacted = self.used + n > len(self.data)
+        if compacted:
             self._compact(extra=n)
         self.data[self.used:self.used + n] = block
         self.blocks[slot] = (self.used, n)
         self.used += n
+        return compacted
 
     def remove(self, slot: int) -> None:
         self.blocks.pop(slot, None)
@@ -60,10 +65,13 @@ class _Pool:
 class TrackBank:
     """Tracks by key ``(style, seed, params)`` -> slot, with their rasters."""
 
-    def __init__(self, capacity: int = 64):
+    def __init__(self, capacity: int = 64, cache: RasterCache | None | bool = True):
+        """``cache``: the on-disk raster cache (True: the default folder, see
+        :mod:`.cache`; False or None: none; or a :class:`RasterCache`)."""
         if capacity < 1:
             raise ValueError("TrackBank capacity must be at least 1")
         self.capacity = capacity
+        self.cache = RasterCache() if cache is True else (cache or None)
         self.tiles = _Pool((R.APRON, R.APRON, 2), np.float32, 256, fill=0)
         self.maps = _Pool((), np.int32, 4096, fill=0)
         self.lines = _Pool((4,), np.float64, 8192)
@@ -84,16 +92,32 @@ class TrackBank:
         if key in self._lru:
             self._lru.move_to_end(key)
             return self._lru[key]
-        track = make_track(style, seed, **(params or {}))
-        return self.add(track, in_use)
+        return self.add(*self._make(key), in_use=in_use)
 
-    def add(self, track: Track, in_use=()) -> int:
+    def _make(self, key: tuple) -> tuple[Track, tuple]:
+        """(track, raster) for a key: from the disk cache, else built (and saved there)."""
+        cached = self.cache.load(key) if self.cache is not None else None
+        if cached is not None:
+            return cached
+        style, seed, params = key
+        track = make_track(style, seed, **dict(params))
+        raster = R.build_raster(track.points, track.ds, track.closed, track.half_width + RASTER_MARGIN)
+        self.builds += 1
+        if self.cache is not None:
+            self.cache.save(track, raster)
+        return track, raster
+
+    def add(self, track: Track, raster: tuple | None = None, in_use=()) -> int:
+        """Slot of ``track`` (with its raster if already built, e.g. read from the cache)."""
         key = track.key
         if key in self._lru:
             self._lru.move_to_end(key)
             return self._lru[key]
+        if raster is None:
+            raster = R.build_raster(track.points, track.ds, track.closed, track.half_width + RASTER_MARGIN)
+            self.builds += 1
         slot = self._free_slot(set(int(s) for s in np.asarray(in_use).ravel()))
-        self._store(slot, track)
+        self._store(slot, track, raster)
         self._lru[key] = slot
         return slot
 
@@ -132,14 +156,10 @@ class TrackBank:
             pool.remove(slot)
         self.tracks[slot] = None
 
-    def _store(self, slot: int, track: Track) -> None:
-        band = track.half_width + RASTER_MARGIN
-        ox, oy, ntx, nty, tile_map, tiles = R.build_raster(track.points, track.ds, track.closed, band)
+    def _store(self, slot: int, track: Track, raster: tuple) -> None:
+        ox, oy, ntx, nty, tile_map, tiles = raster
         line = np.column_stack([track.points, track.heading, track.curvature])
-        self.tiles.add(slot, tiles)
-        self.maps.add(slot, tile_map)
-        self.lines.add(slot, line)
-        self.builds += 1
+        moved = [pool.add(slot, block) for pool, block in ((self.tiles, tiles), (self.maps, tile_map), (self.lines, line))]
         self.tracks[slot] = track
         mf = np.zeros(R.NF)
         mf[R.F_OX], mf[R.F_OY] = ox, oy
@@ -158,12 +178,6 @@ class TrackBank:
         mi[R.I_WALLS] = int(track.walls)
         mi[R.I_LANES] = track.lanes
         self.mi[slot] = mi
-        self._refresh_starts()
-
-    def _refresh_starts(self) -> None:
-        # Pools may have compacted: re-read every live slot's block starts.
-        for slot, tr in enumerate(self.tracks):
-            if tr is not None:
-                self.mi[slot, R.I_TILE0] = self.tiles.start(slot)
-                self.mi[slot, R.I_MAP0] = self.maps.start(slot)
-                self.mi[slot, R.I_LINE0] = self.lines.start(slot)
+        for moved_pool, pool, column in zip(moved, (self.tiles, self.maps, self.lines), (R.I_TILE0, R.I_MAP0, R.I_LINE0)):
+            for s in (pool.blocks if moved_pool else (slot,)):  # a compaction moved every block
+                self.mi[s, column] = pool.start(s)

@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+RASTER_VERSION = 1  # bump when the field's layout or values change (names the on-disk cache)
 CELL = 0.5
 TILE = 16  # cells per tile (a power of two: index math is shifts and masks)
 TILE_SHIFT = 4
@@ -42,9 +43,9 @@ I_TILE0, I_MAP0, I_NTX, I_NTY, I_LINE0, I_NLINE, I_CLOSED, I_WALLS, I_LANES = ra
 NI = 9
 
 
-@njit(cache=True)
-def build_raster(points, ds, closed, band):
-    """Distance field of one centreline. Returns (origin_x, origin_y, ntx, nty, tile_map, tiles)."""
+@njit(cache=True, nogil=True)
+def _layout(points, band):
+    """Raster origin and size, and which tiles the band touches (tile 0: 'outside')."""
     n = points.shape[0]
     tsz = CELL * TILE
     ox = points[:, 0].min() - band - CELL
@@ -70,45 +71,42 @@ def build_raster(points, ds, closed, band):
                 k += 1
     tiles = np.zeros((k, APRON, APRON, 2), dtype=np.float32)
     tiles[:, :, :, 0] = np.nan
-    best = np.full((k, TILE, TILE), np.inf)
-    band2 = band * band
-    nseg = n if closed else n - 1
-    for i in range(nseg):
-        ax, ay = points[i, 0], points[i, 1]
-        j = (i + 1) % n
-        dx, dy = points[j, 0] - ax, points[j, 1] - ay
-        l2 = dx * dx + dy * dy
-        seglen = math.sqrt(l2)
-        ix0 = max(int((min(ax, ax + dx) - band - ox) / CELL), 0)
-        ix1 = min(int((max(ax, ax + dx) + band - ox) / CELL), ntx * TILE - 1)
-        iy0 = max(int((min(ay, ay + dy) - band - oy) / CELL), 0)
-        iy1 = min(int((max(ay, ay + dy) + band - oy) / CELL), nty * TILE - 1)
-        for iy in range(iy0, iy1 + 1):
-            cy = oy + (iy + 0.5) * CELL
-            ty = iy // TILE
-            for ix in range(ix0, ix1 + 1):
-                cx = ox + (ix + 0.5) * CELL
-                t = ((cx - ax) * dx + (cy - ay) * dy) / l2
-                if t < 0.0:
-                    t = 0.0
-                elif t > 1.0:
-                    t = 1.0
-                ex, ey = cx - (ax + t * dx), cy - (ay + t * dy)
-                d2 = ex * ex + ey * ey
-                if d2 > band2:
-                    continue
-                tx = ix // TILE
-                tid = tile_map[ty * ntx + tx]
-                if tid == 0:
-                    continue
-                ly, lx = iy - ty * TILE, ix - tx * TILE
-                if d2 < best[tid, ly, lx]:
-                    best[tid, ly, lx] = d2
-                    cross = dx * (cy - ay) - dy * (cx - ax)  # > 0: left of travel
-                    dist = math.sqrt(d2)
-                    tiles[tid, ly, lx, 0] = -dist if cross > 0.0 else dist
-                    tiles[tid, ly, lx, 1] = i * ds + t * seglen
-    # Aprons: copy the neighbours' first column / row / corner cell.
+    return ox, oy, ntx, nty, tile_map, tiles
+
+
+@njit(cache=True, nogil=True)
+def _scan_row(tiles, best, tile_map, ntx, ox, oy, band2, ds, i, ax, ay, dx, dy, l2, seglen, iy, ix0, ix1):
+    """Offer the cells ix0..ix1 of row iy segment i's nearest point; the nearest segment
+    so far wins each cell (strictly nearer: ties keep the earlier segment)."""
+    cy = oy + (iy + 0.5) * CELL
+    ty = iy // TILE
+    ly = iy - ty * TILE
+    for ix in range(ix0, ix1 + 1):
+        cx = ox + (ix + 0.5) * CELL
+        t = ((cx - ax) * dx + (cy - ay) * dy) / l2
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+        ex, ey = cx - (ax + t * dx), cy - (ay + t * dy)
+        d2 = ex * ex + ey * ey
+        if d2 > band2:
+            continue
+        tx = ix // TILE
+        tid = tile_map[ty * ntx + tx]
+        if tid == 0:
+            continue
+        lx = ix - tx * TILE
+        if d2 < best[tid, ly, lx]:
+            best[tid, ly, lx] = d2
+            dist = math.sqrt(d2)
+            tiles[tid, ly, lx, 0] = -dist if dx * (cy - ay) - dy * (cx - ax) > 0.0 else dist  # + right of travel
+            tiles[tid, ly, lx, 1] = i * ds + t * seglen
+
+
+@njit(cache=True, nogil=True)
+def _fill_aprons(tiles, tile_map, ntx, nty):
+    """Copy the neighbours' first column / row / corner cell into each tile's apron."""
     for ty in range(nty):
         for tx in range(ntx):
             tid = tile_map[ty * ntx + tx]
@@ -123,6 +121,109 @@ def build_raster(points, ds, closed, band):
                     tiles[tid, TILE, j, ch] = tiles[below, 0, j, ch]
             for ch in range(2):
                 tiles[tid, TILE, TILE, ch] = tiles[diag, 0, 0, ch]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _end_reach(points, v, w, ux, uy, band, joined):
+    """How far past vertex v (toward travel ``(ux, uy)`` leaving it backwards) the cells
+    nearest to v reach, with w the neighbouring vertex: ``band`` at an open end or a turn
+    of 90 degrees or more, else ``band * sin(turn)`` (the wedge between the normals)."""
+    if not joined:
+        return band
+    ex, ey = points[w, 0] - points[v, 0], points[w, 1] - points[v, 1]
+    el = math.sqrt(ex * ex + ey * ey)
+    if el == 0.0:
+        return band
+    cos_turn = -(ex * ux + ey * uy) / el
+    if cos_turn <= 0.0:
+        return band
+    return band * math.sqrt(max(0.0, 1.0 - cos_turn * cos_turn))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cross(xa, ya, xb, yb, cy, lo, hi):
+    """Widen [lo, hi] by where the edge (a, b) crosses the row y = cy, if it does."""
+    if (ya - cy) * (yb - cy) <= 0.0 and ya != yb:
+        xc = xa + (cy - ya) * (xb - xa) / (yb - ya)
+        return min(lo, xc), max(hi, xc)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def build_raster(points, ds, closed, band):
+    """Distance field of one centreline. Returns (origin_x, origin_y, ntx, nty, tile_map, tiles).
+
+    Each segment visits only the cells of its strip: along the segment, extended at each
+    end by what the bend there needs (the cells nearest to a vertex on the outside of a
+    bend lie in the wedge between the two normals: ``band * sin(turn)`` along), and
+    ``band`` to either side. That is every cell the segment can be nearest to, so the
+    field equals :func:`build_raster_reference`'s (tested), at a fraction of the visits.
+    """
+    n = points.shape[0]
+    ox, oy, ntx, nty, tile_map, tiles = _layout(points, band)
+    best = np.full((tiles.shape[0], TILE, TILE), np.inf)
+    band2 = band * band
+    nseg = n if closed else n - 1
+    nxc, nyc = ntx * TILE, nty * TILE
+    for i in range(nseg):
+        ax, ay = points[i, 0], points[i, 1]
+        j = (i + 1) % n
+        dx, dy = points[j, 0] - ax, points[j, 1] - ay
+        l2 = dx * dx + dy * dy
+        if l2 == 0.0:
+            continue
+        seglen = math.sqrt(l2)
+        ux, uy = dx / seglen, dy / seglen
+        # how far past each end this segment's nearest cells reach: the turn at that vertex
+        ext0 = _end_reach(points, i, (i - 1) % n, ux, uy, band, closed or i > 0)
+        ext1 = _end_reach(points, j, (j + 1) % n, -ux, -uy, band, closed or j < n - 1)
+        margin = 1.5 * CELL  # cell centres vs the exact region, and rounding
+        s0, s1 = -ext0 - margin, seglen + ext1 + margin
+        w = band + margin
+        # the strip's four corners; scan its rows, and in each row the x-range inside it
+        x0, y0 = ax + s0 * ux - w * uy, ay + s0 * uy + w * ux
+        x1, y1 = ax + s1 * ux - w * uy, ay + s1 * uy + w * ux
+        x2, y2 = ax + s1 * ux + w * uy, ay + s1 * uy - w * ux
+        x3, y3 = ax + s0 * ux + w * uy, ay + s0 * uy - w * ux
+        iy0 = max(int((min(min(y0, y1), min(y2, y3)) - oy) / CELL), 0)
+        iy1 = min(int((max(max(y0, y1), max(y2, y3)) - oy) / CELL) + 1, nyc - 1)
+        for iy in range(iy0, iy1 + 1):
+            cy = oy + (iy + 0.5) * CELL
+            lo, hi = _cross(x0, y0, x1, y1, cy, 1e30, -1e30)
+            lo, hi = _cross(x1, y1, x2, y2, cy, lo, hi)
+            lo, hi = _cross(x2, y2, x3, y3, cy, lo, hi)
+            lo, hi = _cross(x3, y3, x0, y0, cy, lo, hi)
+            if lo > hi:
+                continue
+            ix0 = max(int((lo - ox) / CELL) - 1, 0)
+            ix1 = min(int((hi - ox) / CELL) + 1, nxc - 1)
+            _scan_row(tiles, best, tile_map, ntx, ox, oy, band2, ds, i, ax, ay, dx, dy, l2, seglen, iy, ix0, ix1)
+    _fill_aprons(tiles, tile_map, ntx, nty)
+    return ox, oy, ntx, nty, tile_map, tiles
+
+
+@njit(cache=True, nogil=True)
+def build_raster_reference(points, ds, closed, band):
+    """The brute-force distance field (every segment visits every cell of its bounding
+    box plus the band): the oracle :func:`build_raster` is tested against."""
+    n = points.shape[0]
+    ox, oy, ntx, nty, tile_map, tiles = _layout(points, band)
+    best = np.full((tiles.shape[0], TILE, TILE), np.inf)
+    band2 = band * band
+    nseg = n if closed else n - 1
+    for i in range(nseg):
+        ax, ay = points[i, 0], points[i, 1]
+        j = (i + 1) % n
+        dx, dy = points[j, 0] - ax, points[j, 1] - ay
+        l2 = dx * dx + dy * dy
+        seglen = math.sqrt(l2)
+        ix0 = max(int((min(ax, ax + dx) - band - ox) / CELL), 0)
+        ix1 = min(int((max(ax, ax + dx) + band - ox) / CELL), ntx * TILE - 1)
+        iy0 = max(int((min(ay, ay + dy) - band - oy) / CELL), 0)
+        iy1 = min(int((max(ay, ay + dy) + band - oy) / CELL), nty * TILE - 1)
+        for iy in range(iy0, iy1 + 1):
+            _scan_row(tiles, best, tile_map, ntx, ox, oy, band2, ds, i, ax, ay, dx, dy, l2, seglen, iy, ix0, ix1)
+    _fill_aprons(tiles, tile_map, ntx, nty)
     return ox, oy, ntx, nty, tile_map, tiles
 
 

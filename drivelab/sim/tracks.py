@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 STYLES = ("road", "circuit", "ninety", "waypoints")
 GENERATED_STYLES = ("road", "circuit", "ninety")
@@ -42,6 +43,7 @@ TRACK_SETS = {
 }
 
 CENTRELINE_DS = 0.5  # metres between centreline samples
+GENERATOR_VERSION = 1  # bump when any style's tracks change: it names the on-disk raster cache
 CHECKPOINT_SPACING = 10.0  # metres of centreline between checkpoints (seed 003's sub-goals)
 
 
@@ -76,6 +78,16 @@ class Track:
         heading, curvature = _heading_and_curvature(self.points, self.ds, self.closed)
         object.__setattr__(self, "heading", heading)
         object.__setattr__(self, "curvature", curvature)
+
+    @classmethod
+    def restore(cls, key: tuple, points, heading, curvature, *fields) -> "Track":
+        """A track as saved (the raster cache): its heading and curvature are not recomputed."""
+        track = object.__new__(cls)
+        for name, value in zip(("style", "seed", "points", "ds", "closed", "lanes", "lane_width", "walls", "start_s",
+                                "finish_s", "params", "heading", "curvature"),
+                               (key[0], int(key[1]), points, *fields, key[2], heading, curvature)):
+            object.__setattr__(track, name, value)
+        return track
 
     @property
     def half_width(self) -> float:
@@ -182,15 +194,54 @@ def self_clearance_ok(points: np.ndarray, ds: float, closed: bool, clearance: fl
     belongs to one stretch and the distance field is well defined.
     """
     stride = max(int(2.0 / ds), 1)
-    p = points[::stride]
-    s = np.arange(len(p)) * ds * stride
-    d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
-    ds_ij = np.abs(s[:, None] - s[None, :])
-    if closed:
-        length = len(points) * ds
-        ds_ij = np.minimum(ds_ij, length - ds_ij)
-    far = ds_ij > max(4.0 * clearance, 30.0)
-    return bool(np.all(d[far] > clearance))
+    p = np.ascontiguousarray(points[::stride], dtype=np.float64)
+    length = len(points) * ds if closed else -1.0
+    return bool(_clearance_kernel(p, ds * stride, length, max(4.0 * clearance, 30.0), clearance))
+
+
+@njit(cache=True, nogil=True)
+def _clearance_kernel(p, step, length, far, clearance):
+    """Pairs (i, j) more than ``far`` apart along the line (around it when closed,
+    ``length`` > 0) must be more than ``clearance`` apart in the plane."""
+    n = p.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            dsij = (j - i) * step
+            if length > 0.0:
+                dsij = min(dsij, length - dsij)
+            if dsij > far and math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= clearance:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _integrate_arcs(lengths, kappas, step_len):
+    """Points along straights (kappa 0) and circular arcs, every ``step_len`` metres or
+    less, from (0, 0) heading along +x; each piece is cut into whole steps."""
+    total = 1
+    for k in range(lengths.shape[0]):
+        total += max(int(lengths[k] / step_len), 1)
+    out = np.empty((total, 2))
+    x, y, h = 0.0, 0.0, 0.0
+    out[0, 0], out[0, 1] = x, y
+    m = 1
+    for k in range(lengths.shape[0]):
+        n = max(int(lengths[k] / step_len), 1)
+        step = lengths[k] / n
+        kappa = kappas[k]
+        for _ in range(n):
+            if kappa == 0.0:
+                x += step * math.cos(h)
+                y += step * math.sin(h)
+            else:
+                dh = kappa * step
+                r = 1.0 / kappa
+                x += r * (math.sin(h + dh) - math.sin(h))
+                y += -r * (math.cos(h + dh) - math.cos(h))
+                h += dh
+            out[m, 0], out[m, 1] = x, y
+            m += 1
+    return out
 
 
 # ----------------------------------------------------------------------------- styles
@@ -205,8 +256,7 @@ def _road(seed: int, length: float = 1000.0, lane_width: float = 3.5, min_radius
     rng = _rng("road", seed)
     half = lane_width
     for _ in range(500):
-        x, y, h = 0.0, 0.0, 0.0
-        pts = [(x, y)]
+        lengths, kappas, h = [], [], 0.0  # the road as pieces: straights and arcs
         total, curved = 0.0, 0.0
         target = lead_in + length + lead_out
         first = True
@@ -224,20 +274,14 @@ def _road(seed: int, length: float = 1000.0, lane_width: float = 3.5, min_radius
                 kappa = side / radius
                 seg_len = angle * radius
                 curved += seg_len
-            n = max(int(seg_len / 0.25), 1)
-            step = seg_len / n
-            for _ in range(n):
-                if kappa == 0.0:
-                    x += step * math.cos(h)
-                    y += step * math.sin(h)
-                else:
-                    dh = kappa * step
-                    r = 1.0 / kappa
-                    x += r * (math.sin(h + dh) - math.sin(h))
-                    y += -r * (math.cos(h + dh) - math.cos(h))
+                n = max(int(seg_len / 0.25), 1)
+                dh = kappa * (seg_len / n)
+                for _ in range(n):  # the heading summed step by step, exactly as the points are
                     h += dh
-                pts.append((x, y))
+            lengths.append(seg_len)
+            kappas.append(kappa)
             total += seg_len
+        pts = _integrate_arcs(np.array(lengths), np.array(kappas), 0.25)
         if curved / total < min_curved_fraction:
             continue
         points, ds = resample(np.array(pts), closed=False)

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import apply_threads
 from . import raster as R
 from . import vehicle as V
 from .bank import TrackBank
@@ -354,6 +355,7 @@ class World:
             if not np.isfinite(arr).all():
                 bad = int(np.flatnonzero(~np.isfinite(arr))[0])
                 raise ValueError(f"{name} command for car {bad} is {arr[bad]} (not a finite number)")
+        apply_threads()  # the kernels of this step and the sensors after it: idle cores only
         step_kernel(self.state, self.events, self.slots, steer, throttle, hold, self.params, *self.bank.arrays())
         return self.events
 
