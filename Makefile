@@ -17,6 +17,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
+	@echo "removing the previous demo run $(OUT)/es_rays (if any), to train it afresh"
 	rm -rf $(OUT)/es_rays
 	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
 	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 3000 \

@@ -3,8 +3,14 @@
     python benchmarks/bench_sim.py [--quick] [--json-out FILE]
 
 Every figure is env-steps per second including the returned observation arrays and
-infos (``DriveVectorEnv.step``). Cars run in ``intervene`` mode with a gentle sinusoidal
-steering so that no figure is a measurement of resets. Thread settings are printed.
+infos (``DriveVectorEnv.step``). The throughput table runs cars in ``intervene`` mode with
+a gentle sinusoidal steering (no resets: the simulator's own speed). The RL workload
+section measures what an RL user runs first: ``gym.make_vec`` / ``gym.make``, random
+actions (``steer`` mode: random steering leaves the road within seconds),
+``termination="terminate"`` and tracks drawn from ``road/train``, so cars reset onto
+new roads all the time; it is timed from a cold and from a warm on-disk raster cache
+(:mod:`drivelab.sim.cache`), each in a fresh process, against the same set-up's
+no-reset throughput. Thread settings are printed.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import time
 
 import numpy as np
@@ -42,6 +49,44 @@ def bench_vector(n: int, min_time: float, **kw) -> float:
         env.step((0.3 * np.sin(0.05 * t[0] + phase)).astype(np.float32)[:, None])
 
     return n / timed(step, min_time)
+
+
+_RL_SCRIPT = """
+import sys, time, json
+import gymnasium as gym, numpy as np, drivelab
+n, seconds, kind = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+kw = dict(obs_mode=["camera", "rays"], camera_shape=(64, 64)) if n > 1 else dict(obs_mode="camera", camera_shape=(80, 80))
+kw.update(action_mode="steer", tracks="road/train")
+if kind == "no-reset":
+    kw.update(termination="intervene", tracks=[0, 1, 2, 3])
+t_start = time.perf_counter()
+env = (gym.make_vec("drivelab/Road-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw) if n > 1
+       else gym.make("drivelab/Road-v0", **kw))
+env.reset(seed=0)
+env.action_space.seed(0)
+steps = ends = 0
+t0 = time.perf_counter()
+while time.perf_counter() - t0 < seconds:
+    _, _, term, trunc, _ = env.step(env.action_space.sample())
+    steps += 1
+    done = np.asarray(term) | np.asarray(trunc)
+    ends += int(done.sum())
+    if n == 1 and done:
+        env.reset()
+wall = time.perf_counter() - t_start  # construction and the first reset (new tracks) included
+print(json.dumps({"steps_per_s": n * steps / wall, "episode_ends": ends, "steps": steps}))
+"""
+
+
+def bench_rl_workload(n: int, seconds: float, kind: str, cache_dir: str) -> dict:
+    """One fresh process: make the env, reset, random actions for ``seconds``."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "DRIVELAB_CACHE_DIR": cache_dir}
+    out = subprocess.run([sys.executable, "-c", _RL_SCRIPT, str(n), str(seconds), kind], capture_output=True,
+                         text=True, env=env, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def bench_single_drivelab(min_time: float) -> float:
@@ -136,9 +181,20 @@ def bench_resets(min_time: float) -> dict:
     for style in ("road", "circuit", "ninety"):
         seeds = iter(range(5000, 100000))
         out[f"{style}: generate a new track"] = timed(lambda: make_track(style, next(seeds)), min_time)
-        bank = TrackBank(capacity=4)
+        bank = TrackBank(capacity=4, cache=False)
         seeds2 = iter(range(5000, 100000))
         out[f"{style}: new track + raster (cache miss)"] = timed(lambda: bank.slot(style, next(seeds2)), min_time)
+    import tempfile
+
+    from drivelab.sim.cache import RasterCache
+
+    with tempfile.TemporaryDirectory() as tmp:
+        TrackBank(capacity=64, cache=RasterCache(tmp)).slot("road", 0)
+        for seed in range(1, 40):
+            TrackBank(capacity=1, cache=RasterCache(tmp)).slot("road", seed)
+        warm = TrackBank(capacity=2, cache=RasterCache(tmp))
+        seeds3 = iter(list(range(40)) * 1000)
+        out["road: new to this process, warm disk cache"] = timed(lambda: warm.slot("road", next(seeds3)), min_time)
     return out
 
 
@@ -190,6 +246,25 @@ def main() -> None:
     if racing_async:
         print(f"  CarRacing-v3 async x2   {racing_async:>10,.0f}   ratio {best_cam / racing_async:,.1f}x")
 
+    print("\nRL workload: random steering, terminate, road/train (fresh process, env construction included)")
+    import tempfile
+
+    rl = {}
+    seconds = 4.0 if args.quick else 10.0
+    with tempfile.TemporaryDirectory() as cache:
+        for n, label in ((256, "vector N=256, 64x64 camera + rays"), (1, "single env gym.make, 80x80 camera")):
+            base = bench_rl_workload(n, seconds, "no-reset", cache)["steps_per_s"]
+            shutil.rmtree(cache, ignore_errors=True)
+            cold = bench_rl_workload(n, seconds, "resets", cache)
+            warm = bench_rl_workload(n, seconds, "resets", cache)
+            rl[label] = {"no-reset": base, "cold cache": cold["steps_per_s"], "warm cache": warm["steps_per_s"],
+                         "episode ends per 1k steps": 1000 * warm["episode_ends"] / max(warm["steps"] * n, 1)}
+            print(f"  {label:<36} no resets {base:>9,.0f}   cold cache {cold['steps_per_s']:>9,.0f} "
+                  f"({cold['steps_per_s'] / base:.0%})   warm cache {warm['steps_per_s']:>9,.0f} "
+                  f"({warm['steps_per_s'] / base:.0%})   {rl[label]['episode ends per 1k steps']:.1f} resets "
+                  "per 1k env-steps", flush=True)
+    results["rl_workload"] = rl
+
     print("\nReset cost")
     resets = bench_resets(min_time / 2)
     car_reset = bench_car_racing_reset(min_time / 2)
@@ -203,9 +278,15 @@ def main() -> None:
         ("rays only, N=1024 >= 500,000", results["vector"]["rays only"][1024], 500_000),
         ("64x64 camera + rays, N=256 >= 50,000", results["vector"]["64x64 camera + rays"][256], 50_000),
         ("single env 80x80 >= 3,000 steps/s", single, 3_000),
+        ("RL workload N=256, warm cache >= 80 % of no-reset",
+         rl["vector N=256, 64x64 camera + rays"]["warm cache"] / rl["vector N=256, 64x64 camera + rays"]["no-reset"],
+         0.8),
+        ("RL workload single env >= 3,000 steps/s", rl["single env gym.make, 80x80 camera"]["warm cache"], 3_000),
     ]
     if racing:
         targets.append(("single env >= 25x CarRacing-v3", single / racing, 25))
+        targets.append(("RL workload single env >= 25x CarRacing-v3",
+                        rl["single env gym.make, 80x80 camera"]["warm cache"] / racing, 25))
     if racing_async:
         targets.append(("batched camera >= 100x CarRacing async", best_cam / racing_async, 100))
     print("\nTargets")
