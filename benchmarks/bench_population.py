@@ -2,19 +2,22 @@
 
     python benchmarks/bench_population.py [--quick] [--steps T] [--json-out FILE]
 
-Three figures, frames per second (one frame = one car-step = one network input):
+Frames per second (one frame = one car-step = one network input), for chunks of 4, 8,
+16 and 32 individuals per batched network call:
 
-1. end to end: ``drivelab.parallel.rollout`` - 64 cars in one World, 80x80 cameras
-   rendered, the 32 networks applied batched (vmap over stacked parameters), actions,
-   rewards and bookkeeping;
-2. pure inference: the same batched network calls on the same number of stored
-   frames (nothing simulated) - the floor the end-to-end figure is compared with;
+1. end to end: ``drivelab.parallel.rollout`` on the preset's own workload - road/train
+   episodes that end beyond 1.75 m of cte (``terminate``, as the preset trains), 80x80
+   cameras rendered, the networks applied batched (vmap over stacked parameters),
+   finished chunks skipped;
+2. pure inference at the same chunk: the same batched calls on stored frames, as many
+   frames as the rollout drove (nothing simulated);
 3. one at a time: each individual drives its episodes alone through
    ``gymnasium.make("drivelab/Road-v0")``, its network called per frame - how
    EvoTorch's GymNE and most paper code evaluate a population.
 
-Cars run with ``termination="intervene"`` so every episode lasts the same number of
-steps. torch and numba threads are set to the core count and printed.
+The simulation's overhead is reported against inference at the same chunk and at the
+fastest chunk, and the fastest end-to-end chunk is named (the preset uses it).
+torch and numba threads are set to the core count and printed.
 """
 
 from __future__ import annotations
@@ -52,28 +55,32 @@ def main() -> None:
     spec = config.policy.spec()
     policy = BatchedPolicy(spec)
     thetas = np.stack([policy.flat.initial(s) for s in range(p)])
-    task = RolloutTask("road", (0, 1), (0, 1), steps, termination="intervene", target_speed=8.0)
     print(f"# seed001 CNN ({policy.dim:,} parameters), P={p}, E={e}, {steps} steps per episode, "
           f"{platform.processor() or platform.machine()}, torch {torch.__version__} threads {torch.get_num_threads()}, "
-          f"numba threads {threads}, chunk {config.chunk}")
+          f"numba threads {threads}, preset chunk {config.chunk}")
 
-    bank = TrackBank(capacity=4)  # the tracks are built once, as a worker's bank keeps them
-    rollout(policy, thetas[:config.chunk], RolloutTask("road", (0, 1), (0, 1), 5, termination="intervene"),
-            config.chunk, bank=bank)  # warm up kernels and tracks
-    t0 = time.perf_counter()
-    res = rollout(policy, thetas, task, config.chunk, bank=bank)
-    end_to_end = res.steps.sum() / (time.perf_counter() - t0)
-
-    frames = torch.rand(p * e, 3, 80, 80)  # stored frames: the same shapes as the rollout feeds
-    forwards = [policy.bind(torch.from_numpy(thetas[k:k + config.chunk])) for k in range(0, p, config.chunk)]
-    per = config.chunk * e
-    for f in forwards:
-        f([frames[:per]])
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        for k, f in enumerate(forwards):
-            f([frames[k * per:(k + 1) * per]]).argmax(-1)
-    inference = p * e * steps / (time.perf_counter() - t0)
+    bank = TrackBank(capacity=8)  # the tracks are built once, as a worker's bank keeps them
+    train = RolloutTask("road", tuple(range(e)), tuple(range(e)), steps, cte_limit=config.cte_limit)
+    rollout(policy, thetas[:4], RolloutTask("road", (0, 1), (0, 1), 5), 4, bank=bank)  # warm up kernels, tracks
+    frames = torch.rand(32 * e, 3, 80, 80)  # stored frames: the shapes the rollout feeds
+    table = {}
+    for chunk in (4, 8, 16, 32):
+        t0 = time.perf_counter()
+        res = rollout(policy, thetas, train, chunk, bank=bank)
+        driven = int(res.steps.sum())
+        end_to_end = driven / (time.perf_counter() - t0)
+        forwards = [policy.bind(torch.from_numpy(thetas[k:k + chunk])) for k in range(0, p, chunk)]
+        per = chunk * e
+        forwards[0]([frames[:per]])
+        t0, done = time.perf_counter(), 0
+        while done < driven:
+            for f in forwards:
+                f([frames[:per]]).argmax(-1)
+                done += per
+        inference = done / (time.perf_counter() - t0)
+        table[chunk] = {"end_to_end": end_to_end, "inference": inference, "frames": driven}
+    best_inference = max(r["inference"] for r in table.values())
+    best_chunk = max(table, key=lambda c: table[c]["end_to_end"])
 
     n_single = 4 if args.quick else 8  # individuals timed one at a time (the rate is per frame)
     t0, count = time.perf_counter(), 0
@@ -81,7 +88,7 @@ def main() -> None:
         drv = spec.driver(thetas[i])
         for j in range(e):
             env = gym.make("drivelab/Road-v0", obs_mode="camera", action_mode="discrete", camera_shape=(80, 80),
-                           termination="intervene", tracks=[j], max_episode_steps=steps)
+                           termination="terminate", cte_limit=config.cte_limit, tracks=[j], max_episode_steps=steps)
             obs, _ = env.reset(seed=j)
             done = False
             while not done:
@@ -90,19 +97,18 @@ def main() -> None:
                 done = term or trunc
     single = count / (time.perf_counter() - t0)
 
-    overhead = inference / end_to_end - 1.0
-    rows = [("end to end (drivelab.parallel.rollout)", end_to_end, ""),
-            ("pure batched inference, stored frames", inference, ""),
-            ("one at a time through gymnasium.make", single, "")]
-    print("| evaluation | frames/s |\n|---|---:|")
-    for name, fps, _ in rows:
-        print(f"| {name} | {fps:,.0f} |")
-    print(f"\nsimulation + bookkeeping add {100 * overhead:.0f} % to pure inference (target: at most 20 %)")
-    print(f"batched population / one at a time: {end_to_end / single:.1f}x")
+    print(f"| chunk | end to end, terminate (frames/s) | pure inference, same chunk | overhead | "
+          f"vs fastest inference ({best_inference:,.0f}) |\n|---:|---:|---:|---:|---:|")
+    for chunk, r in table.items():
+        print(f"| {chunk} | {r['end_to_end']:,.0f} | {r['inference']:,.0f} | "
+              f"{100 * (r['inference'] / r['end_to_end'] - 1):+.0f} % | "
+              f"{100 * (best_inference / r['end_to_end'] - 1):+.0f} % |")
+    print(f"\nfastest end to end: chunks of {best_chunk} (the seed001 preset uses {config.chunk})")
+    print(f"one individual at a time through gymnasium.make: {single:,.0f} frames/s; "
+          f"batched (chunks of {best_chunk}) / one at a time: {table[best_chunk]['end_to_end'] / single:.1f}x")
     if args.json_out:
         with open(args.json_out, "w") as f:
-            json.dump({"end_to_end": end_to_end, "inference": inference, "one_at_a_time": single,
-                       "overhead": overhead, "ratio_vs_single": end_to_end / single, "threads": threads,
+            json.dump({"chunks": table, "fastest_chunk": best_chunk, "one_at_a_time": single, "threads": threads,
                        "P": p, "E": e, "steps": steps}, f, indent=2)
 
 

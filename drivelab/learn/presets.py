@@ -35,7 +35,7 @@ PRESETS: dict[str, dict] = {
         "policy": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15},
                    "obs_mode": "camera", "action_mode": "discrete", "camera_shape": [80, 80]},
         "style": "road", "episodes": 1, "episode_steps": 600, "val_episodes": 2, "val_steps": 600,
-        "cte_limit": 1.75, "random_start": False, "chunk": 4, "budget_steps": 100_000,
+        "cte_limit": 1.75, "random_start": False, "chunk": 8, "budget_steps": 100_000,  # chunk: fastest end to end (bench_population)
         "eval_suites": ["seed001", "road/test"],
         "methods": {  # only what differs from each method's Config defaults
             "es": {},
