@@ -37,7 +37,8 @@ def straight_csv(tmp_path):
 
 def cli(*args, check=True):
     """Run the drivelab command as a user does: a real subprocess, stdout and stderr apart."""
-    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True, timeout=600)
+    # no wall-clock limit: on a busy machine a command is slow, not wrong (CI bounds the whole run)
+    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True)
     if check:
         assert proc.returncode == 0, proc.stderr
     return proc

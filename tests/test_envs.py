@@ -298,3 +298,14 @@ def test_automatic_threads_leave_busy_cores_alone(monkeypatch):
     sim.set_num_threads(1)
     assert sim.auto_threads() == 1  # a fixed setting wins
     sim.set_num_threads(None)
+
+
+def test_a_wrong_shape_action_names_the_action_space():
+    env = DriveVectorEnv(2, style="road", obs_mode="rays", action_mode="continuous")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action_mode 'continuous' takes Box\(shape=\(2,\)\) per car"):
+        env.step(np.zeros((2, 3), np.float32))
+    disc = DriveVectorEnv(2, style="road", obs_mode="rays", action_mode="discrete")
+    disc.reset(seed=0)
+    with pytest.raises(ValueError, match=r"takes Discrete\(15\) per car"):
+        disc.step(np.zeros(3, np.int64))

@@ -124,33 +124,60 @@ def test_lap_time_counts_completed_laps_only():
     assert row["lap_time"] == pytest.approx(row["lap_steps"] * 0.05)
 
 
-def test_eval_json_and_report_files(tmp_path):
+@pytest.mark.parametrize("suite,style,n_tracks", [
+    ("seed003", "ninety", 20),  # 20 one-lap episodes, terminate: quick
+    pytest.param("seed002-laps", "circuit", 5, marks=pytest.mark.slow),  # 25 laps, intervene
+])
+def test_eval_json_and_report_files(tmp_path, suite, style, n_tracks):
     out = tmp_path / "ev"
-    proc = cli("eval", "expert", "--suite", "seed002-laps", "--out", str(out), "--json")
+    videos = suite == "seed002-laps"  # re-driving whole laps with 240x560 frames takes a while: slow run only
+    proc = cli("eval", "expert", "--suite", suite, "--out", str(out), "--json", *([] if videos else ["--no-videos"]))
     data = json.loads(proc.stdout)  # one object, nothing else on stdout
     for key in ("suite", "suite_version", "driver", "drivelab_version", "n_episodes", "episodes", "summary"):
         assert key in data
-    assert data["n_episodes"] == 25 and len(data["episodes"]) == 25
+    n = get_suite(suite).n_episodes
+    assert data["n_episodes"] == n and len(data["episodes"]) == n
     for key in ("mlhp_mean", "mlhp_best", "eval_mean", "eval_best", "distance_mean", "laps_mean",
                 "finished_fraction", "interventions_per_lap", "interventions_per_km", "interventions_per_5min",
                 "crash_rate", "autonomy"):
         assert key in data["summary"]
     assert 0 < data["summary"]["mlhp_mean"] <= 1  # fractions are fractions
     assert data["summary"]["interventions_per_km"] is None  # not defined on closed tracks
-    assert data["summary"]["interventions_per_lap"] == 0.0 and data["summary"]["laps_mean"] == 1.0
+    assert data["summary"]["laps_mean"] == 1.0
+    if suite == "seed002-laps":
+        assert data["summary"]["interventions_per_lap"] == 0.0
+    else:
+        assert data["summary"]["crash_rate"] == 0.0 and data["summary"]["interventions_per_lap"] is None
     assert data["summary"]["progress_vs_expert"] == pytest.approx(1.0)  # the expert against itself
     assert {"results.csv", "results.json", "table.md"} <= {p.name for p in out.iterdir()}
     assert "Avg. MLHP" in (out / "table.md").read_text()
     import imageio.v3 as iio
 
-    assert len(list(out.glob("track_circuit_*.png"))) == 5  # one per track
-    png = iio.imread(out / "track_circuit_2000.png")
-    assert png.shape[0] > 500 and png.shape[1] > 500
+    assert len(list(out.glob(f"track_{style}_*.png"))) == n_tracks  # one per track
+    png = iio.imread(out / f"track_{style}_2000.png")
+    assert png.shape[0] > 400 and png.shape[1] > 500
     # the trajectory is drawn in the colour map where the car went: many non-map colours
     colours = {tuple(c) for c in png.reshape(-1, png.shape[-1])[:, :3]}
     assert len(colours) > 200
-    videos = [p for p in out.iterdir() if p.name.startswith(("best_episode", "worst_episode"))]
-    assert len(videos) == 2 and all(p.stat().st_size > 10_000 for p in videos)
+    written = [p for p in out.iterdir() if p.name.startswith(("best_episode", "worst_episode"))]
+    assert len(written) == (2 if videos else 0) and all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_report_videos_of_the_best_and_worst_episode(tmp_path):
+    import imageio.v3 as iio
+
+    from drivelab.eval.report import write_report
+    from drivelab.eval.suites import Episode, Suite
+
+    suite = Suite("short", 1, "two short drives", (Episode("circuit", 2001, "intervene", 80),
+                                                   Episode("circuit", 2004, "intervene", 60)))
+    drv = PurePursuit()
+    result = evaluate(drv, suite)
+    written = write_report(result, tmp_path / "rep", driver=drv, videos=True)
+    frames = iio.imread(written["best.mp4"])
+    assert len(frames) == 81 and frames.shape[1:] == (240, 560, 3)  # the episode's steps and its first frame
+    assert len(iio.imread(written["worst.mp4"])) == 61
+    assert frames[40, 2:12, 2:80].mean() < frames[40, 2:12, 200:260].mean()  # the overlay's dark band
 
 
 def test_compare_two_evaluations(tmp_path):
@@ -191,7 +218,7 @@ def test_track_picture_draws_the_trajectory_where_the_car_went(tmp_path):
     path = plot_track(bank, bank.slot("ninety", 2000), tmp_path / "t.png", trajectory=xyc[:, :2],
                       cte=xyc[:, 2], pixels_out=pixels)
     img = iio.imread(path)[..., :3].astype(int)
-    assert img.shape[0] >= 600 and img.shape[1] >= 600
+    assert img.shape[0] >= 450 and img.shape[1] >= 800  # the axes fit the track
     rows, cols = np.array(pixels)[::25].T
     on_path = img[rows, cols]
     background = np.array([MAP_ROAD, MAP_GRASS])

@@ -76,7 +76,15 @@ def test_malformed_waypoint_csv_names_the_line(tmp_path):
         read_waypoints(bad)
     short = tmp_path / "short.csv"
     short.write_text("0,0\n1,1\n")
-    with pytest.raises(TrackError, match="at least 3 waypoints"):
+    with pytest.raises(TrackError, match="at least 3 distinct waypoints"):
         read_waypoints(short)
     with pytest.raises(TrackError, match="not found"):
         read_waypoints(tmp_path / "missing.csv")
+    same = tmp_path / "same.csv"
+    same.write_text("5,5\n5,5\n5,5\n5,5\n")
+    with pytest.raises(TrackError, match="same.csv: need at least 3 distinct waypoints, found 1"):
+        make_track("waypoints", 0, path=str(same))
+    far = tmp_path / "far.csv"
+    far.write_text("0,0\n100,0\n1e9,50\n")
+    with pytest.raises(TrackError, match="far.csv: the waypoints span 1,000,000,000 m; a track must fit in 20,000 m"):
+        make_track("waypoints", 0, path=str(far))

@@ -46,6 +46,11 @@ def to_controls(mode: str, actions, n: int, target_speed: float):
     throttle drives; ``n_clipped`` counts clipped components per car.
     """
     a = np.asarray(actions)
+    width = {"continuous": 2, "steer": 1, "neat": 4, "discrete": 1}[mode]
+    if a.size != n * width:
+        space = f"Discrete({N_STEER_BINS})" if mode == "discrete" else f"Box(shape=({width},))"
+        raise ValueError(f"action of shape {a.shape} for {n} car(s): action_mode {mode!r} takes {space} per car "
+                         f"({'(N,)' if mode == 'discrete' else f'(N, {width})'} for N cars)")
     if mode == "discrete":
         a = a.reshape(n)
         if not np.issubdtype(a.dtype, np.integer):
@@ -61,7 +66,6 @@ def to_controls(mode: str, actions, n: int, target_speed: float):
             car = int(np.flatnonzero(out)[0])
             raise ValueError(f"action for car {car} is {int(a[car])}, not a bin index in 0..{N_STEER_BINS - 1}")
         return STEER_BINS[a], None, target_speed, 0
-    width = {"continuous": 2, "steer": 1, "neat": 4}[mode]
     a = a.astype(np.float64, copy=False).reshape(n, width)
     if np.isnan(a.sum()):
         car = int(np.flatnonzero(np.isnan(a).any(axis=1))[0])

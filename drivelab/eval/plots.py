@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim.topdown import TrackMap
 from ..files import atomic_path
+from ..sim.topdown import TrackMap
 
 
 def _pyplot():
@@ -31,7 +31,9 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     track = bank.track(slot)
     tmap = TrackMap(bank, slot, size=size)
     extent = (tmap.x0, tmap.x0 + tmap.m * size, tmap.y1 - tmap.m * size, tmap.y1)
-    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    lo, hi = track.points.min(axis=0) - 15.0, track.points.max(axis=0) + 15.0  # axes fit the track
+    aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45, 1.6))
+    fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=110)
     ax.imshow(tmap.image, extent=extent, interpolation="bilinear")
     lane = track.lane_centre_points()
     closed = (lambda a: np.vstack([a, a[:1]])) if track.closed else (lambda a: a)
@@ -53,14 +55,17 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     if marks is not None and len(marks):
         ax.plot(marks[:, 0], marks[:, 1], "x", color="#e41a1c", ms=8, mew=2,
                 label=f"interventions ({len(marks)})", zorder=6)
-    ax.set_xlim(extent[0], extent[1])
-    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    if trajectory is not None and len(trajectory) and float((hi - lo).max()) > 200.0:  # small tracks: no need
+        _zoom_inset(ax, bank, slot, track, trajectory, cte, marks)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     lanes = f"{track.lanes} lane{'s' if track.lanes > 1 else ''} of {track.lane_width:.1f} m"
     ax.set_title(title or f"{track.style} seed {track.seed}: {track.length:.0f} m, {lanes}"
                  + (", walls" if track.walls else ""))
-    ax.legend(loc="upper right", fontsize=7)
+    ax.legend(loc="best", fontsize=7)
     fig.tight_layout()
     if pixels_out is not None and trajectory is not None and len(trajectory):
         fig.canvas.draw()
@@ -102,6 +107,35 @@ def _save(plt, fig, path: str | Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.0) -> None:
+    """A 50 m close-up where the drive was worst (largest |cte|, else its middle), so the
+    trajectory and the lane centre can be told apart; its square is marked on the map."""
+    from matplotlib.patches import Rectangle
+
+    k = int(np.argmax(np.abs(cte))) if cte is not None and len(cte) == len(trajectory) else len(trajectory) // 2
+    cx, cy = (float(v) for v in trajectory[k, :2])
+    zmap = TrackMap(bank, slot, size=300, window=(cx, cy, span))
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    u = (track.points[:, 0] - x0) / (x1 - x0)
+    v = (track.points[:, 1] - y0) / (y1 - y0)
+    corners = [(0.01, 0.01), (0.63, 0.01), (0.01, 0.63), (0.63, 0.63)]  # the emptiest corner holds it
+    fx, fy = min(corners, key=lambda c: int(((u >= c[0]) & (u <= c[0] + 0.36) & (v >= c[1]) & (v <= c[1] + 0.36)).sum()))
+    ins = ax.inset_axes([fx, fy, 0.36, 0.36])
+    ins.imshow(zmap.image, extent=(cx - span / 2, cx + span / 2, cy - span / 2, cy + span / 2), interpolation="bilinear")
+    lane = track.lane_centre_points()
+    ins.plot(*lane.T, "--", color="#e6be28", lw=1.0)
+    ins.plot(trajectory[:, 0], trajectory[:, 1], color="#ff7f0e", lw=1.6)
+    if marks is not None and len(marks):
+        ins.plot(marks[:, 0], marks[:, 1], "x", color="#e41a1c", ms=8, mew=2)
+    ins.set_xlim(cx - span / 2, cx + span / 2)
+    ins.set_ylim(cy - span / 2, cy + span / 2)
+    ins.set_xticks([])
+    ins.set_yticks([])
+    ins.text(0.03, 0.96, f"{span:.0f} m close-up" + (", largest |cte|" if cte is not None else ""), color="white",
+             fontsize=7, va="top", transform=ins.transAxes)
+    ax.add_patch(Rectangle((cx - span / 2, cy - span / 2), span, span, fill=False, ec="white", lw=1.0, zorder=7))
 
 
 def plot_curves(rows: list[dict], x: tuple[str, str], panels: list[tuple[str, list[tuple[str, str]]]],

@@ -40,6 +40,18 @@ def write_video(frames, path: str | Path, fps: int = 20) -> Path:
     return path
 
 
+def overlay(frame: np.ndarray, text: str) -> np.ndarray:
+    """The frame with ``text`` on a dark band at its top-left (step, speed, steering...)."""
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(np.ascontiguousarray(frame, dtype=np.uint8))
+    draw = ImageDraw.Draw(img)
+    box = draw.textbbox((4, 3), text)
+    draw.rectangle((0, 0, box[2] + 4, box[3] + 3), fill=(0, 0, 0))
+    draw.text((4, 3), text, fill=(255, 255, 255))
+    return np.asarray(img)
+
+
 def _has_pyav() -> bool:
     try:
         import av  # noqa: F401

@@ -46,12 +46,17 @@ def _map_kernel(out, slot, x0, y1, m, tiles, maps, mf, mi):
 class TrackMap:
     """A square top-down picture of one track and the transform world -> pixel."""
 
-    def __init__(self, bank, slot: int, size: int = 240, margin: float = 10.0):
+    def __init__(self, bank, slot: int, size: int = 240, margin: float = 10.0, window=None):
+        """The whole track, or with ``window=(x, y, span)`` a square of ``span`` metres
+        centred on (x, y) (a zoom)."""
         track = bank.track(slot)
-        lo = track.points.min(axis=0) - margin
-        hi = track.points.max(axis=0) + margin
-        span = float(max(hi - lo))
-        centre = 0.5 * (lo + hi)
+        if window is None:
+            lo = track.points.min(axis=0) - margin
+            hi = track.points.max(axis=0) + margin
+            span = float(max(hi - lo))
+            centre = 0.5 * (lo + hi)
+        else:
+            centre, span = np.array(window[:2], dtype=np.float64), float(window[2])
         self.m = span / size  # metres per pixel
         self.x0 = centre[0] - 0.5 * span
         self.y1 = centre[1] + 0.5 * span

@@ -43,6 +43,7 @@ TRACK_SETS = {
 }
 
 CENTRELINE_DS = 0.5  # metres between centreline samples
+MAX_TRACK_SPAN = 20_000.0  # metres: a user track's bounding box (bounds its raster's memory)
 GENERATOR_VERSION = 1  # bump when any style's tracks change: it names the on-disk raster cache
 CHECKPOINT_SPACING = 10.0  # metres of centreline between checkpoints (seed 003's sub-goals)
 
@@ -452,9 +453,19 @@ def read_waypoints(path: str | Path) -> np.ndarray:
                     continue  # a header row
                 raise TrackError(f"{path}, line {lineno}: {','.join(row)!r} is not 'x,y' in metres ({exc})") from None
             rows.append((x, y))
-    if len(rows) < 3:
-        raise TrackError(f"{path}: need at least 3 waypoints, found {len(rows)}")
-    return np.array(rows, dtype=np.float64)
+    pts = np.array(rows, dtype=np.float64)
+    if len(pts):
+        keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-6])  # repeated points say nothing
+        pts = pts[keep]
+    if len(pts) < 3:
+        raise TrackError(f"{path}: need at least 3 distinct waypoints, found {len(pts)}")
+    span = float(np.ptp(pts, axis=0).max())
+    if span < 10.0:
+        raise TrackError(f"{path}: the waypoints span {span:.2f} m; a track needs at least 10 m")
+    if span > MAX_TRACK_SPAN:
+        raise TrackError(f"{path}: the waypoints span {span:,.0f} m; a track must fit in {MAX_TRACK_SPAN:,.0f} m "
+                         "(its distance-field raster covers the bounding box)")
+    return pts
 
 
 def _waypoints(seed: int, path: str, closed: bool = True, width: float = 7.0, lanes: int = 1) -> Track:
