@@ -96,7 +96,7 @@ def test_a_sharp_user_corner_is_covered_like_the_reference(tmp_path):
 def test_disk_cache_serves_identical_tracks_and_rebuilds_corrupt_entries(tmp_path):
     first = TrackBank(capacity=4, cache=RasterCache(tmp_path))
     a = first.slot("road", 42)
-    assert first.builds == 1 and len(list((tmp_path).rglob("road_42_*.npz"))) == 1
+    assert first.builds == 1 and len(list((tmp_path).rglob("road_42_*.bin"))) == 1
     second = TrackBank(capacity=4, cache=RasterCache(tmp_path))  # a fresh process, warm cache
     b = second.slot("road", 42)
     assert second.builds == 0 and second.cache.hits == 1
@@ -106,7 +106,7 @@ def test_disk_cache_serves_identical_tracks_and_rebuilds_corrupt_entries(tmp_pat
     ta, tb = first.track(a), second.track(b)
     assert np.array_equal(ta.points, tb.points) and np.array_equal(ta.curvature, tb.curvature)
     assert (ta.start_s, ta.finish_s, ta.lanes, ta.key) == (tb.start_s, tb.finish_s, tb.lanes, tb.key)
-    entry = next(tmp_path.rglob("road_42_*.npz"))
+    entry = next(tmp_path.rglob("road_42_*.bin"))
     data = bytearray(entry.read_bytes())
     data[len(data) // 2] ^= 0xFF  # one flipped byte
     entry.write_bytes(bytes(data))

@@ -19,11 +19,16 @@ class FrameRenderer:
         self.spec = cam.CameraSpec(shape=VIEW_SHAPE)
         self._map: TrackMap | None = None
         self._map_slot = -1
-        self.trajectory: list[tuple[float, float]] = []
+        self._xy = np.zeros((1024, 2))  # the trajectory so far: a growing buffer, not a list per frame
+        self.steps = 0
         self.interventions: list[tuple[float, float]] = []
 
+    @property
+    def trajectory(self) -> np.ndarray:
+        return self._xy[:self.steps]
+
     def reset(self) -> None:
-        self.trajectory = []
+        self.steps = 0
         self.interventions = []
         self.record()
 
@@ -32,7 +37,10 @@ class FrameRenderer:
         xy = (float(st[W.X, self.car]), float(st[W.Y, self.car]))
         if self.core.world.events[W.E_INTERVENED, self.car]:
             self.interventions.append(xy)
-        self.trajectory.append(xy)
+        if self.steps == len(self._xy):
+            self._xy = np.concatenate([self._xy, np.zeros_like(self._xy)])
+        self._xy[self.steps] = xy
+        self.steps += 1
 
     def frame(self) -> np.ndarray:
         world = self.core.world
@@ -42,7 +50,7 @@ class FrameRenderer:
             self._map_slot = slot
         view = cam.render(world, self.spec, ("center",), self.core.palette, cars=[self.car])[0, 0]
         st = world.state
-        top = self._map.draw(np.array(self.trajectory).reshape(-1, 2),
+        top = self._map.draw(self.trajectory,
                              car_xy=(st[W.X, self.car], st[W.Y, self.car]), car_yaw=st[W.YAW, self.car],
                              marks=np.array(self.interventions).reshape(-1, 2))
         return np.concatenate([view, top], axis=1)
