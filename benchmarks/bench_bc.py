@@ -29,6 +29,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json-out", default=None)
+    ap.add_argument("--device", default="auto", help="auto (CUDA when present) | cpu | cuda")
     args = ap.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
 
@@ -40,7 +41,9 @@ def main() -> None:
     from drivelab.drivers import PurePursuit
     from drivelab.drivers.preprocess import Preprocess
     from drivelab.learn.bc import _batches
-    from drivelab.models import build_model
+    from drivelab.models import build_model, resolve_device
+
+    device = resolve_device(args.device)
 
     steps = 120 if args.quick else 300
     with tempfile.TemporaryDirectory() as tmp:
@@ -49,9 +52,10 @@ def main() -> None:
         log = read_udacity(root)
         pre = Preprocess()
         n_images = 3 * len(log)
-        print(f"# {n_images} images (160x320 JPEG), torch {torch.__version__}, threads {torch.get_num_threads()}")
+        print(f"# {n_images} images (160x320 JPEG), torch {torch.__version__}, threads {torch.get_num_threads()}, "
+              f"device {device}")
 
-        model = build_model({"name": "pilotnet"}).to(memory_format=torch.channels_last)
+        model = build_model({"name": "pilotnet"}).to(device=device, memory_format=torch.channels_last)
         opt = torch.optim.Adam(model.parameters(), lr=3e-4, weight_decay=5e-4)
         loss_fn = torch.nn.L1Loss()
 
@@ -61,13 +65,16 @@ def main() -> None:
             loss.backward()
             opt.step()
 
-        x = [torch.rand(128, 3, 66, 200).contiguous(memory_format=torch.channels_last)]
-        y = torch.rand(128, 1)
+        x = [torch.rand(128, 3, 66, 200, device=device).contiguous(memory_format=torch.channels_last)]
+        y = torch.rand(128, 1, device=device)
         step(x, y)
         reps = 3 if args.quick else 8
+        sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
+        sync()
         t0 = time.perf_counter()
         for _ in range(reps):
             step(x, y)
+        sync()
         tensors = 128 * reps / (time.perf_counter() - t0)
 
         t0 = time.perf_counter()
@@ -76,9 +83,10 @@ def main() -> None:
         ds = DrivingDataset(log, pre, ("center", "left", "right"), cache, augment=Augment())
         order = np.random.default_rng(0).permutation(len(ds))[:128 * reps]
         t0, seen = time.perf_counter(), 0
-        for xb, yb in _batches(ds, order, 128):
+        for xb, yb in _batches(ds, order, 128, device):
             step(xb, yb)
             seen += len(yb)
+        sync()
         pipeline = seen / (time.perf_counter() - t0)
 
         paths = [p for c in ("center", "left", "right") for p in log.paths[c]]

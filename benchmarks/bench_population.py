@@ -37,6 +37,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer steps (noisier)")
     ap.add_argument("--steps", type=int, default=None, help="steps per episode (default 200, quick 60)")
     ap.add_argument("--json-out", default=None)
+    ap.add_argument("--device", default="cpu", help="where the networks run: cpu | cuda | auto")
     args = ap.parse_args()
     steps = args.steps or (60 if args.quick else 200)
 
@@ -53,7 +54,7 @@ def main() -> None:
     p, e = 32, 2
     config = learn.make_config("es", preset="seed001", budget_steps=1)
     spec = config.policy.spec()
-    policy = BatchedPolicy(spec)
+    policy = BatchedPolicy(spec, args.device)
     thetas = np.stack([policy.flat.initial(s) for s in range(p)])
     print(f"# seed001 CNN ({policy.dim:,} parameters), P={p}, E={e}, {steps} steps per episode, "
           f"{platform.processor() or platform.machine()}, torch {torch.__version__} threads {torch.get_num_threads()}, "
@@ -62,20 +63,20 @@ def main() -> None:
     bank = TrackBank(capacity=8)  # the tracks are built once, as a worker's bank keeps them
     train = RolloutTask("road", tuple(range(e)), tuple(range(e)), steps, cte_limit=config.cte_limit)
     rollout(policy, thetas[:4], RolloutTask("road", (0, 1), (0, 1), 5), 4, bank=bank)  # warm up kernels, tracks
-    frames = torch.rand(32 * e, 3, 80, 80)  # stored frames: the shapes the rollout feeds
+    frames = torch.rand(32 * e, 3, 80, 80, device=policy.device)  # stored frames: the shapes the rollout feeds
     table = {}
     for chunk in (4, 8, 16, 32):
         t0 = time.perf_counter()
         res = rollout(policy, thetas, train, chunk, bank=bank)
         driven = int(res.steps.sum())
         end_to_end = driven / (time.perf_counter() - t0)
-        forwards = [policy.bind(torch.from_numpy(thetas[k:k + chunk])) for k in range(0, p, chunk)]
+        forwards = [policy.bind(torch.from_numpy(thetas[k:k + chunk]).to(policy.device)) for k in range(0, p, chunk)]
         per = chunk * e
         forwards[0]([frames[:per]])
         t0, done = time.perf_counter(), 0
         while done < driven:
             for f in forwards:
-                f([frames[:per]]).argmax(-1)
+                f([frames[:per]]).argmax(-1).cpu()  # the actions come back to the simulator
                 done += per
         inference = done / (time.perf_counter() - t0)
         table[chunk] = {"end_to_end": end_to_end, "inference": inference, "frames": driven}
