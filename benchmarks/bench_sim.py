@@ -64,17 +64,22 @@ env = (gym.make_vec("drivelab/Road-v0", num_envs=n, vectorization_mode="vector_e
        else gym.make("drivelab/Road-v0", **kw))
 env.reset(seed=0)
 env.action_space.seed(0)
-steps = ends = 0
-t0 = time.perf_counter()
-while time.perf_counter() - t0 < seconds:
-    _, _, term, trunc, _ = env.step(env.action_space.sample())
-    steps += 1
-    done = np.asarray(term) | np.asarray(trunc)
-    ends += int(done.sum())
-    if n == 1 and done:
-        env.reset()
+def window(seconds):
+    steps = ends = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        steps += 1
+        done = np.asarray(term) | np.asarray(trunc)
+        ends += int(done.sum())
+        if n == 1 and done:
+            env.reset()
+    return steps, ends, time.perf_counter() - t0
+steps, ends, _ = window(seconds)
 wall = time.perf_counter() - t_start  # construction and the first reset (new tracks) included
-print(json.dumps({"steps_per_s": n * steps / wall, "episode_ends": ends, "steps": steps}))
+later, _, later_s = window(seconds)  # the same process afterwards: its TrackBank holds what it met
+print(json.dumps({"steps_per_s": n * steps / wall, "episode_ends": ends, "steps": steps,
+                  "steady_steps_per_s": n * later / later_s}))
 """
 
 
@@ -258,10 +263,12 @@ def main() -> None:
             cold = bench_rl_workload(n, seconds, "resets", cache)
             warm = bench_rl_workload(n, seconds, "resets", cache)
             rl[label] = {"no-reset": base, "cold cache": cold["steps_per_s"], "warm cache": warm["steps_per_s"],
+                         "steady": warm["steady_steps_per_s"],
                          "episode ends per 1k steps": 1000 * warm["episode_ends"] / max(warm["steps"] * n, 1)}
             print(f"  {label:<36} no resets {base:>9,.0f}   cold cache {cold['steps_per_s']:>9,.0f} "
                   f"({cold['steps_per_s'] / base:.0%})   warm cache {warm['steps_per_s']:>9,.0f} "
-                  f"({warm['steps_per_s'] / base:.0%})   {rl[label]['episode ends per 1k steps']:.1f} resets "
+                  f"({warm['steps_per_s'] / base:.0%})   then {warm['steady_steps_per_s']:>9,.0f} "
+                  f"({warm['steady_steps_per_s'] / base:.0%})   {rl[label]['episode ends per 1k steps']:.1f} resets "
                   "per 1k env-steps", flush=True)
     results["rl_workload"] = rl
 
@@ -281,6 +288,8 @@ def main() -> None:
         ("RL workload N=256, warm cache >= 80 % of no-reset",
          rl["vector N=256, 64x64 camera + rays"]["warm cache"] / rl["vector N=256, 64x64 camera + rays"]["no-reset"],
          0.8),
+        ("RL workload N=256, after its first window >= 80 %",
+         rl["vector N=256, 64x64 camera + rays"]["steady"] / rl["vector N=256, 64x64 camera + rays"]["no-reset"], 0.8),
         ("RL workload single env >= 3,000 steps/s", rl["single env gym.make, 80x80 camera"]["warm cache"], 3_000),
     ]
     if racing:

@@ -83,6 +83,8 @@ class DriveCore:
         self.random_start = random_start
         self.ray_angles = rays_mod.default_angles(n_rays)
         self.ray_range = float(ray_range)
+        if bank is None:  # room for the whole track set up to 4N tracks, so resets stop reading or building
+            bank = TrackBank(capacity=max(64, 2 * self.n, min(len(self.track_seeds_pool), 4 * self.n)))
         self.world = W.World(self.n, bank, self.vehicle, termination=termination, cte_limit=cte_limit)
         self.termination = termination
         self.single_observation_space = self._make_obs_space()
