@@ -34,6 +34,7 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_bank.py
 	$(PY) benchmarks/bench_population.py
 	$(PY) benchmarks/bench_bc.py
 
