@@ -203,15 +203,31 @@ def self_clearance_ok(points: np.ndarray, ds: float, closed: bool, clearance: fl
 @njit(cache=True, nogil=True)
 def _clearance_kernel(p, step, length, far, clearance):
     """Pairs (i, j) more than ``far`` apart along the line (around it when closed,
-    ``length`` > 0) must be more than ``clearance`` apart in the plane."""
+    ``length`` > 0) must be more than ``clearance`` apart in the plane. Points go in
+    runs of 16 with bounding boxes; only runs whose boxes come within ``clearance`` are
+    compared point by point (the same pairs decide, far fewer are looked at)."""
     n = p.shape[0]
-    for i in range(n):
-        for j in range(i + 1, n):
-            dsij = (j - i) * step
-            if length > 0.0:
-                dsij = min(dsij, length - dsij)
-            if dsij > far and math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= clearance:
-                return False
+    run = 16
+    m = (n + run - 1) // run
+    box = np.empty((m, 4))
+    for a in range(m):
+        seg = p[a * run:min(n, (a + 1) * run)]
+        box[a, 0], box[a, 1] = seg[:, 0].min(), seg[:, 0].max()
+        box[a, 2], box[a, 3] = seg[:, 1].min(), seg[:, 1].max()
+    c2 = clearance * clearance
+    for a in range(m):
+        for b in range(a, m):
+            gx = max(0.0, max(box[a, 0], box[b, 0]) - min(box[a, 1], box[b, 1]))
+            gy = max(0.0, max(box[a, 2], box[b, 2]) - min(box[a, 3], box[b, 3]))
+            if gx * gx + gy * gy > c2:
+                continue
+            for i in range(a * run, min(n, (a + 1) * run)):
+                for j in range(max(i + 1, b * run), min(n, (b + 1) * run)):
+                    dsij = (j - i) * step
+                    if length > 0.0:
+                        dsij = min(dsij, length - dsij)
+                    if dsij > far and math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= clearance:
+                        return False
     return True
 
 
