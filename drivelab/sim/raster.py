@@ -177,7 +177,7 @@ def build_raster(points, ds, closed, band):
         # how far past each end this segment's nearest cells reach: the turn at that vertex
         ext0 = _end_reach(points, i, (i - 1) % n, ux, uy, band, closed or i > 0)
         ext1 = _end_reach(points, j, (j + 1) % n, -ux, -uy, band, closed or j < n - 1)
-        margin = 1.5 * CELL  # cell centres vs the exact region, and rounding
+        margin = 0.5 * CELL  # cell centres vs the exact region, and rounding
         s0, s1 = -ext0 - margin, seglen + ext1 + margin
         w = band + margin
         # the strip's four corners; scan its rows, and in each row the x-range inside it
