@@ -197,3 +197,16 @@ def test_cli_record_and_stats(tmp_path, recording):
     rec = cli("record", "expert", "--out", str(tmp_path / "r"), "--style", "road", "--track-seed", "4",
               "--max-steps", "30", "--height", "40", "--width", "80", "--json")
     assert json.loads(rec.stdout)["rows"] == 30 and (tmp_path / "r" / "driving_log.csv").is_file()
+
+
+def test_record_gives_a_trained_driver_what_it_sees(tmp_path):
+    from drivelab.drivers.policy import TorchDriver
+
+    rays = TorchDriver({"name": "mlp", "sizes": [16, 8, 1]}, ["rays", "proprio"], "steer")
+    summary = record(rays, tmp_path / "rays", style="road", tracks=[2000], camera_shape=(40, 80), max_steps=10)
+    assert summary["rows"] == 10
+    cam = TorchDriver({"name": "atari_cnn", "input_shape": [80, 80], "outputs": 1}, "camera", "steer",
+                      camera_shape=(80, 80))
+    with pytest.raises(ValueError, match="the driver sees 80x80 frames of cameras center: record with the same size"):
+        record(cam, tmp_path / "cam", style="road", tracks=[2000], camera_shape=(160, 320), max_steps=10)
+    assert not (tmp_path / "cam").exists()

@@ -195,6 +195,9 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
     assert json.loads(ev.stdout)["n_episodes"] == 20
     drove = json.loads(cli("drive", str(out), "--steps", "200", "--json").stdout)  # a run directory as DRIVER
     assert drove["steps"] == 200 and drove["distance"] > 50
+    rec = json.loads(cli("record", str(out / "driver.pt"), "--style", "road", "--track-seed", "2000", "--max-steps", "30",
+                         "--height", "40", "--width", "80", "--out", str(tmp_path / "rec"), "--json").stdout)
+    assert rec["rows"] == 30  # a trained driver's drive recorded as data
     again = cli("train", "es", "--preset", "rays", "--budget-steps", "40000", "--out", str(out), check=False)
     assert again.returncode == 2 and "already holds a run" in again.stderr
     more = cli("train", "es", "--out", str(out), "--resume", "--budget-steps", "30000", "--eval-suite", "",

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..drivers.base import StopDriving
+from ..drivers.base import StopDriving, driver_env_kwargs
 from ..envs.drive import DriveCore
 from ..sim.tracks import track_set
 from ..sim import world as W
@@ -59,7 +59,17 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     chosen = [int(pool[i]) for i in (rng.permutation(len(pool))[:laps] if laps <= len(pool)
                                      else rng.integers(0, len(pool), size=laps))]
     n = len(chosen)
-    core = DriveCore(n, style, obs_mode="camera", action_mode=driver.action_mode, termination="intervene",
+    sees = driver_env_kwargs(driver)
+    modes = [sees["obs_mode"]] if isinstance(sees["obs_mode"], str) else list(sees["obs_mode"])
+    if "camera" in modes and (tuple(sees.get("camera_shape", camera_shape)) != tuple(camera_shape)
+                              or tuple(sees.get("cameras", cameras)) != tuple(cameras)):
+        raise ValueError(f"the driver sees {'x'.join(map(str, sees['camera_shape']))} frames of cameras "
+                         f"{','.join(sees['cameras'])}: record with the same size and cameras "
+                         "(--height, --width, --cameras)")
+    # the recorded cameras, and whatever else the driver observes (rays, proprio...)
+    obs_mode = ["camera"] + [m for m in modes if m != "camera"]
+    core = DriveCore(n, style, obs_mode=obs_mode if len(obs_mode) > 1 else "camera",
+                     action_mode=driver.action_mode, termination="intervene",
                      camera_shape=camera_shape, cameras=cameras, tracks=sorted(set(chosen)),
                      target_speed=target_speed)
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": chosen})

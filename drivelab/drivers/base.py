@@ -16,6 +16,16 @@ import numpy as np
 from ..envs import actions as A
 
 
+def driver_env_kwargs(driver) -> dict:
+    """What the driver observes and does: its obs mode, cameras and action mode (the env
+    kwargs that give it its observations)."""
+    kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
+    for key in ("camera_shape", "cameras"):
+        if hasattr(driver, key):
+            kw[key] = getattr(driver, key)
+    return kw
+
+
 class StopDriving(Exception):
     """A driver ends the drive (a human closed the window); a recording keeps its rows."""
 

@@ -38,18 +38,15 @@ class DriveSB3VecEnv(VecEnv):
         self._actions = None
 
     def reset(self):
-        self._reset_cars(np.arange(self.num_envs), self._seeds, self._options)
+        cars = np.arange(self.num_envs)
+        pins = [options.get("track_seed") for options in self._options]
+        for group in (cars[[p is None for p in pins]], cars[[p is not None for p in pins]]):  # free, pinned
+            if len(group):
+                pinned = None if pins[group[0]] is None else {"track_seed": [pins[i] for i in group]}
+                self.core.reset_cars(group, [self._seeds[i] for i in group], pinned)
         self._reset_seeds()  # like SB3's envs: seeds and options apply to the next reset only
         self._reset_options()
         return self.core.observe()
-
-    def _reset_cars(self, cars: np.ndarray, seeds=None, options=None) -> None:
-        pinned = [(options or [{}] * self.num_envs)[i].get("track_seed") for i in cars]
-        for group in (cars[[p is None for p in pinned]], cars[[p is not None for p in pinned]]):
-            if len(group):
-                opts = None if pinned[list(cars).index(group[0])] is None else \
-                    {"track_seed": [pinned[list(cars).index(i)] for i in group]}
-                self.core.reset_cars(group, None if seeds is None else [seeds[i] for i in group], opts)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions

@@ -4,18 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveVectorEnv
 from ..sim.world import STEER, X, Y
 from .video import overlay
-
-
-def driver_env_kwargs(driver) -> dict:
-    """What the driver observes and does: its obs mode, cameras and action mode."""
-    kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
-    for key in ("camera_shape", "cameras"):
-        if hasattr(driver, key):
-            kw[key] = getattr(driver, key)
-    return kw
 
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",

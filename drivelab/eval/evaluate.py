@@ -14,8 +14,8 @@ import numpy as np
 
 import drivelab
 
+from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
-from .drive import driver_env_kwargs
 from ..sim import world as W
 from . import metrics as M
 from .suites import Suite

@@ -16,7 +16,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from .base import ConfigError, LearnerConfig, RunResult, Trained, load_config_source, run
+from .base import ConfigError, LearnerConfig, RunResult, Trained, make_config, run
 from .rundir import RunDir, RunDirError
 
 
@@ -46,13 +46,6 @@ METHODS: dict[str, Method] = {
     "rs": Method("rs", "Random search (seed 001)"),
     "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
 }
-
-
-def make_config(method: str, preset: str | None = None, file=None, resume_from=None, **overrides) -> LearnerConfig:
-    """A validated config for ``method``: the preset's defaults, then ``file`` (an
-    experiment YAML), then ``overrides`` (nested sections as dicts: ``es={"lr": 0.1}``).
-    ``resume_from=RUN_DIR`` starts from the run's saved config.yaml instead."""
-    return load_config_source(method, preset, file, resume_from, overrides)
 
 
 __all__ = ["METHODS", "Method", "make_config", "run", "RunResult", "Trained", "LearnerConfig", "ConfigError",

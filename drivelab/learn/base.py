@@ -204,10 +204,11 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
     return out
 
 
-def load_config_source(method_name: str, preset: str | None = None, file: str | Path | None = None,
-                       resume_from: str | Path | None = None, overrides: dict | None = None) -> LearnerConfig:
-    """A method's config: the preset's defaults, then the experiment file, then the
-    overrides (``None`` keeps); or, resuming, the saved config.yaml, then the overrides."""
+def make_config(method_name: str, preset: str | None = None, file: str | Path | None = None,
+                resume_from: str | Path | None = None, **overrides) -> LearnerConfig:
+    """A validated config for a method: the preset's defaults, then ``file`` (an
+    experiment YAML), then ``overrides`` (nested sections as dicts: ``es={"lr": 0.1}``;
+    ``None`` keeps); ``resume_from=RUN_DIR`` starts from the run's saved config.yaml."""
     from . import METHODS
 
     if method_name not in METHODS:
@@ -228,6 +229,6 @@ def load_config_source(method_name: str, preset: str | None = None, file: str | 
                 raise ConfigError(f"{file}: a config for another method than {method_name}")
             preset = preset or data.pop("preset", None)
         data = deep_merge(method.defaults(preset), data)
-    data = deep_merge(data, overrides or {})
+    data = deep_merge(data, overrides)
     data["method"] = method_name
     return validate(method.config, data, source)

@@ -101,11 +101,15 @@ class TrackBank:
             return cached
         style, seed, params = key
         track = make_track(style, seed, **dict(params))
+        return track, self._rasterize(track)
+
+    def _rasterize(self, track: Track) -> tuple:
+        """Build a track's raster (counted in ``builds``) and keep it in the disk cache."""
         raster = R.build_raster(track.points, track.ds, track.closed, track.half_width + RASTER_MARGIN)
         self.builds += 1
         if self.cache is not None:
             self.cache.save(track, raster)
-        return track, raster
+        return raster
 
     def add(self, track: Track, raster: tuple | None = None, in_use=()) -> int:
         """Slot of ``track`` (with its raster if already built, e.g. read from the cache)."""
@@ -114,8 +118,7 @@ class TrackBank:
             self._lru.move_to_end(key)
             return self._lru[key]
         if raster is None:
-            raster = R.build_raster(track.points, track.ds, track.closed, track.half_width + RASTER_MARGIN)
-            self.builds += 1
+            raster = self._rasterize(track)
         slot = self._free_slot(set(int(s) for s in np.asarray(in_use).ravel()))
         self._store(slot, track, raster)
         self._lru[key] = slot
