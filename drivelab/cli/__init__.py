@@ -17,6 +17,7 @@ world.register(app)
 evaluate.register(app)
 data.register(app)
 app.add_typer(train.app, name="train")
+app.command("pretrain-backbone")(train.pretrain_backbone)
 app.add_typer(bench.app, name="bench")
 
 __all__ = ["app"]

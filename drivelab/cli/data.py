@@ -32,6 +32,9 @@ def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (
            height: int = typer.Option(160, min=8, max=2048, help="frame height (Udacity: 160)"),
            width: int = typer.Option(320, min=8, max=4096, help="frame width (Udacity: 320)"),
            seed: int = typer.Option(0, help="the run's random seed (tracks, starts, drifts)"),
+           demonstrator: str = typer.Option("exact", help="exact | human-like (the expert with a reaction delay, "
+                                            "steering noise and drifts to either side, corrected)"),
+           realism: str = typer.Option("none", help="none | rc (the RC-car world: latency, noise, a narrow track)"),
            max_steps: int = typer.Option(20_000, min=1, max=10_000_000, help="stop every drive after this many steps"),
            json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Record driving as a Udacity-layout dataset (images per camera, steering, throttle, speed)."""
@@ -51,13 +54,21 @@ def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (
                 fail("a human records one drive at a time (--laps 1)")
         else:
             drv = load_driver(driver, seed=seed)
+        if demonstrator == "human-like":
+            from ..drivers.experts import HumanLike, _Expert
+
+            if not isinstance(drv, _Expert):
+                fail(f"--demonstrator human-like wraps a programmed expert (expert, stanley), not {driver!r}")
+            drv = HumanLike(drv, seed=seed)
+        elif demonstrator != "exact":
+            fail(f"--demonstrator {demonstrator!r}: expected exact or human-like")
         track_set = [track_seed] if track_seed is not None else (tracks or f"{style}/train")
         hook = drv.show if driver == "human" else None
         with Progress(console=err, transient=True) as bar:
             task = bar.add_task(f"recording {driver} on {style}", total=max_steps)
             summary = record_data(drv, out, style=style, tracks=track_set, laps=laps, cameras=cams, every=every,
                                   fmt=image_format, quality=quality, camera_shape=(height, width),
-                                  recovery=recovery, seed=seed, max_steps=max_steps, frame_hook=hook,
+                                  recovery=recovery, seed=seed, max_steps=max_steps, frame_hook=hook, realism=realism,
                                   progress=lambda k: bar.advance(task, k))
     except (ValueError, DataError, RuntimeError) as exc:
         fail(str(exc))

@@ -44,8 +44,12 @@ class RecoveryPlan:
 def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/train", laps: int = 1,
            cameras=("center",), every: int = 1, fmt: str = "jpg", quality: int = 90, camera_shape=(160, 320),
            recovery: bool = False, seed: int = 0, max_steps: int = 20_000, target_speed: float | None = None,
-           plan: RecoveryPlan | None = None, progress=None, frame_hook=None) -> dict:
+           plan: RecoveryPlan | None = None, progress=None, frame_hook=None, realism: str = "none") -> dict:
     """Record ``laps`` drives (one per track, tracks drawn from ``tracks`` by ``seed``).
+
+    ``realism`` (an env realism profile, e.g. ``"rc"``) records in that world: the
+    frames written are the ones the driver saw (latency and camera noise included),
+    labelled with the commands it gave.
 
     ``frame_hook(obs, info)`` is called every step (the human driver's window). Returns
     a summary: rows written, per-drive track seeds, interventions, recovery rows.
@@ -71,7 +75,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     core = DriveCore(n, style, obs_mode=obs_mode if len(obs_mode) > 1 else "camera",
                      action_mode=driver.action_mode, termination="intervene",
                      camera_shape=camera_shape, cameras=cameras, tracks=sorted(set(chosen)),
-                     target_speed=target_speed)
+                     target_speed=target_speed, realism=realism)
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": chosen})
     driver.reset(n)
     plan = plan or RecoveryPlan()
@@ -83,7 +87,8 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     cam_keys = ["camera"] if len(cameras) == 1 else [f"camera_{c}" for c in cameras]
     written = recovery_rows = 0
     info = {"style": style, "track_seeds": chosen, "driver": getattr(driver, "builtin_name", type(driver).__name__),
-            "seed": seed, "recovery": recovery, "every": every}
+            "seed": seed, "recovery": recovery, "every": every, "realism": realism,
+            "demonstrator": driver.settings() if hasattr(driver, "settings") else None}
     with UdacityWriter(out, cameras, fmt, quality, info=info) as writer:
         obs = core.observe()
         for step in range(max_steps):

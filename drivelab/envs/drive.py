@@ -22,6 +22,7 @@ from ..sim.bank import TrackBank
 from ..sim.tracks import CHECKPOINT_SPACING, STYLES, TrackError, check_seed, track_set
 from ..sim.vehicle import VehicleParams
 from . import actions as A
+from . import realism as RL
 from .rewards import RewardInputs, get_reward
 
 OBS_MODES = ("camera", "rays", "proprio", "state")
@@ -49,7 +50,8 @@ class DriveCore:
                  max_episode_steps: int | None = None, target_speed: float | None = None,
                  max_cte: float | None = None, cte_limit: float | None = None, n_rays: int = 12,
                  ray_range: float = 50.0, antialias: bool = True, domain_randomization: bool = False,
-                 random_start: bool = False, vehicle: VehicleParams | None = None, bank: TrackBank | None = None):
+                 random_start: bool = False, vehicle: VehicleParams | None = None, bank: TrackBank | None = None,
+                 realism: str = "none"):
         if style not in STYLES:
             raise ValueError(f"unknown style {style!r}; expected one of {', '.join(STYLES)}")
         if style == "waypoints" and not (track_params or {}).get("path"):
@@ -70,11 +72,12 @@ class DriveCore:
         self.camera_spec = cam.CameraSpec(shape=(int(camera_shape[0]), int(camera_shape[1])),
                                           aa_cell=cam.R.CELL if antialias else 0.0)
         self.track_seeds_pool = [0] if style == "waypoints" else track_set(style, tracks)
-        self.track_params = dict(track_params or {})
+        self.vehicle = vehicle or VehicleParams()
+        self.realism = RL.get_profile(realism)
+        self.track_params = dict(track_params or RL.track_params(self.realism, style, self.vehicle.half_width))
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be positive, got {max_episode_steps}")
         self.max_episode_steps = max_episode_steps
-        self.vehicle = vehicle or VehicleParams()
         self.target_speed = float(target_speed if target_speed is not None else self.vehicle.target_speed)
         if target_speed is not None:
             self.vehicle = VehicleParams(**{**self.vehicle.to_dict(), "target_speed": self.target_speed})
@@ -92,9 +95,12 @@ class DriveCore:
         self.track_seeds = np.zeros(self.n, dtype=np.int64)
         self.max_cte = np.ones(self.n)
         self.half_width = np.ones(self.n)
+        self.lane_half = np.ones(self.n)
         self.closed = np.zeros(self.n, dtype=bool)
         self.clipped = np.zeros(self.n, dtype=np.int64)
         self.palette = np.repeat(cam.DEFAULT_PALETTE[None], self.n, axis=0)
+        self.real = RL.RealismState(self.realism, self.n) if self.realism.active else None
+        self.latency = RL.Latency(self.realism.max_latency + 1) if self.realism.max_latency > 0 else None
 
     # -- spaces ---------------------------------------------------------------------
     def _camera_keys(self) -> list[str]:
@@ -142,6 +148,7 @@ class DriveCore:
                 raise ValueError(str(exc)) from None
             if len(pinned) != len(idx):
                 raise ValueError(f"options['track_seed']: {len(pinned)} seeds for {len(idx)} cars")
+        lateral, heading = (_per_car(options, key, len(idx)) for key in ("start_offset", "start_heading"))
         tracks, starts = [], []
         for j, i in enumerate(idx):
             if seeds is not None and seeds[j] is not None:
@@ -157,11 +164,15 @@ class DriveCore:
             start_u = rng.random()
             if self.domain_randomization:
                 self.palette[i] = cam.random_palette(rng)
+            if self.real is not None:  # draws only where a profile is on: "none" keeps every result
+                if self.realism.palette > 0:
+                    self.palette[i] = cam.random_palette(rng, self.realism.palette)
+                self.real.reset(i, rng)
             self.track_seeds[i] = seed
             tracks.append((self.style, seed, self.track_params or None))
             starts.append(start_u)
         try:
-            self.world.reset(idx, tracks)
+            self.world.reset(idx, tracks, start_lateral=lateral, start_heading=heading)
         except TrackError as exc:
             raise ValueError(str(exc)) from None
         if self.random_start:
@@ -170,13 +181,17 @@ class DriveCore:
             closed = mi[:, cam.R.I_CLOSED] != 0
             lo = np.where(closed, 0.0, mf[:, cam.R.F_START])
             hi = np.where(closed, mf[:, cam.R.F_LENGTH], np.maximum(mf[:, cam.R.F_FINISH] - 100.0, lo))
-            self.world.reset(idx, self.world.slots[idx], start_s=lo + np.asarray(starts) * (hi - lo))
+            self.world.reset(idx, self.world.slots[idx], start_s=lo + np.asarray(starts) * (hi - lo),
+                             start_lateral=lateral, start_heading=heading)
         for i in idx:
             tr = self.world.track(i)
             self.max_cte[i] = self.max_cte_override if self.max_cte_override is not None else tr.default_max_cte
             self.half_width[i] = tr.half_width
+            self.lane_half[i] = 0.5 * tr.lane_width
             self.closed[i] = tr.closed
         self.clipped[idx] = 0
+        if self.latency is not None:
+            self.latency.fill(self._fresh(idx), idx, self.n)
 
     # -- step -----------------------------------------------------------------------
     def step(self, actions):
@@ -185,7 +200,17 @@ class DriveCore:
         st = self.world.state
         prev_progress = st[W.PROGRESS].copy()
         prev_steer = st[W.STEER].copy()
+        if self.real is not None:
+            steer, throttle = self.real.actuate(steer, throttle)
         ev = self.world.step(steer, throttle, hold)
+        if self.real is not None:
+            stalled = self.real.advance(st[W.SPEED], st[W.DONE] == 0.0)
+            if len(stalled):  # seed 002: a car that stops is an event, like leaving the track
+                ev[W.E_OFF_ROAD, stalled] = 1
+                if self.termination == "intervene":
+                    self.world.intervene(stalled)
+                else:
+                    self.world.freeze(stalled)
         self.clipped += clipped
         half = self.half_width
         limit = half + 4.0
@@ -206,11 +231,20 @@ class DriveCore:
         truncated = np.zeros(self.n, dtype=bool)
         if self.max_episode_steps is not None:
             truncated = (st[W.STEPS] >= self.max_episode_steps) & ~terminated
+        if self.latency is not None:
+            self.latency.push(self._fresh(None))
         return rewards, terminated, truncated, ev
 
     # -- observations and info ------------------------------------------------------
     def observe(self, cars=None):
-        """Fresh observation arrays for all cars (or the given ones), batched."""
+        """Fresh observation arrays for all cars (or the given ones), batched; under a
+        realism profile with latency, each car's observation of k steps ago."""
+        parts = self._fresh(cars) if self.latency is None else self.latency.read(self.real.latency, cars)
+        if len(parts) == 1:
+            return next(iter(parts.values()))
+        return parts
+
+    def _fresh(self, cars=None) -> dict[str, np.ndarray]:
         st = self.world.state
         sel = slice(None) if cars is None else np.asarray(cars, dtype=np.int64)
         parts: dict[str, np.ndarray] = {}
@@ -220,6 +254,9 @@ class DriveCore:
                 imgs = cam.render(self.world, self.camera_spec, self.cameras, self.palette, cars=ids)
                 for k, key in enumerate(self._camera_keys()):
                     parts[key] = imgs[:, k]
+                    if self.real is not None:
+                        parts[key] = np.ascontiguousarray(parts[key])
+                        self.real.camera(parts[key], np.arange(self.n) if ids is None else ids, k)
             elif m == "rays":
                 r = rays_mod.cast(self.world, self.ray_angles, self.ray_range)
                 parts["rays"] = r[sel]
@@ -229,8 +266,6 @@ class DriveCore:
             elif m == "state":
                 parts["state"] = np.stack([st[W.CTE], st[W.HEADING_ERROR], st[W.CURV5], st[W.CURV10],
                                            st[W.CURV20], st[W.SPEED]], axis=1).astype(np.float32)[sel]
-        if len(parts) == 1:
-            return next(iter(parts.values()))
         return parts
 
     def info_arrays(self, ev=None) -> dict[str, np.ndarray]:
@@ -265,11 +300,22 @@ class DriveCore:
             "curvature": st[[W.CURV5, W.CURV10, W.CURV20]].T.copy(),
             "lane_dists": LANE_DISTS, "lane_xy": xy, "lane_curvature": k,
             "front_cte": front_cte, "front_heading_error": front_he,
-            "edge_dist": st[W.EDGE_DIST].copy(),
+            "edge_dist": st[W.EDGE_DIST].copy(), "lane_half_width": self.lane_half.copy(),
             "next_checkpoint": st[W.CHECKPOINTS] + 1.0,  # index; one checkpoint every 10 m of progress
             "to_next_checkpoint": (st[W.CHECKPOINTS] + 1.0) * CHECKPOINT_SPACING - st[W.PROGRESS],
             "target_speed": np.full(self.n, self.target_speed),
         }
+
+
+def _per_car(options: dict, key: str, n: int) -> np.ndarray | None:
+    """An option given once for every car or once per car, as floats (None: not given)."""
+    value = options.get(key)
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=np.float64).ravel()
+    if arr.size not in (1, n) or not np.isfinite(arr).all():
+        raise ValueError(f"options[{key!r}]: expected one finite number or {n} of them, got {value!r}")
+    return np.broadcast_to(arr, (n,)).copy()
 
 
 def _info_at(info: dict[str, np.ndarray], i: int, closed: bool) -> dict[str, Any]:

@@ -12,8 +12,12 @@ from .video import overlay
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
           seed: int = 0, record: bool = False, progress=None, track_params: dict | None = None,
-          **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+          tracks=None, options: dict | None = None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
+
+    ``tracks`` is the env's track pool (default: just ``track_seed``; a car's seeded
+    draws depend on the pool, so re-driving an evaluation episode passes the suite's);
+    ``options`` are extra reset options (a start pose).
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
     (m), ``laps`` (None on open roads), ``interventions``, ``off_track`` (events),
@@ -21,9 +25,10 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     """
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
-    env = DriveVectorEnv(1, style=style, termination=termination, tracks=[track_seed], track_params=track_params,
-                         render_mode="rgb_array" if record else None, **{**driver_env_kwargs(driver), **env_kwargs})
-    obs, info = env.reset(seed=seed, options={"track_seed": track_seed})
+    env = DriveVectorEnv(1, style=style, termination=termination, tracks=tracks or [track_seed],
+                         track_params=track_params, render_mode="rgb_array" if record else None,
+                         **{**driver_env_kwargs(driver), **env_kwargs})
+    obs, info = env.reset(seed=seed, options={**(options or {}), "track_seed": track_seed})
     driver.reset(1)
     frames = [env.render()] if record else []
     traj = [env.core.world.state[[X, Y], 0].copy()]

@@ -49,14 +49,13 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     eps = suite.episodes
     first = eps[0]
     for e in eps:
-        if (e.termination, e.cte_limit, e.target_speed, e.style) != \
-                (first.termination, first.cte_limit, first.target_speed, first.style):
-            raise ValueError(f"suite {suite.name}: episodes differ in termination, cte_limit, speed or style")
+        if (e.termination, e.cte_limit, e.target_speed, e.style, e.realism) != \
+                (first.termination, first.cte_limit, first.target_speed, first.style, first.realism):
+            raise ValueError(f"suite {suite.name}: episodes differ in termination, cte_limit, speed, style "
+                             "or realism")
     n = len(eps)
-    core = DriveCore(n, first.style, termination=first.termination, cte_limit=first.cte_limit,
-                     target_speed=first.target_speed, tracks=sorted({e.track_seed for e in eps}),
-                     **driver_env_kwargs(driver))
-    core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [e.track_seed for e in eps]})
+    core = DriveCore(n, first.style, **suite_env_kwargs(suite), **driver_env_kwargs(driver))
+    core.reset_cars(np.arange(n), [seed + i for i in range(n)], episode_options(eps))
     driver.reset(n)
     st = core.world.state
     max_cte = np.array([e.max_cte for e in eps])
@@ -108,6 +107,20 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         result.trajectories = [{"xy_cte": xyc[alive[:, i], i], "interventions": xyc[hit[:, i], i, :2]}
                                for i in range(n)]
     return result
+
+
+def suite_env_kwargs(suite: Suite) -> dict:
+    """The env settings a suite fixes (its episodes share them): termination, limits,
+    speed, realism, and the pool of its tracks (which a car's seeded draws depend on)."""
+    e = suite.episodes[0]
+    return {"termination": e.termination, "cte_limit": e.cte_limit, "target_speed": e.target_speed,
+            "realism": e.realism, "tracks": sorted({x.track_seed for x in suite.episodes})}
+
+
+def episode_options(episodes) -> dict:
+    """The reset options that put each car at its episode's track and start pose."""
+    return {"track_seed": [e.track_seed for e in episodes], "start_offset": [e.start_offset for e in episodes],
+            "start_heading": [e.start_heading for e in episodes]}
 
 
 def _summary(rows: list[dict], suite: Suite) -> dict:

@@ -54,8 +54,12 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
                        ("table.md", markdown_table([data]))):
         atomic_write(out / name, text)
         written[name] = out / name
+    from ..envs.realism import get_profile, track_params
+    from ..sim.vehicle import VehicleParams
+
     bank = TrackBank(capacity=4)
     style = result.suite.episodes[0].style
+    params = track_params(get_profile(result.suite.episodes[0].realism), style, VehicleParams().half_width) or None
     by_track: dict[int, list[int]] = {}
     for i, e in enumerate(result.suite.episodes):
         by_track.setdefault(e.track_seed, []).append(i)
@@ -69,7 +73,7 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
                  f"MLHP {pct(np.mean([r['mlhp'] or 0 for r in rows]))}, "
                  f"{sum(r['interventions'] for r in rows)} interventions")
         name = f"track_{style}_{seed}.png"
-        written[name] = plot_track(bank, bank.slot(style, seed), out / name, trajectory=xyc[:, :2],
+        written[name] = plot_track(bank, bank.slot(style, seed, params), out / name, trajectory=xyc[:, :2],
                                    cte=xyc[:, 2], marks=marks, title=title)
     if videos and driver is not None:
         from .video import write_video
@@ -84,8 +88,10 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 def record_episode(driver, result: EvaluationResult, i: int, max_frames: int = 3000) -> list[np.ndarray]:
     """Re-drive episode i of an evaluation (same seed, same track) and keep its frames."""
     from .drive import drive
+    from .evaluate import episode_options, suite_env_kwargs
 
     e = result.suite.episodes[i]
-    _, frames, _ = drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames), e.termination,
-                         seed=result.seed + i, record=True, cte_limit=e.cte_limit, target_speed=e.target_speed)
+    _, frames, _ = drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames),
+                         seed=result.seed + i, record=True, options=episode_options([e]),
+                         **suite_env_kwargs(result.suite))
     return frames

@@ -73,7 +73,9 @@ class Config(LearnerConfig):
 
     FLAGS: ClassVar[dict] = {
         "data": ("data", Optional[list[str]], "recordings (Udacity layout or Donkey tubs); repeat for several"),
-        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet | vgg | densenet_bc"),
+        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet50_frozen | resnet | vgg | densenet_bc"),
+        "backbone-weights": ("backbone_weights", Optional[str],
+                             "resnet50_frozen: a torchvision ResNet-50 state dict to freeze (see pretrain-backbone)"),
         "targets": ("targets", Optional[str], "steering | steering_throttle"),
         "cameras": ("cameras", Optional[str], "cameras to train on, comma list of center,left,right"),
         "memory": ("memory", Optional[str], "n,m: n frames m rows apart (seed 002 §3.4)"),
@@ -90,6 +92,7 @@ class Config(LearnerConfig):
     }
 
     throttle: Literal["controller", "model"] | None = None  # None: model if it predicts throttle
+    backbone_weights: str | None = None  # resnet50_frozen: the ResNet-50 state dict it freezes
 
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:
         return Preprocess(self.crop_top, self.crop_bottom, tuple(self.input_shape), jpeg_quality)
@@ -97,8 +100,13 @@ class Config(LearnerConfig):
     def model_spec(self) -> dict:
         n = self.memory[0]
         outputs = 1 if self.targets == "steering" else 2
-        return {"name": self.model, "input_shape": list(self.input_shape), "channels": 3 * n, "outputs": outputs,
+        spec = {"name": self.model, "input_shape": list(self.input_shape), "channels": 3 * n, "outputs": outputs,
                 **self.model_kwargs}
+        if self.backbone_weights:
+            if self.model != "resnet50_frozen":
+                raise ValueError(f"backbone_weights is for model resnet50_frozen, not {self.model!r}")
+            spec["backbone_weights"] = self.backbone_weights
+        return spec
 
 
 def split_by_drive(drives: np.ndarray, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -249,7 +257,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     offline = steering_metrics(pred[:, 0], true[:, 0])
     atomic_write(run_dir.path / "offline.json", json.dumps(offline, indent=2) + "\n")
     throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
-    driver = TorchDriver(spec, "camera", "continuous" if throttle == "model" else "steer", state_dict=best_state,
+    driver_spec = {k: v for k, v in spec.items() if k != "backbone_weights"}  # the weights are in the state
+    driver = TorchDriver(driver_spec, "camera", "continuous" if throttle == "model" else "steer", state_dict=best_state,
                          camera_shape=_frame_shape(cache, data), cameras=("center",), output="clip",
                          preprocessing=pre.to_dict(), memory=tuple(config.memory),
                          state_input="previous_action" if inputs == "image_vector" else None, device=config.device)

@@ -13,9 +13,10 @@ from .atari import AtariCNN
 from .classic import VGG, DenseNetBC, ResNet
 from .mlp import MLP
 from .pilotnet import CNNMLP, PilotNet
+from .resnet50 import FrozenResNet
 
 MODELS = {"mlp": MLP, "atari_cnn": AtariCNN, "pilotnet": PilotNet, "cnn_mlp": CNNMLP, "resnet": ResNet,
-          "vgg": VGG, "densenet_bc": DenseNetBC}
+          "vgg": VGG, "densenet_bc": DenseNetBC, "resnet50_frozen": FrozenResNet}
 
 
 def build_model(spec: dict) -> nn.Module:
@@ -51,5 +52,5 @@ def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
+__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "FrozenResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
            "resolve_device", "DEVICES"]

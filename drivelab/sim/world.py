@@ -101,7 +101,8 @@ def _place(st, i, slot, s, lateral, line, mf, mi):
 
 
 @njit(cache=True, parallel=True)
-def reset_kernel(st, ev, slots, idx, new_slots, start_s, start_speed, tiles, maps, mf, mi, line):
+def reset_kernel(st, ev, slots, idx, new_slots, start_s, start_speed, start_lateral, start_heading,
+                 tiles, maps, mf, mi, line):
     for j in prange(idx.shape[0]):
         i = idx[j]
         slot = new_slots[j]
@@ -110,11 +111,25 @@ def reset_kernel(st, ev, slots, idx, new_slots, start_s, start_speed, tiles, map
             st[r, i] = 0.0
         for e in range(NEVENT):
             ev[e, i] = 0
-        _place(st, i, slot, start_s[j], mf[slot, R.F_LANE_CENTER], line, mf, mi)
+        _place(st, i, slot, start_s[j], mf[slot, R.F_LANE_CENTER] + start_lateral[j], line, mf, mi)
+        st[YAW, i] = _wrap(st[YAW, i] - start_heading[j])  # + heading points right of the lane
         st[SPEED, i] = start_speed[j]
         project_car(st, i, slot, tiles, maps, mf, mi, line)
         st[PREV_CTE, i] = st[CTE, i]
         st[STEP_CTE, i] = st[CTE, i]
+
+
+@njit(cache=True)
+def intervene_kernel(st, ev, slots, idx, cap_speed, tiles, maps, mf, mi, line):
+    """The safety driver's move: back on the lane centre at the nearest centreline point."""
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        slot = slots[i]
+        _place(st, i, slot, st[ARC_S, i], mf[slot, R.F_LANE_CENTER], line, mf, mi)
+        st[SPEED, i] = min(st[SPEED, i], cap_speed)
+        project_car(st, i, slot, tiles, maps, mf, mi, line)
+        st[INTERVENTIONS, i] += 1.0
+        ev[E_INTERVENED, i] = 1
 
 
 @njit(cache=True, parallel=True)
@@ -292,12 +307,14 @@ class World:
         self._zeros = np.zeros(self.n)
 
     # -- episodes -----------------------------------------------------------------
-    def reset(self, cars, tracks, start_s=None, start_speed=None) -> None:
+    def reset(self, cars, tracks, start_s=None, start_speed=None, start_lateral=None, start_heading=None) -> None:
         """Place the given cars at the start of the given tracks.
 
         ``cars``: indices (or a boolean mask); ``tracks``: one slot per car, or one
         ``(style, seed)`` / ``(style, seed, params)`` tuple per car; ``start_s``: arc
-        length to start at (default: the track's start line).
+        length to start at (default: the track's start line); ``start_lateral``
+        (metres right of the lane centre) and ``start_heading`` (radians right of the
+        lane direction) perturb the start pose.
         """
         idx = np.flatnonzero(cars) if np.asarray(cars).dtype == bool else np.asarray(cars, dtype=np.int64).ravel()
         if len(idx) == 0:
@@ -317,15 +334,22 @@ class World:
             s0 = self.bank.mf[new_slots, R.F_START]
         else:
             s0 = np.broadcast_to(np.asarray(start_s, dtype=np.float64), (len(idx),)).copy()
-        v0 = np.zeros(len(idx)) if start_speed is None else \
-            np.broadcast_to(np.asarray(start_speed, dtype=np.float64), (len(idx),)).copy()
-        reset_kernel(self.state, self.events, self.slots, idx, new_slots, s0, v0, *self.bank.arrays())
+        per_car = lambda v: np.zeros(len(idx)) if v is None else \
+            np.broadcast_to(np.asarray(v, dtype=np.float64), (len(idx),)).copy()  # noqa: E731
+        reset_kernel(self.state, self.events, self.slots, idx, new_slots, s0, per_car(start_speed),
+                     per_car(start_lateral), per_car(start_heading), *self.bank.arrays())
         self._placed[idx] = True
 
     def freeze(self, cars) -> None:
         """End these cars' episodes in place: they stop moving until their next reset
         (a batched evaluator's way to hold finished episodes while others drive on)."""
         self.state[DONE, cars] = 1.0
+
+    def intervene(self, cars) -> None:
+        """Put these cars back on the lane centre and count an intervention (an event the
+        World does not see itself, such as a stall); the event row E_INTERVENED says so."""
+        idx = np.asarray(cars, dtype=np.int64).ravel()
+        intervene_kernel(self.state, self.events, self.slots, idx, self.vehicle.target_speed, *self.bank.arrays())
 
     def set_pose(self, cars, x, y, yaw) -> None:
         """Move cars to a pose (a teleport: progress, laps and distance are not counted)."""
