@@ -46,6 +46,7 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
           waypoints: Optional[Path] = typer.Option(None, help="CSV of x,y (metres) for --style waypoints"),
           termination: str = typer.Option("intervene", help="terminate | intervene"),
           seed: int = typer.Option(0, help="the run's random seed"),
+          realism: str = typer.Option("none", help="none | rc (the RC-car world: latency, noise, a narrow track)"),
           device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
           video: Optional[Path] = typer.Option(None, help="write an MP4 (GIF fallback) of the drive"),
           plot: Optional[Path] = typer.Option(None, help="write a PNG of the track and the trajectory"),
@@ -63,12 +64,20 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
         drv = load_driver(driver, seed=seed, device=device)
     except ValueError as exc:
         fail(str(exc))
-    params = {"path": str(waypoints)} if waypoints else None
+    from ..envs.realism import get_profile, track_params
+    from ..sim.vehicle import VehicleParams
+
+    try:  # the track as the env builds it (a realism profile may narrow it), for the plot
+        params = {"path": str(waypoints)} if waypoints else (
+            track_params(get_profile(realism), style, VehicleParams().half_width) or None)
+    except ValueError as exc:
+        fail(str(exc))
     with Progress(console=err, transient=True) as bar:
         task = bar.add_task(f"{driver} on {style} {track_seed}", total=steps)
         try:
             metrics, frames, traj = run_drive(drv, style, track_seed, steps, termination, seed,
-                                              record=video is not None, track_params=params,
+                                              record=video is not None, realism=realism,
+                                              track_params={"path": str(waypoints)} if waypoints else None,
                                               progress=lambda k: bar.advance(task, k))
         except ValueError as exc:
             fail(str(exc))
