@@ -1,0 +1,128 @@
+"""The client side of the predictor (seed 002 §3.6.1): a car's loop asks, the server answers.
+
+``Connector`` is a REQ socket with the Lazy Pirate recovery: every request waits at
+most ``timeout_ms`` for its reply; a socket that missed one is closed and recreated
+(a REQ socket that missed a reply can neither send nor receive again) and the request
+is retried up to ``retries`` times. It is shaped like a Donkey Car part:
+``run(image, speed, steering, throttle) -> (angle, throttle)`` for the vehicle loop, and
+``shutdown()``. When the server cannot be reached, ``run`` returns a stop command
+(0, 0) and counts it, so a car's loop never hangs on the network.
+
+``drive_through_server`` is the sim connector: the built-in simulator's car driven by
+whatever the server answers, with the same metrics as :func:`drivelab.eval.drive.drive`.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .protocol import predict_request
+
+
+class ServerUnavailable(RuntimeError):
+    """No reply within the timeout after every retry."""
+
+
+class Connector:
+    def __init__(self, address: str = "tcp://127.0.0.1:5555", timeout_ms: int = 1000, retries: int = 3,
+                 mode: str = "model_drives"):
+        import zmq
+
+        self.zmq = zmq
+        self.address, self.timeout_ms, self.retries, self.mode = address, int(timeout_ms), int(retries), mode
+        self.ctx = zmq.Context()
+        self.sock = None
+        self.reconnects = self.failures = 0
+        self._connect()
+
+    def _connect(self) -> None:
+        if self.sock is not None:
+            self.sock.setsockopt(self.zmq.LINGER, 0)
+            self.sock.close()
+        self.sock = self.ctx.socket(self.zmq.REQ)
+        self.sock.setsockopt(self.zmq.LINGER, 0)
+        self.sock.connect(self.address)
+
+    def request(self, parts: list[bytes]) -> dict:
+        """Send a multipart request, return the reply; ServerUnavailable after the retries."""
+        for attempt in range(self.retries + 1):
+            self.sock.send_multipart(parts)
+            if self.sock.poll(self.timeout_ms, self.zmq.POLLIN):
+                return json.loads(self.sock.recv())
+            self.reconnects += 1
+            self._connect()  # Lazy Pirate: a REQ socket that missed its reply is stuck; start afresh
+        raise ServerUnavailable(f"no reply from {self.address} within {self.timeout_ms} ms "
+                                f"({self.retries + 1} tries)")
+
+    def info(self) -> dict:
+        return self.request([json.dumps({"type": "info"}).encode()])
+
+    def predict(self, frame: np.ndarray, state: dict | None = None, mode: str | None = None) -> dict:
+        return self.request(predict_request(frame, state, mode or self.mode))
+
+    # -- a Donkey Car part ----------------------------------------------------------
+    def run(self, image, speed: float = 0.0, steering: float = 0.0, throttle: float = 0.0):
+        """(angle, throttle) for the car; (0, 0) when the server is unreachable or refuses."""
+        try:
+            out = self.predict(np.asarray(image, dtype=np.uint8),
+                               {"speed": float(speed), "steering": float(steering), "throttle": float(throttle)})
+        except ServerUnavailable:
+            self.failures += 1
+            return 0.0, 0.0
+        if not out.get("ok"):
+            self.failures += 1
+            return 0.0, 0.0
+        return out["steering"], out["throttle"]
+
+    def shutdown(self) -> None:
+        if self.sock is not None:
+            self.sock.close(linger=0)
+            self.sock = None
+        self.ctx.term()
+
+
+def drive_through_server(address: str, style: str, track_seed: int, steps: int, termination: str = "intervene",
+                         seed: int = 0, mode: str = "model_drives", timeout_ms: int = 5000, **env_kwargs) -> dict:
+    """Drive the built-in simulator with the server's commands, one request per step.
+
+    The env is built from the server's ``info`` (the driver's camera shape and action
+    mode), so a steering-only driver drives with the env's speed controller exactly as
+    it does directly; the metrics are those of :func:`drivelab.eval.drive.drive`.
+    """
+    from ..envs.drive import DriveVectorEnv
+
+    conn = Connector(address, timeout_ms=timeout_ms, mode=mode)
+    try:
+        info = conn.info()
+        if not info.get("ok"):
+            raise RuntimeError(f"server {address}: {info.get('error')}")
+        drv = info["driver"]
+        action_mode = "steer" if drv["action_mode"] in ("steer", "discrete") else "continuous"
+        env = DriveVectorEnv(1, style=style, termination=termination, tracks=[track_seed], obs_mode="camera",
+                             camera_shape=tuple(drv["camera_shape"]), action_mode=action_mode, **env_kwargs)
+        obs, info_ = env.reset(seed=seed, options={"track_seed": track_seed})
+        abs_cte, off, done_steps, latency = [], 0, 0, []
+        steer = throttle = 0.0
+        for k in range(steps):
+            out = conn.predict(obs[0], {"speed": float(info_["speed"][0]), "steering": steer, "throttle": throttle})
+            if not out.get("ok"):
+                raise RuntimeError(f"server {address}: {out.get('error')}")
+            steer, throttle = out["steering"], out["throttle"]
+            latency.append(out["latency_ms"])
+            action = [steer] if action_mode == "steer" else [steer, throttle]
+            obs, _, term, trunc, info_ = env.step(np.array([action], dtype=np.float32))
+            done_steps = k + 1
+            abs_cte.append(abs(float(info_["cte"][0])))
+            off += int(info_["off_track"][0])
+            if term[0] or trunc[0]:
+                break
+        closed = env.core.world.track(0).closed
+        return {"style": style, "track_seed": int(track_seed), "termination": termination, "seed": seed,
+                "steps": done_steps, "distance": float(info_["distance"][0]), "mean_abs_cte": float(np.mean(abs_cte)),
+                "laps": int(info_["laps"][0]) if closed else None, "interventions": int(info_["interventions"][0]),
+                "off_track": off, "finished": bool(info_["finished"][0]),
+                "model_latency_ms_p50": float(np.median(latency)), "reconnects": conn.reconnects}
+    finally:
+        conn.shutdown()

@@ -1,0 +1,175 @@
+"""The predictor server (seed 002 §3.6.2): a driver behind a ZeroMQ ROUTER socket.
+
+``Predictor`` turns one request into one command: it hands the frame to the driver
+exactly as the simulator would (so the driver's own preprocessing runs: JPEG round
+trip at the recorded quality, crop, resize, frame memory), applies the control mode and
+times the model. Each client (a ZeroMQ identity) gets its own copy of the driver's
+per-run state (frame memory, previous action, speed-controller integral), so several
+cars can share one server.
+
+``serve`` is the loop: a ROUTER socket (a client that dies mid-request cannot wedge
+it, unlike REP), polled with a timeout so SIGINT and SIGTERM stop it cleanly; a bad
+request gets an error reply naming the problem, is logged, and the loop goes on. With
+``record=DIR`` every frame and the car's state are written in the project's recording
+format (labels: the car's own commands, i.e. the expert's), one episode per client,
+so a drive on a real car becomes training data (and DAgger data).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import signal
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..envs import actions as A
+from .protocol import MODES, ProtocolError, error_reply, parse_request, reply
+
+KP, KI = 0.5, 0.3  # the simulator's PI speed controller (drivelab.sim.vehicle), for steering-only models
+
+
+class Predictor:
+    """One driver answering requests from any number of clients."""
+
+    def __init__(self, driver, target_speed: float = 8.0, share: float = 0.5, record: str | Path | None = None):
+        modes = [driver.obs_mode] if isinstance(getattr(driver, "obs_mode", None), str) else \
+            list(getattr(driver, "obs_mode", []) or [])
+        if modes != ["camera"] or len(getattr(driver, "cameras", ("center",))) != 1:
+            raise ValueError("the predictor serves drivers that see one camera and nothing else "
+                             f"(this one observes {getattr(driver, 'obs_mode', 'privileged state')!r})")
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"share must be in [0, 1], got {share}")
+        self.template = driver
+        self.camera_shape = tuple(int(s) for s in driver.camera_shape)
+        self.action_mode = driver.action_mode
+        self.target_speed = float(target_speed)
+        self.share = float(share)
+        self.clients: dict[bytes, dict] = {}
+        self.writer = None
+        if record is not None:
+            from ..data.udacity import UdacityWriter
+
+            self.writer = UdacityWriter(record, ("center",), "jpg", info={"source": "drivelab serve",
+                                                                          "driver": self.info()["driver"]})
+        self.requests = self.errors = 0
+
+    def info(self) -> dict:
+        cfg = self.template.config() if hasattr(self.template, "config") else {}
+        return {"driver": {"camera_shape": list(self.camera_shape), "action_mode": self.action_mode,
+                           "throttle": "model" if self.action_mode == "continuous" else "controller",
+                           "model": cfg.get("model", {}).get("name") if isinstance(cfg.get("model"), dict) else None},
+                "modes": list(MODES), "target_speed": self.target_speed, "share": self.share,
+                "recording": self.writer is not None}
+
+    def _client(self, who: bytes) -> dict:
+        if who not in self.clients:
+            driver = copy.deepcopy(self.template) if self.clients else self.template
+            driver.reset(1)
+            self.clients[who] = {"driver": driver, "integral": 0.0, "episode": len(self.clients), "frames": 0}
+        return self.clients[who]
+
+    def handle(self, who: bytes, parts: list[bytes]) -> bytes:
+        """The reply to one request (an error reply for a bad one; never raises on input)."""
+        self.requests += 1
+        try:
+            header, frame = parse_request(parts)
+            if frame is None:
+                return reply(**self.info())
+            if tuple(frame.shape[:2]) != self.camera_shape:
+                raise ProtocolError(f"frame of {frame.shape[0]}x{frame.shape[1]}, the driver sees "
+                                    f"{self.camera_shape[0]}x{self.camera_shape[1]} frames")
+            return reply(**self.predict(who, frame, header["state"], header["mode"]))
+        except ProtocolError as exc:
+            self.errors += 1
+            return error_reply(str(exc))
+
+    def predict(self, who: bytes, frame: np.ndarray, state: dict, mode: str) -> dict:
+        c = self._client(who)
+        t0 = time.perf_counter()
+        action = c["driver"].act(frame[None], None)
+        latency_ms = (time.perf_counter() - t0) * 1e3
+        steer, throttle, hold, _ = A.to_controls(self.action_mode, action, 1, self.target_speed)
+        m_steer = float(steer[0])
+        if throttle is None:  # steering-only model: a PI controller holds the target speed
+            err = self.target_speed - float(state["speed"])
+            c["integral"] = min(max(c["integral"] + err * 0.05, -2.0), 2.0)
+            m_throttle, throttle_source = float(np.clip(KP * err + KI * c["integral"], -1, 1)), "controller"
+        else:
+            m_throttle, throttle_source = float(throttle[0]), "model"
+        e_steer, e_throttle = float(state["steering"]), float(state["throttle"])
+        if mode == "model_drives":
+            out = (m_steer, m_throttle, {"steering": "model", "throttle": throttle_source})
+        elif mode == "model_steers":
+            out = (m_steer, e_throttle, {"steering": "model", "throttle": "expert"})
+        elif mode == "expert":
+            out = (e_steer, e_throttle, {"steering": "expert", "throttle": "expert"})
+        else:
+            w = self.share
+            out = (w * m_steer + (1 - w) * e_steer, w * m_throttle + (1 - w) * e_throttle,
+                   {"steering": "shared", "throttle": "shared"})
+        if self.writer is not None:
+            self.writer.write(c["episode"] * 100_000 + c["frames"], {"center": frame}, e_steer,
+                              max(e_throttle, 0.0), max(-e_throttle, 0.0), float(state["speed"]), episode=c["episode"])
+        c["frames"] += 1
+        return {"steering": float(np.clip(out[0], -1, 1)), "throttle": float(np.clip(out[1], -1, 1)),
+                "gear": int(state["gear"]), "mode": mode, "source": out[2],
+                "model": {"steering": m_steer, "throttle": m_throttle}, "latency_ms": round(latency_ms, 3)}
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+def serve(predictor: Predictor, bind: str = "tcp://127.0.0.1:5555", stop: threading.Event | None = None,
+          log=print, ready=None, max_requests: int | None = None) -> dict:
+    """Answer requests until SIGINT/SIGTERM, ``stop`` is set, or ``max_requests``."""
+    import zmq
+
+    stop = stop or threading.Event()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    ctx = zmq.Context()
+    sock = ctx.socket(zmq.ROUTER)
+    sock.setsockopt(zmq.LINGER, 0)
+    try:
+        sock.bind(bind)
+    except zmq.ZMQError as exc:
+        sock.close()
+        ctx.term()
+        raise ValueError(f"cannot bind {bind}: {exc}") from None
+    endpoint = sock.getsockopt_string(zmq.LAST_ENDPOINT)
+    log(f"serving on {endpoint} ({predictor.action_mode} driver, frames "
+        f"{predictor.camera_shape[0]}x{predictor.camera_shape[1]})")
+    if ready is not None:
+        ready(endpoint)
+    poller = zmq.Poller()
+    poller.register(sock, zmq.POLLIN)
+    try:
+        while not stop.is_set() and (max_requests is None or predictor.requests < max_requests):
+            if not poller.poll(100):
+                continue
+            msg = sock.recv_multipart()
+            # REQ clients put an empty delimiter after their identity; DEALER clients may not
+            who, rest = msg[0], msg[1:]
+            envelope = [who, b""] if rest and rest[0] == b"" else [who]
+            body = rest[1:] if rest and rest[0] == b"" else rest
+            answer = predictor.handle(who, body)
+            if answer.startswith(b'{"ok": false'):
+                log(f"bad request from client {who.hex()}: {json.loads(answer)['error']}")
+            sock.send_multipart(envelope + [answer])
+    finally:
+        sock.close()
+        ctx.term()
+        predictor.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    summary = {"requests": predictor.requests, "errors": predictor.errors, "clients": len(predictor.clients)}
+    log(f"stopped: {summary['requests']} requests ({summary['errors']} bad) from {summary['clients']} clients")
+    return summary

@@ -1,0 +1,212 @@
+"""The predictor server: a real `drivelab serve` process on 127.0.0.1, real ZeroMQ clients."""
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+zmq = pytest.importorskip("zmq")
+
+from drivelab.data.udacity import read_udacity  # noqa: E402
+from drivelab.drivers.policy import TorchDriver  # noqa: E402
+from drivelab.drivers.preprocess import Preprocess  # noqa: E402
+from drivelab.drivers.saved import load_driver, save_driver  # noqa: E402
+from drivelab.eval.drive import drive  # noqa: E402
+from drivelab.serve.connector import Connector, ServerUnavailable, drive_through_server  # noqa: E402
+from drivelab.serve.protocol import predict_request  # noqa: E402
+
+SHAPE = (120, 160)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def driver_file(tmp_path_factory):
+    """A PilotNet at 120x160 (Donkey's frames) with the BC preprocessing; untrained, so its
+    steering is small and it drives about straight on (interventions keep it going)."""
+    import torch
+
+    torch.manual_seed(0)
+    drv = TorchDriver({"name": "pilotnet", "input_shape": [66, 200], "outputs": 1}, "camera", "steer",
+                      camera_shape=SHAPE, output="clip", preprocessing=Preprocess(70, 25, (66, 200), 90).to_dict())
+    return save_driver(drv, tmp_path_factory.mktemp("drv") / "driver.pt")
+
+
+class Server:
+    """`drivelab serve` in a subprocess; waits until it says it is serving."""
+
+    def __init__(self, driver, *extra, port=None):
+        self.port = port or free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self.proc = subprocess.Popen([sys.executable, "-m", "drivelab.cli", "serve", str(driver), "--bind",
+                                      self.address, *extra], stderr=subprocess.PIPE, text=True)
+        self.lines = []
+        for line in self.proc.stderr:  # bounded: the process either says so or exits
+            self.lines.append(line)
+            if "serving on" in line:
+                break
+        assert self.proc.poll() is None, "".join(self.lines)
+
+    def stop(self, sig=signal.SIGTERM) -> str:
+        self.proc.send_signal(sig)
+        rest = self.proc.communicate(timeout=60)[1]
+        return "".join(self.lines) + rest
+
+
+@pytest.fixture
+def server(driver_file):
+    srv = Server(driver_file)
+    yield srv
+    if srv.proc.poll() is None:
+        srv.stop()
+
+
+def raw_request(address, parts, timeout_ms=20000):
+    ctx = zmq.Context.instance()
+    s = ctx.socket(zmq.REQ)
+    s.setsockopt(zmq.LINGER, 0)
+    s.connect(address)
+    try:
+        s.send_multipart(parts)
+        assert s.poll(timeout_ms), "no reply"
+        return json.loads(s.recv())
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize("steps", [300, pytest.param(1600, marks=pytest.mark.slow)])  # 1600: a whole lap
+def test_driving_through_the_server_gives_the_same_metrics_as_driving_directly(server, driver_file, steps):
+    remote = drive_through_server(server.address, "circuit", 2001, steps, timeout_ms=20000)
+    direct, _, _ = drive(load_driver(driver_file), "circuit", 2001, steps)
+    assert remote["laps"] >= (1 if steps == 1600 else 0)  # interventions keep the untrained model going
+    for key in ("steps", "laps", "interventions", "off_track", "finished"):
+        assert remote[key] == direct[key], key
+    # in lockstep the transport adds no latency: the same numbers to float precision
+    assert remote["distance"] == pytest.approx(direct["distance"], rel=1e-9)
+    assert remote["mean_abs_cte"] == pytest.approx(direct["mean_abs_cte"], rel=1e-9)
+
+
+def test_bad_requests_get_errors_that_name_the_problem_and_serving_goes_on(server):
+    frame = np.zeros((*SHAPE, 3), np.uint8)
+    header, data = predict_request(frame)
+    h = json.loads(header)
+    bad = {
+        "not JSON": ([b"{oops", data], "not JSON"),
+        "unknown mode": ([json.dumps({**h, "mode": "autopilot"}).encode(), data], "unknown mode 'autopilot'"),
+        "wrong dtype": ([json.dumps({**h, "dtype": "float32"}).encode(), data], "dtype 'float32'"),
+        "truncated": ([header, data[:-7]], "truncated"),
+        "wrong size": (predict_request(np.zeros((60, 80, 3), np.uint8)), "the driver sees 120x160"),
+        "three frames": ([header, data, b"x"], "2 frames"),
+        "bad state": ([json.dumps({**h, "state": {"speed": "fast"}}).encode(), data], "state.speed"),
+        "unknown type": ([json.dumps({"type": "reboot"}).encode()], "unknown request type"),
+    }
+    for name, (parts, message) in bad.items():
+        out = raw_request(server.address, parts)
+        assert out["ok"] is False and message in out["error"], (name, out)
+    good = raw_request(server.address, predict_request(frame, {"speed": 3.0}))
+    assert good["ok"] and -1 <= good["steering"] <= 1 and good["source"]["throttle"] == "controller"
+    info = raw_request(server.address, [json.dumps({"type": "info"}).encode()])
+    assert info["driver"]["camera_shape"] == list(SHAPE) and "shared" in info["modes"]
+    log = server.stop()
+    assert log.count("bad request") == len(bad) and f"{len(bad) + 2} requests ({len(bad)} bad)" in log
+
+
+def test_control_modes(server):
+    frame = np.full((*SHAPE, 3), 90, np.uint8)
+    state = {"steering": 0.4, "throttle": 0.2, "speed": 8.0, "gear": 1}
+    conn = Connector(server.address, timeout_ms=20000)
+    try:
+        model = conn.predict(frame, state, "model_drives")
+        assert model["source"] == {"steering": "model", "throttle": "controller"}
+        steers = conn.predict(frame, state, "model_steers")
+        assert steers["steering"] == pytest.approx(model["model"]["steering"]) and steers["throttle"] == 0.2
+        expert = conn.predict(frame, state, "expert")
+        assert (expert["steering"], expert["throttle"]) == (0.4, 0.2)
+        shared = conn.predict(frame, state, "shared")
+        assert shared["steering"] == pytest.approx(0.5 * 0.4 + 0.5 * shared["model"]["steering"])
+    finally:
+        conn.shutdown()
+
+
+def test_several_clients_and_a_client_that_dies_mid_request(server):
+    # a client sends and vanishes before its reply: the ROUTER drops the reply, nobody waits
+    ctx = zmq.Context.instance()
+    dead = ctx.socket(zmq.REQ)
+    dead.setsockopt(zmq.LINGER, 0)
+    dead.connect(server.address)
+    dead.send_multipart(predict_request(np.zeros((*SHAPE, 3), np.uint8)))
+    dead.close()
+    results, errors = [], []
+
+    def client(k):
+        conn = Connector(server.address, timeout_ms=20000)
+        try:
+            rng = np.random.default_rng(k)
+            for _ in range(15):
+                out = conn.predict(rng.integers(0, 255, (*SHAPE, 3), dtype=np.uint8), {"speed": 5.0})
+                results.append(out["ok"])
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(repr(exc))
+        finally:
+            conn.shutdown()
+
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors and len(results) == 60 and all(results)
+    log = server.stop(signal.SIGINT)
+    assert server.proc.returncode == 0 and "from 5 clients" in log
+
+
+def test_lazy_pirate_recovers_when_the_server_comes_up(driver_file):
+    port = free_port()
+    conn = Connector(f"tcp://127.0.0.1:{port}", timeout_ms=150, retries=2)
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(ServerUnavailable, match="3 tries"):
+            conn.predict(np.zeros((*SHAPE, 3), np.uint8))
+        assert conn.reconnects == 3 and time.monotonic() - t0 < 30
+        assert conn.run(np.zeros((*SHAPE, 3), np.uint8), speed=1.0) == (0.0, 0.0)  # a stop, not a hang
+        assert conn.failures == 1
+        srv = Server(driver_file, port=port)
+        try:
+            conn.timeout_ms = 20000
+            angle, throttle = conn.run(np.zeros((*SHAPE, 3), np.uint8), speed=1.0)
+            assert -1 <= angle <= 1 and throttle > 0  # the controller speeds the car up to 8 m/s
+        finally:
+            srv.stop()
+    finally:
+        conn.shutdown()
+
+
+def test_recording_a_served_drive_gives_a_dataset(driver_file, tmp_path):
+    out = tmp_path / "served"
+    srv = Server(driver_file, "--record", str(out))
+    conn = Connector(srv.address, timeout_ms=20000)
+    try:
+        for k in range(5):
+            assert conn.predict(np.full((*SHAPE, 3), 40 * k, np.uint8), {"steering": 0.1 * k, "speed": 2.0},
+                                "expert")["ok"]
+    finally:
+        conn.shutdown()
+    srv.stop()
+    log = read_udacity(out)
+    assert len(log) == 5 and np.allclose(log.steering, [0.0, 0.1, 0.2, 0.3, 0.4])
+
+
+def test_serve_refuses_a_driver_that_needs_privileged_state(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", "serve", "expert", "--bind",
+                           f"tcp://127.0.0.1:{free_port()}"], capture_output=True, text=True)
+    assert proc.returncode != 0 and "serves drivers that see one camera" in proc.stderr
