@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	# The constraints file pins the CPU build of torch on this kind of machine.
-	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev,bench,ray,human]"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev,bench,ray,human,udacity]"
 	touch $(STAMP)
 
 demo: $(STAMP)
