@@ -22,11 +22,16 @@ def serve(driver: str = typer.Argument(..., help=DRIVER_HELP),
           target_speed: float = typer.Option(8.0, help="m/s the PI controller holds for a steering-only driver"),
           share: float = typer.Option(0.5, help="shared mode: the model's part of steering and throttle"),
           record: Optional[Path] = typer.Option(None, help="record every frame and the car's state here"),
+          threads: Optional[int] = typer.Option(None, min=1, help="torch threads (default: torch's own)"),
           device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto")):
     """Serve a driver to cars over ZeroMQ (seed 002's predictor): frames in, commands out."""
     from ..drivers.saved import load_driver
     from ..serve.server import Predictor, serve as run
 
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
     try:
         predictor = Predictor(load_driver(driver, device=device), target_speed=target_speed, share=share,
                               record=record)

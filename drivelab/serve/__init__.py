@@ -6,3 +6,7 @@
 - :mod:`.donkey`: the Donkey simulator's TCP JSON client (``drivelab donkey DRIVER``);
 - :mod:`.udacity`: the Udacity simulator's ``drive.py`` role (``drivelab udacity DRIVER``).
 """
+
+from .connector import Connector, ServerUnavailable, drive_through_server
+
+__all__ = ["Connector", "ServerUnavailable", "drive_through_server"]
