@@ -21,7 +21,7 @@ import torch
 
 from ..envs import actions as A
 from ..models import build_model, resolve_device
-from .preprocess import Preprocess, normalize
+from .preprocess import Preprocess, grey as to_grey, normalize
 
 VECTOR_OBS = ("rays", "proprio", "state")
 OUTPUTS = ("tanh", "clip", "argmax")
@@ -46,7 +46,7 @@ class TorchDriver:
     def __init__(self, model_spec: dict, obs_mode="rays", action_mode: str = "steer", state_dict=None,
                  camera_shape=(80, 80), cameras=("center",), output: str | None = None,
                  preprocessing: dict | None = None, memory=(1, 1), state_input: str | None = None,
-                 device: str = "cpu"):
+                 device: str = "cpu", grey: bool = False):
         modes = [obs_mode] if isinstance(obs_mode, str) else list(obs_mode)
         for m in modes:
             if m != "camera" and m not in VECTOR_OBS:
@@ -67,6 +67,7 @@ class TorchDriver:
         if state_input not in (None, "previous_action"):
             raise ValueError(f"state_input {state_input!r}: expected None or 'previous_action'")
         self.state_input = state_input
+        self.grey = bool(grey)  # frames to luma first (Felix Yu's DDQN input)
         self.model = build_model(self.model_spec).eval()
         if state_dict is not None:
             self.model.load_state_dict(state_dict)
@@ -93,7 +94,7 @@ class TorchDriver:
             frames = [parts[k] for k in camera_keys(self.cameras)]
             frames = frames[0] if len(frames) == 1 else np.concatenate(frames, axis=-1)
             if self.preprocessing is None:
-                out.append(frames_to_tensor(self._remember(frames)))
+                out.append(frames_to_tensor(self._remember(to_grey(frames) if self.grey else frames)))
             else:
                 img = self._remember(self.preprocessing.live(frames))
                 out.append(torch.from_numpy(normalize(img)).permute(0, 3, 1, 2).contiguous())
@@ -149,7 +150,7 @@ class TorchDriver:
         return {"model": self.model_spec, "obs_mode": self.obs_mode, "action_mode": self.action_mode,
                 "output": self.output, "camera_shape": list(self.camera_shape), "cameras": list(self.cameras),
                 "preprocessing": None if self.preprocessing is None else self.preprocessing.to_dict(),
-                "memory": list(self.memory), "state_input": self.state_input,
+                "memory": list(self.memory), "state_input": self.state_input, "grey": self.grey,
                 "throttle": "controller" if self.action_mode in ("steer", "discrete") else "model"}
 
     def state(self) -> dict:
@@ -160,4 +161,5 @@ class TorchDriver:
         return cls(config["model"], config["obs_mode"], config["action_mode"], state_dict=state,
                    camera_shape=config.get("camera_shape", (80, 80)), cameras=config.get("cameras", ("center",)),
                    output=config.get("output"), preprocessing=config.get("preprocessing"),
-                   memory=config.get("memory", (1, 1)), state_input=config.get("state_input"), device=device)
+                   memory=config.get("memory", (1, 1)), state_input=config.get("state_input"), device=device,
+                   grey=config.get("grey", False))

@@ -96,3 +96,9 @@ def jpeg_round_trip(frames: np.ndarray, quality: int) -> np.ndarray:
         with Image.open(io.BytesIO(buf.getvalue())) as im:
             out[i] = np.asarray(im.convert("RGB"))
     return out
+
+
+def grey(frames: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 RGB -> (..., 1) uint8 luma (ITU-R 601, OpenCV's and Felix Yu's grey)."""
+    luma = frames.astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
+    return luma.round().astype(np.uint8)[..., None]

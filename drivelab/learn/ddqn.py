@@ -1,0 +1,409 @@
+"""Double DQN (van Hasselt et al. 2016), seed 001's baseline after Felix Yu's Donkey DDQN.
+
+The loop, top to bottom as CleanRL's ``dqn_atari.py``:
+
+    for every vector step of num_envs cars:
+        epsilon-greedy actions (epsilon linear from eps_start to eps_end over eps_steps)
+        step the native vector env; store (obs, action, reward, terminated) in the replay ring
+        after learning_starts transitions, every train_every steps:
+            sample a batch; a* = argmax_a Q_online(s', a)          # the online net picks
+            y = r + gamma * (1 - terminated) * Q_target(s', a*)     # the target net scores
+            minimise mse (or huber) of Q_online(s, a) - y with Adam
+        sync the target net every episode of car 0, or every target_sync steps
+        every eval_every steps: greedy validation on fixed val episodes; keep the best
+
+The replay ring stores each car's observations once: frame t is transition t's state
+and transition t-1's next state, in uint8 for cameras. A car's step that only reset it
+(gymnasium's NEXT_STEP autoreset ignores that action) is stored but never sampled.
+Truncated episodes bootstrap (their next state is the last observation), terminated
+ones do not.
+
+Presets: ``seed001`` - the seed 001 CNN on 80x80x3 RGB (``frame_stack: 4`` with
+``grey: true`` gives Felix Yu's 80x80x4 stacked grey), 15 steering bins with the speed
+held, replay 10,000, batch 64, learning after 100 transitions, gamma 0.99, epsilon
+1.0 -> 0.02 over 10,000 steps, Adam 1e-4, target synced every episode, MSE; ``rays`` -
+an MLP 16-64-64-15 on rays + proprio (inputs scaled by fixed, documented moments) for a
+run of minutes.
+
+Checkpoints (every ``checkpoint_every`` steps and at the end) hold the networks, the
+optimiser, the counters, the generators and the replay ring, so a resumed run continues
+learning from the same memory; the episodes in flight restart from fresh resets, so a
+resumed run is not bit-identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import ClassVar, Literal, Optional
+
+import numpy as np
+import torch
+from pydantic import Field, model_validator
+from torch import nn
+
+from ..drivers.policy import TorchDriver
+from ..drivers.preprocess import grey
+from ..envs.drive import DriveVectorEnv
+from ..models import build_model, resolve_device
+from ..sim import auto_threads, set_num_threads
+from ..sim.tracks import track_set
+from .base import ConfigError, LearnerConfig, Trained
+from .rundir import RunDirError
+
+# fixed input scaling for the rays preset: 12 rays in [0, 1], then speed (m/s), steering
+# angle (rad), yaw rate (rad/s), longitudinal acceleration (m/s^2)
+RAYS_NORM = [[0.5] * 12 + [8.0, 0.0, 0.0, 0.0], [0.3] * 12 + [3.0, 0.2, 0.5, 2.0]]
+
+PRESETS = {
+    "seed001": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}, "obs_mode": "camera",
+                "eval_suites": ["seed001", "road/test"], "budget_steps": 300_000},
+    "rays": {"model": {"name": "mlp", "sizes": [16, 64, 64, 15], "norm": RAYS_NORM}, "obs_mode": ["rays", "proprio"],
+             "num_envs": 8, "lr": 5e-4, "buffer_size": 50_000, "learning_starts": 1_000, "eps_steps": 20_000,
+             "target_sync": 1_000, "train_every": 2, "random_start": True, "eval_every": 10_000,
+             "eval_suites": ["road/test", "seed001"], "budget_steps": 200_000},
+}
+
+
+class Config(LearnerConfig):
+    """Every setting of a DDQN run (``config.yaml`` holds exactly this)."""
+
+    method: Literal["ddqn"] = "ddqn"
+    preset: str = "seed001"
+    model: dict
+    obs_mode: str | list[str] = "camera"
+    camera_shape: list[int] = [80, 80]
+    frame_stack: int = Field(1, ge=1, description="frames stacked on channels (Felix Yu: 4)")
+    grey: bool = Field(False, description="grey frames (Felix Yu); RGB otherwise (seed 001)")
+    # episodes
+    style: Literal["road", "circuit", "ninety"] = "road"
+    reward: Literal["cte", "cte_delta", "donkey", "checkpoints", "safe"] = "cte"
+    episode_steps: int = Field(1200, ge=1)
+    cte_limit: float | None = 1.75
+    random_start: bool = False
+    num_envs: int = Field(1, ge=1, description="cars collecting at once (one World)")
+    # DQN
+    buffer_size: int = Field(10_000, ge=2)
+    batch_size: int = Field(64, ge=1)
+    learning_starts: int = Field(100, ge=1, description="transitions before the first update")
+    gamma: float = Field(0.99, ge=0.0, le=1.0)
+    lr: float = Field(1e-4, gt=0.0)
+    eps_start: float = Field(1.0, ge=0.0, le=1.0)
+    eps_end: float = Field(0.02, ge=0.0, le=1.0)
+    eps_steps: int = Field(10_000, ge=1, description="environment steps of the linear epsilon decay")
+    target_sync: Literal["episode"] | int = Field("episode", description="'episode' (car 0's) or every K steps")
+    loss: Literal["mse", "huber"] = "mse"
+    train_every: int = Field(1, ge=1, description="vector steps between updates")
+    grad_clip: float | None = Field(10.0, description="max gradient norm (None: no clipping)")
+    # budget, validation, checkpoints
+    budget_steps: int | None = Field(None, ge=1)
+    eval_every: int = Field(20_000, ge=1, description="environment steps between greedy validations")
+    val_episodes: int = Field(4, ge=1, le=20)
+    val_steps: int = Field(1200, ge=1)
+    checkpoint_every: int = Field(20_000, ge=1)
+
+    FLAGS: ClassVar[dict] = {
+        "reward": ("reward", Optional[str], "training reward: cte (Eq. 1) | cte_delta (Eq. 2) | donkey | checkpoints | safe"),
+        "budget-steps": ("budget_steps", Optional[int], "environment steps to spend"),
+        "num-envs": ("num_envs", Optional[int], "cars collecting at once"),
+        "lr": ("lr", Optional[float], "Adam learning rate"),
+        "loss": ("loss", Optional[str], "mse | huber"),
+        "target-sync": ("target_sync", Optional[str], "episode | K (steps)"),
+    }
+
+    @model_validator(mode="after")
+    def _checks(self):
+        if self.budget_steps is None and self.budget_minutes is None:
+            raise ValueError("give a budget: budget_steps and/or budget_minutes")
+        if isinstance(self.target_sync, int) and self.target_sync < 1:
+            raise ValueError(f"target_sync must be 'episode' or a positive number of steps, got {self.target_sync}")
+        if self.batch_size > self.buffer_size:
+            raise ValueError(f"batch_size {self.batch_size} exceeds buffer_size {self.buffer_size}")
+        return self
+
+    @property
+    def channels(self) -> int:
+        return (1 if self.grey else 3) * self.frame_stack
+
+    def model_spec(self) -> dict:
+        if self.model.get("name") == "mlp":
+            return dict(self.model)
+        return {**self.model, "channels": self.channels}
+
+
+def defaults(preset: str | None) -> dict:
+    preset = preset or "seed001"
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
+    return {"preset": preset, **PRESETS[preset]}
+
+
+# -- observations ---------------------------------------------------------------------
+class Frames:
+    """Env observations -> the network's uint8/float32 input, with grey and stacking."""
+
+    def __init__(self, config: Config):
+        self.c = config
+        self.camera = config.obs_mode == "camera"
+        self.stack = None
+
+    def reset(self, obs):
+        x = self._one(obs)
+        if self.c.frame_stack > 1:
+            self.stack = np.repeat(x[:, None], self.c.frame_stack, axis=1)
+        return self.current(x)
+
+    def step(self, obs, fresh=None):
+        """The next input; cars in ``fresh`` were just reset and start a new stack."""
+        x = self._one(obs)
+        if self.c.frame_stack > 1:
+            self.stack = np.concatenate([self.stack[:, 1:], x[:, None]], axis=1)
+            if fresh is not None and fresh.any():
+                self.stack[fresh] = x[fresh, None]
+        return self.current(x)
+
+    def current(self, x):
+        if self.c.frame_stack == 1:
+            return x
+        s = self.stack  # (N, k, H, W, c) -> (N, H, W, k * c)
+        return np.concatenate([s[:, i] for i in range(s.shape[1])], axis=-1)
+
+    def _one(self, obs) -> np.ndarray:
+        if not self.camera:
+            parts = obs if isinstance(obs, dict) else {self.c.obs_mode if isinstance(self.c.obs_mode, str) else
+                                                      self.c.obs_mode[0]: obs}
+            modes = [self.c.obs_mode] if isinstance(self.c.obs_mode, str) else self.c.obs_mode
+            return np.concatenate([np.asarray(parts[m], np.float32) for m in modes], axis=1)
+        return grey(obs) if self.c.grey else obs
+
+
+def to_input(x: np.ndarray, device) -> torch.Tensor:
+    t = torch.from_numpy(x).to(device)
+    if t.dtype == torch.uint8:  # (N, H, W, C) frames -> (N, C, H, W) in [0, 1]
+        return t.permute(0, 3, 1, 2).float().div_(255.0)
+    return t
+
+
+class Replay:
+    """A ring of ``size // num_envs`` steps per car; frames stored once (see module doc)."""
+
+    def __init__(self, size: int, num_envs: int, obs_shape, obs_dtype):
+        self.cap = max(2, size // num_envs)
+        self.n = num_envs
+        self.obs = np.zeros((self.cap, num_envs, *obs_shape), dtype=obs_dtype)
+        self.actions = np.zeros((self.cap, num_envs), dtype=np.int64)
+        self.rewards = np.zeros((self.cap, num_envs), dtype=np.float32)
+        self.terminated = np.zeros((self.cap, num_envs), dtype=bool)
+        self.valid = np.zeros((self.cap, num_envs), dtype=bool)  # a real transition (not an autoreset step)
+        self.pos = 0  # where the next step's observation goes
+        self.filled = 0
+
+    def add_obs(self, obs) -> None:
+        self.obs[self.pos] = obs
+
+    def add_step(self, actions, rewards, terminated, valid) -> None:
+        p = self.pos
+        self.actions[p], self.rewards[p], self.terminated[p], self.valid[p] = actions, rewards, terminated, valid
+        self.pos = (p + 1) % self.cap
+        self.filled = min(self.filled + 1, self.cap)
+        self.valid[self.pos] = False  # the slot about to be overwritten has no next frame any more
+
+    def transitions(self) -> int:
+        return int(self.valid.sum())
+
+    def sample(self, rng: np.random.Generator, batch: int):
+        # steps with their next frame already stored: all filled slots but the newest
+        newest = (self.pos - 1) % self.cap
+        while True:
+            t = rng.integers(0, self.filled, size=4 * batch)
+            e = rng.integers(0, self.n, size=4 * batch)
+            keep = self.valid[t, e] & (t != newest)
+            if keep.sum() >= batch:
+                t, e = t[keep][:batch], e[keep][:batch]
+                nxt = (t + 1) % self.cap
+                return (self.obs[t, e], self.actions[t, e], self.rewards[t, e], self.terminated[t, e],
+                        self.obs[nxt, e])
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in ("obs", "actions", "rewards", "terminated", "valid", "pos", "filled")}
+
+    def load(self, state: dict) -> None:
+        for k, v in state.items():
+            setattr(self, k, v)
+
+
+# -- the loop -------------------------------------------------------------------------
+def make_env(config: Config, n: int, tracks, episode_steps: int, random_start: bool, reward: str) -> DriveVectorEnv:
+    return DriveVectorEnv(n, style=config.style, obs_mode=config.obs_mode, action_mode="discrete", reward=reward,
+                          termination="terminate", camera_shape=tuple(config.camera_shape), tracks=tracks,
+                          max_episode_steps=episode_steps, cte_limit=config.cte_limit, random_start=random_start)
+
+
+def epsilon(config: Config, step: int) -> float:
+    frac = min(1.0, step / config.eps_steps)
+    return config.eps_start + frac * (config.eps_end - config.eps_start)
+
+
+def greedy_validation(config: Config, q: nn.Module, device) -> float:
+    """Mean Eq. 1 return of the greedy policy on fixed val episodes (first val tracks, their start)."""
+    tracks = track_set(config.style, f"{config.style}/val")[:config.val_episodes]
+    env = make_env(config, len(tracks), list(tracks), config.val_steps, False, "cte")
+    frames = Frames(config)
+    obs, _ = env.reset(seed=0, options={"track_seed": list(tracks)})
+    x = frames.reset(obs)
+    total = np.zeros(len(tracks))
+    live = np.ones(len(tracks), dtype=bool)
+    with torch.no_grad():
+        while live.any():
+            a = q(to_input(x, device)).argmax(dim=1).cpu().numpy()
+            obs, r, term, trunc, _ = env.step(a)
+            total += r * live
+            live &= ~(term | trunc)
+            x = frames.step(obs)
+    return float(total.mean())
+
+
+@torch.no_grad()
+def double_dqn_targets(q: nn.Module, target: nn.Module, r, terminated, s2, gamma: float) -> torch.Tensor:
+    """y = r + gamma (1 - terminated) Q_target(s', argmax_a Q_online(s', a)): the online
+    network picks the next action, the target network scores it (van Hasselt et al.)."""
+    best_next = q(s2).argmax(dim=1, keepdim=True)
+    return r + gamma * (1.0 - terminated) * target(s2).gather(1, best_next).squeeze(1)
+
+
+def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
+    device = resolve_device(config.device)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+        set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    q = build_model(config.model_spec()).to(device)
+    target = build_model(config.model_spec()).to(device)
+    target.load_state_dict(q.state_dict())
+    opt = torch.optim.Adam(q.parameters(), lr=config.lr)
+    rng = np.random.default_rng([config.seed, 7])
+    env = make_env(config, config.num_envs, f"{config.style}/train", config.episode_steps, config.random_start,
+                   config.reward)
+    frames = Frames(config)
+    step = updates = episodes = 0
+    elapsed, best_val, best_state, last_eval, last_ck = 0.0, -np.inf, None, 0, 0
+    ep_return = np.zeros(config.num_envs)
+    recent: list[float] = []
+    loss_sum = loss_n = 0
+    obs, _ = env.reset(seed=config.seed)
+    x = frames.reset(obs)
+    replay = Replay(config.buffer_size, config.num_envs, x.shape[1:], x.dtype)
+    if resume:
+        ck = run_dir.load_checkpoint()
+        if ck.get("method") != "ddqn":
+            raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not ddqn")
+        q.load_state_dict(ck["q"])
+        target.load_state_dict(ck["target"])
+        opt.load_state_dict(ck["optimizer"])
+        replay.load(ck["replay"])
+        rng.bit_generator.state = ck["rng"]
+        step, updates, episodes, elapsed = ck["step"], ck["updates"], ck["episodes"], ck["elapsed"]
+        best_val, best_state, last_eval = ck["best_val"], ck["best_state"], ck["last_eval"]
+        last_ck = step
+        run_dir.truncate_metrics(lambda r: r["steps"] <= step)
+        obs, _ = env.reset(seed=config.seed + step)  # the episodes in flight restart (module doc)
+        x = frames.reset(obs)
+    else:
+        run_dir.write_config(config.model_dump())
+    autoreset = np.zeros(config.num_envs, dtype=bool)  # cars whose next step only resets them
+    huber = config.loss == "huber"
+    elapsed_at_row = elapsed
+
+    def checkpoint():
+        run_dir.save_checkpoint({"method": "ddqn", "q": q.state_dict(), "target": target.state_dict(),
+                                 "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
+                                 "step": step, "updates": updates, "episodes": episodes, "elapsed": elapsed,
+                                 "best_val": best_val, "best_state": best_state, "last_eval": last_eval})
+
+    def spent() -> bool:
+        return ((config.budget_steps is not None and step >= config.budget_steps)
+                or (config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes))
+
+    t_last = time.perf_counter()
+    while not spent():
+        if not config.threads:  # torch's threads spin and stall on a busy machine: idle cores only
+            n = auto_threads()
+            if torch.get_num_threads() != n:
+                torch.set_num_threads(n)
+        # act: epsilon-greedy on the online network
+        eps = epsilon(config, step)
+        with torch.no_grad():
+            greedy = q(to_input(x, device)).argmax(dim=1).cpu().numpy()
+        explore = rng.random(config.num_envs) < eps
+        actions = np.where(explore, rng.integers(0, 15, size=config.num_envs), greedy)
+        replay.add_obs(x)
+        obs, rewards, term, trunc, _ = env.step(actions)
+        real = ~autoreset  # a step that only reset a car is no transition
+        replay.add_step(actions, rewards, term, real)
+        x = frames.step(obs, fresh=autoreset)
+        ep_return += np.where(real, rewards, 0.0)
+        done = (term | trunc) & real
+        for i in np.flatnonzero(done):
+            recent = (recent + [float(ep_return[i])])[-20:]
+            episodes += 1
+            ep_return[i] = 0.0
+        autoreset = done
+        step += config.num_envs
+        # learn: the online net picks the next action, the target net scores it
+        if replay.transitions() >= config.learning_starts and (step // config.num_envs) % config.train_every == 0:
+            s_, a, r, d, s2 = replay.sample(rng, config.batch_size)
+            s_, s2 = to_input(s_, device), to_input(s2, device)
+            a, r = torch.from_numpy(a).to(device), torch.from_numpy(r).to(device)
+            d = torch.from_numpy(d.astype(np.float32)).to(device)
+            y = double_dqn_targets(q, target, r, d, s2, config.gamma)
+            pred = q(s_).gather(1, a[:, None]).squeeze(1)
+            loss = nn.functional.smooth_l1_loss(pred, y) if huber else nn.functional.mse_loss(pred, y)
+            opt.zero_grad()
+            loss.backward()
+            if config.grad_clip:
+                nn.utils.clip_grad_norm_(q.parameters(), config.grad_clip)
+            opt.step()
+            updates += 1
+            loss_sum += loss.item()
+            loss_n += 1
+        if (config.target_sync == "episode" and done[0]) or \
+                (isinstance(config.target_sync, int) and step % config.target_sync < config.num_envs):
+            target.load_state_dict(q.state_dict())
+        now = time.perf_counter()
+        elapsed += now - t_last
+        t_last = now
+        # validate, log, checkpoint (their time is not training time)
+        if step - last_eval >= config.eval_every or spent():
+            val = greedy_validation(config, q, device)
+            if val > best_val:
+                best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}
+            row = {"steps": step, "updates": updates, "episodes": episodes, "elapsed_s": round(elapsed, 2),
+                   "epsilon": round(eps, 4), "loss": loss_sum / loss_n if loss_n else None,
+                   "return_recent": float(np.mean(recent)) if recent else None, "val": val, "val_best": best_val,
+                   "steps_per_s": round((step - last_eval) / max(elapsed - elapsed_at_row, 1e-9), 1)}
+            loss_sum = loss_n = 0
+            last_eval, elapsed_at_row = step, elapsed
+            run_dir.log(row)
+            log(f"{step:,} steps: eps {eps:.2f}  loss {_num(row['loss'], 4)}  return {_num(row['return_recent'])}  "
+                f"val {val:.1f} (best {best_val:.1f})  {row['steps_per_s']:,.0f} steps/s")
+        if step - last_ck >= config.checkpoint_every or spent():
+            checkpoint()
+            last_ck = step
+        t_last = time.perf_counter()
+        progress(step, config.budget_steps, f"eps {eps:.2f}  return {_num(np.mean(recent) if recent else None)}  "
+                                            f"val best {_num(best_val if best_state is not None else None)}")
+    if best_state is None:
+        raise RunDirError(f"{run_dir.path}: the budget was spent before the first validation")
+    obs_mode = config.obs_mode if isinstance(config.obs_mode, str) else list(config.obs_mode)
+    driver = TorchDriver(config.model_spec(), obs_mode, "discrete", state_dict=best_state,
+                         camera_shape=tuple(config.camera_shape), output="argmax", memory=(config.frame_stack, 1),
+                         grey=config.grey, device=config.device)
+    summary = {"steps": step, "updates": updates, "episodes": episodes, "train_s": round(elapsed, 2),
+               "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes}, "best_val": best_val}
+    return Trained(config, driver, summary, ("steps", "environment steps"),
+                   [("return per episode (training reward)", [("return_recent", "last 20 episodes")]),
+                    ("greedy validation return (Eq. 1, val tracks)", [("val", "current"), ("val_best", "best (kept)")])],
+                   f"ddqn on preset {config.preset} (seed {config.seed})")
+
+
+def _num(x, digits: int = 1) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"

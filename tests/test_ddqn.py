@@ -1,0 +1,85 @@
+"""Double DQN: the target, the replay ring, the loop through the learner interface."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab import learn
+from drivelab.drivers.saved import load_driver
+from drivelab.learn import RunDir
+from drivelab.learn.ddqn import Replay, double_dqn_targets
+from tests.conftest import cli
+
+TINY = dict(budget_steps=1_600, eval_every=800, val_episodes=2, val_steps=100, episode_steps=150,
+            learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["road/val"], seed=5)
+
+
+def test_double_dqn_target_uses_the_online_argmax_and_the_target_value():
+    q = torch.nn.Linear(2, 3, bias=False)
+    t = torch.nn.Linear(2, 3, bias=False)
+    with torch.no_grad():
+        q.weight[:] = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])  # online prefers action 0 or 1
+        t.weight[:] = torch.tensor([[5.0, 0.0], [0.0, 7.0], [100.0, 100.0]])  # target would prefer action 2
+    s2 = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+    y = double_dqn_targets(q, t, torch.tensor([1.0, 1.0]), torch.tensor([0.0, 1.0]), s2, 0.5)
+    assert torch.allclose(y, torch.tensor([1.0 + 0.5 * 5.0, 1.0]))  # not the max of the target (100)
+
+
+def test_replay_stores_each_frame_once_and_never_samples_reset_steps():
+    rb = Replay(40, 2, (3,), np.uint8)
+    assert rb.obs.shape == (20, 2, 3)  # one frame per car and step, no separate next-frame copy
+    for t in range(30):  # car 1 is reset every 5th step (that step is no transition)
+        rb.add_obs(np.array([[t % 256] * 3, [t % 256] * 3], np.uint8))
+        rb.add_step(np.array([t % 15, t % 15]), np.array([t, -t], np.float32), np.array([False, t % 5 == 4]),
+                    np.array([True, t % 5 != 0]))
+    rb.add_obs(np.array([[30] * 3, [30] * 3], np.uint8))
+    s, a, r, d, s2 = rb.sample(np.random.default_rng(0), 500)
+    assert np.all(s2[:, 0].astype(int) == (s[:, 0].astype(int) + 1))  # the next state is the next stored frame
+    assert np.all(a == s[:, 0] % 15) and np.allclose(np.abs(r), s[:, 0])
+    car1 = r < 0
+    assert not np.any(s[car1, 0] % 5 == 0)  # steps that only reset car 1 never come out
+    assert np.all(d[car1] == (s[car1, 0] % 5 == 4))
+
+
+def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path):
+    a = learn.run(learn.make_config("ddqn", preset="rays", **TINY), tmp_path / "a")
+    b = learn.run(learn.make_config("ddqn", preset="rays", **TINY), tmp_path / "b")
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
+    assert strip(RunDir(tmp_path / "a").metrics()) == strip(RunDir(tmp_path / "b").metrics())
+    assert a.result["steps"] == 1_600 and a.result["eval"]["road/val"]["n_episodes"] == 20
+    assert {"driver.pt", "learning_curve.png", "result.json", "config.yaml"} <= {p.name for p in (tmp_path / "a").iterdir()}
+    drv = load_driver(tmp_path / "a")
+    assert drv.action_mode == "discrete" and drv.obs_mode == ["rays", "proprio"]
+    # resume with more budget: continues from the checkpoint (replay ring included)
+    more = learn.run(learn.make_config("ddqn", preset="rays", resume_from=tmp_path / "a", budget_steps=2_400),
+                     tmp_path / "a", resume=True)
+    rows = RunDir(tmp_path / "a").metrics()
+    assert more.result["steps"] == 2_400 and [r["steps"] for r in rows] == [800, 1600, 2400]
+    assert rows[-1]["updates"] > rows[1]["updates"]
+
+
+def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_path):
+    cfg = learn.make_config("ddqn", preset="seed001", camera_shape=[40, 40],
+                            model={"name": "atari_cnn", "input_shape": [40, 40], "outputs": 15}, frame_stack=4,
+                            grey=True, budget_steps=240, learning_starts=50, eval_every=240, val_episodes=1,
+                            val_steps=30, checkpoint_every=240, eval_suites=[], num_envs=4)
+    res = learn.run(cfg, tmp_path / "cam")
+    drv = load_driver(tmp_path / "cam")
+    assert drv.grey and drv.memory == (4, 1) and drv.model_spec["channels"] == 4
+    assert res.result["updates"] > 0
+    frame = np.random.default_rng(0).integers(0, 255, (2, 40, 40, 3), dtype=np.uint8)
+    assert drv.act(frame, None).shape == (2,)
+
+
+def test_ddqn_cli_and_bad_settings(tmp_path):
+    proc = cli("train", "ddqn", "--preset", "rays", "--budget-steps", "800", "--set", "eval_every=800",
+               "--set", "learning_starts=100", "--set", "val_episodes=1", "--set", "val_steps=50",
+               "--eval-suite", "", "--out", str(tmp_path / "run"), "--json")
+    assert json.loads(proc.stdout)["steps"] == 800
+    bad = cli("train", "ddqn", "--preset", "rays", "--budget-steps", "800", "--target-sync", "sometimes",
+              "--out", str(tmp_path / "bad"), check=False)
+    assert bad.returncode != 0 and "target_sync" in bad.stderr
+    with pytest.raises(learn.ConfigError, match="batch_size 64 exceeds buffer_size 10"):
+        learn.make_config("ddqn", preset="rays", buffer_size=10)
