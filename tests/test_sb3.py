@@ -105,3 +105,92 @@ def test_ppo_learns_to_stay_on_the_road():
     after = score()
     print(f"PPO mean episode reward before {before:.1f} after {after:.1f}")
     assert after > before + 50.0
+
+
+# -- SB3 algorithms on drivelab, and SB3 model files as drivers ------------------------
+def _train_and_save(algo, env, path, steps, **kw):
+    model = algo("MlpPolicy", env, seed=0, device="cpu", **kw)
+    model.learn(steps)
+    model.save(path)
+    return model
+
+
+def test_sb3_dqn_and_ppo_train_on_gym_make_and_on_the_batched_vec_env(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+
+    disc = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="discrete", max_episode_steps=100)
+    _train_and_save(DQN, disc, tmp_path / "dqn.zip", 300, learning_starts=50, buffer_size=1000)
+    steer = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="steer", max_episode_steps=100)
+    _train_and_save(PPO, steer, tmp_path / "ppo.zip", 128, n_steps=64, batch_size=32, n_epochs=2)
+    venv = DriveSB3VecEnv(4, style="road", seed=0, obs_mode="rays", action_mode="discrete", max_episode_steps=100)
+    DQN("MlpPolicy", venv, seed=0, learning_starts=50, buffer_size=1000, device="cpu").learn(400)
+    venv = DriveSB3VecEnv(4, style="road", seed=0, obs_mode="rays", action_mode="steer", max_episode_steps=100)
+    PPO("MlpPolicy", venv, seed=0, n_steps=32, batch_size=64, n_epochs=1, device="cpu").learn(256)
+
+
+def test_an_sb3_model_file_drives_as_sb3_predicts_it_and_evaluates_from_the_cli(tmp_path):
+    import json
+
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+
+    from drivelab.drivers.saved import load_driver, save_driver
+    from tests.conftest import cli
+
+    env = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="discrete", max_episode_steps=100)
+    dqn = _train_and_save(DQN, env, tmp_path / "dqn.zip", 300, learning_starts=50, buffer_size=1000,
+                          policy_kwargs={"net_arch": [32, 32]})
+    steer = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="steer", max_episode_steps=100)
+    ppo = _train_and_save(PPO, steer, tmp_path / "ppo.zip", 128, n_steps=64, batch_size=32, n_epochs=2)
+    obs = np.random.default_rng(0).random((16, 12)).astype(np.float32)
+    for model, path, mode in ((dqn, "dqn.zip", "discrete"), (ppo, "ppo.zip", "steer")):
+        drv = load_driver(tmp_path / path)
+        assert drv.action_mode == mode and drv.obs_mode == "rays"
+        assert np.array_equal(drv.act(obs), model.predict(obs, deterministic=True)[0])
+        again = load_driver(save_driver(drv, tmp_path / f"{mode}.pt"))  # kind "sb3" in a driver file
+        assert np.array_equal(again.act(obs), drv.act(obs))
+    proc = cli("eval", str(tmp_path / "dqn.zip"), "--suite", "road/val", "--json")
+    data = json.loads(proc.stdout)
+    assert data["n_episodes"] == 20 and 0 <= data["summary"]["mlhp_mean"] <= 1
+
+
+def test_sb3_files_are_read_without_running_their_pickles(tmp_path):
+    """A model file whose pickled class would run code: our loader reads the plain fields only."""
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+
+    from drivelab.drivers.saved import load_driver
+    from drivelab.drivers.sb3 import SB3Error
+
+    env = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="discrete", max_episode_steps=100)
+    _train_and_save(DQN, env, tmp_path / "dqn.zip", 200, learning_starts=50, buffer_size=500)
+    sentinel = tmp_path / "pwned"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(sentinel), "w"))
+
+    with zipfile.ZipFile(tmp_path / "dqn.zip") as z:
+        parts = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(parts["data"])
+    data["policy_class"][":serialized:"] = base64.b64encode(pickle.dumps(Evil())).decode()
+    parts["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(tmp_path / "evil.zip", "w") as z:
+        for n, b in parts.items():
+            z.writestr(n, b)
+    drv = load_driver(tmp_path / "evil.zip")
+    assert drv.action_mode == "discrete" and not sentinel.exists()
+    # a pickled activation function cannot be rebuilt without running it: refused, said why
+    data["policy_kwargs"] = {"net_arch": [8], "activation_fn": {":type:": "<class 'type'>", ":serialized:": "AAAA"}}
+    parts["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(tmp_path / "custom.zip", "w") as z:
+        for n, b in parts.items():
+            z.writestr(n, b)
+    with pytest.raises(SB3Error, match="activation_fn is pickled code"):
+        load_driver(tmp_path / "custom.zip")

@@ -1,8 +1,9 @@
 """Driver files: one ``driver.pt``, loadable with ``torch.load(weights_only=True)``.
 
-``{"format": "drivelab-driver", "version": 1, "kind": "torch" | "builtin" | ...,
+``{"format": "drivelab-driver", "version": 1, "kind": "torch" | "sb3" | "builtin",
 "config": {...JSON-able...}, "state": {tensors}}``. Wherever a DRIVER is asked for, a
-driver file, a run directory holding ``driver.pt``, or a built-in name is accepted.
+driver file, a run directory holding ``driver.pt``, a Stable-Baselines3 ``model.zip``
+(see :mod:`.sb3`), or a built-in name is accepted.
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ class DriverFileError(ValueError):
 
 def _kinds():
     from .policy import TorchDriver
+    from .sb3 import SB3Driver
 
-    return {"torch": TorchDriver}
+    return {"torch": TorchDriver, "sb3": SB3Driver}
 
 
 def save_driver(driver, path: str | Path) -> Path:
@@ -56,6 +58,10 @@ def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0
     path = Path(spec)
     if path.is_dir():
         path = path / "driver.pt"
+    if path.suffix == ".zip" and path.is_file():  # a Stable-Baselines3 model file
+        from .sb3 import SB3Driver
+
+        return SB3Driver.from_zip(path, device=device)
     if not path.is_file():
         raise DriverFileError(f"{path}: no such driver file (and {name!r} is not a built-in driver: "
                               f"{', '.join(sorted(BUILTIN))})")
