@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_population.py
 	$(PY) benchmarks/bench_bc.py
 	$(PY) benchmarks/bench_serve.py
+	$(PY) benchmarks/bench_ddqn.py
 	$(PY) benchmarks/bench_seed002_calibration.py
 
 clean:
