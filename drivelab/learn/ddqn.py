@@ -22,8 +22,9 @@ Presets: ``seed001`` - the seed 001 CNN on 80x80x3 RGB (``frame_stack: 4`` with
 ``grey: true`` gives Felix Yu's 80x80x4 stacked grey), 15 steering bins with the speed
 held, replay 10,000, batch 64, learning after 100 transitions, gamma 0.99, epsilon
 1.0 -> 0.02 over 10,000 steps, Adam 1e-4, target synced every episode, MSE; ``rays`` -
-an MLP 16-64-64-15 on rays + proprio (inputs scaled by fixed, documented moments) for a
-run of minutes.
+an MLP 16-64-64-15 on rays + proprio (inputs scaled by fixed, documented moments), 8
+cars, replay 100,000, one update per 16 steps, target synced every 1,000 steps, epsilon
+over 50,000 steps, Adam 3e-4, 1 M steps: a run of a few minutes.
 
 Checkpoints (every ``checkpoint_every`` steps and at the end) hold the networks, the
 optimiser, the counters, the generators and the replay ring, so a resumed run continues
@@ -58,9 +59,9 @@ PRESETS = {
     "seed001": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}, "obs_mode": "camera",
                 "eval_suites": ["seed001", "road/test"], "budget_steps": 300_000},
     "rays": {"model": {"name": "mlp", "sizes": [16, 64, 64, 15], "norm": RAYS_NORM}, "obs_mode": ["rays", "proprio"],
-             "num_envs": 8, "lr": 5e-4, "buffer_size": 50_000, "learning_starts": 1_000, "eps_steps": 20_000,
-             "target_sync": 1_000, "train_every": 2, "random_start": True, "eval_every": 10_000,
-             "eval_suites": ["road/test", "seed001"], "budget_steps": 200_000},
+             "num_envs": 8, "lr": 3e-4, "buffer_size": 100_000, "learning_starts": 1_000, "eps_steps": 50_000,
+             "target_sync": 1_000, "train_every": 2, "random_start": True, "eval_every": 25_000,
+             "checkpoint_every": 200_000, "eval_suites": ["road/test", "seed001"], "budget_steps": 1_000_000},
 }
 
 
