@@ -125,8 +125,8 @@ def command_for(method: str):
     entry = learn.METHODS[method]
     flags = {**COMMON_FLAGS, **entry.config.FLAGS}
     params = [
-        inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, annotation=Path, default=typer.Option(
-            ..., help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, result.json)")),
+        inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path], default=typer.Option(
+            None, help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, result.json)")),
         inspect.Parameter("preset", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
                           default=typer.Option(None, help="a preset of the method (see its module)")),
         inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
@@ -142,9 +142,20 @@ def command_for(method: str):
         inspect.Parameter("json_out", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
                           default=typer.Option(False, "--json", help="print one JSON object on stdout")),
     ]
+    writes_config = hasattr(entry.load(), "write_config")
+    if writes_config:  # methods with a config file of their own (NEAT's INI) can write its default
+        params.append(inspect.Parameter("write_config", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
+                                        default=typer.Option(None, help="write the method's default config file "
+                                                                        "here and stop")))
 
     def command(**kw):
+        target = kw.pop("write_config", None)
+        if target is not None:
+            err.print(f"wrote {entry.load().write_config(target)}")
+            return
         out, preset, config_file = kw.pop("out"), kw.pop("preset"), kw.pop("config_file")
+        if out is None:
+            fail("--out RUN_DIR is required")
         sets, sweep, resume, json_out = kw.pop("set") or [], kw.pop("sweep"), kw.pop("resume"), kw.pop("json_out")
         if resume and (preset or config_file):
             fail("--resume continues the run's saved config.yaml; drop --preset / --config")

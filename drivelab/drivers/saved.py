@@ -1,6 +1,6 @@
 """Driver files: one ``driver.pt``, loadable with ``torch.load(weights_only=True)``.
 
-``{"format": "drivelab-driver", "version": 1, "kind": "torch" | "sb3" | "builtin",
+``{"format": "drivelab-driver", "version": 1, "kind": "torch" | "sb3" | "neat" | "builtin",
 "config": {...JSON-able...}, "state": {tensors}}``. Wherever a DRIVER is asked for, a
 driver file, a run directory holding ``driver.pt``, a Stable-Baselines3 ``model.zip``
 (see :mod:`.sb3`), or a built-in name is accepted.
@@ -25,10 +25,11 @@ class DriverFileError(ValueError):
 
 
 def _kinds():
+    from .neat_net import NEATDriver
     from .policy import TorchDriver
     from .sb3 import SB3Driver
 
-    return {"torch": TorchDriver, "sb3": SB3Driver}
+    return {"torch": TorchDriver, "sb3": SB3Driver, "neat": NEATDriver}
 
 
 def save_driver(driver, path: str | Path) -> Path:

@@ -171,3 +171,71 @@ def plot_histograms(log, balanced_idx, balance: str, path: str | Path, bins: int
         ax.set_title(name)
         ax.legend(fontsize=8)
     return _save(plt, fig, path)
+
+
+def plot_neat_network(genome, config, path: str | Path, title: str = "") -> Path:
+    """A NEAT genome's network: inputs left, outputs right, hidden nodes by depth;
+    enabled connections green (positive) or red (negative), width by |weight|."""
+    import neat
+
+    plt = _pyplot()
+    gc = config.genome_config
+    names = [f"ray {i}" for i in range(12)] + ["v forward", "v lateral", "accel"]
+    outs = ["gas", "reverse", "left", "right"]
+    conns = [c.key for c in genome.connections.values() if c.enabled]
+    layers, _ = neat.graphs.feed_forward_layers(gc.input_keys, gc.output_keys, conns)
+    depth = {k: 0 for k in gc.input_keys}
+    for d, layer in enumerate(layers, start=1):
+        for node in layer:
+            depth[node] = d
+    last = max(len(layers), 1) + 1
+    for k in gc.output_keys:
+        depth[k] = last
+    for k in genome.nodes:  # nodes no output needs
+        depth.setdefault(k, last - 0.5)
+    pos, columns = {}, {}
+    for k, d in sorted(depth.items(), key=lambda kv: (kv[1], kv[0])):
+        columns.setdefault(d, []).append(k)
+    for d, keys in columns.items():
+        for i, k in enumerate(keys):
+            pos[k] = (d, (i + 0.5) / len(keys))
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
+    wmax = max([abs(genome.connections[c].weight) for c in conns] + [1e-6])
+    for a, b in conns:
+        if a in pos and b in pos:
+            w = genome.connections[(a, b)].weight
+            ax.plot(*zip(pos[a], pos[b]), color="#2a9d4b" if w > 0 else "#d1495b", lw=0.3 + 2.5 * abs(w) / wmax,
+                    alpha=0.7, zorder=1)
+    for k, (x, y) in pos.items():
+        kind = "in" if k in gc.input_keys else "out" if k in gc.output_keys else "hidden"
+        ax.scatter([x], [y], s=120, zorder=2, color={"in": "#4c78a8", "out": "#f58518", "hidden": "#999999"}[kind])
+        label = names[-k - 1] if kind == "in" else outs[k] if kind == "out" else ""
+        if label:
+            ax.annotate(label, (x, y), xytext=(-6 if kind == "in" else 6, 0), textcoords="offset points",
+                        ha="right" if kind == "in" else "left", va="center", fontsize=7)
+    ax.set_xlim(-0.8, last + 0.8)
+    ax.set_axis_off()
+    ax.set_title(title or f"genome {genome.key}: {len(genome.nodes)} nodes, {len(conns)} enabled connections")
+    return _save(plt, fig, path)
+
+
+def plot_species(rows: list[dict], path: str | Path) -> Path:
+    """Species over generations: their sizes (stacked) and each one's best fitness."""
+    plt = _pyplot()
+    gens = [r["generation"] for r in rows]
+    ids = sorted({int(k) for r in rows for k in r.get("species_size", {})})
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), dpi=110, sharex=True)
+    sizes = np.array([[r.get("species_size", {}).get(str(s), 0) for r in rows] for s in ids], dtype=float)
+    if len(ids):
+        top.stackplot(gens, sizes, labels=[f"species {s}" for s in ids])
+    top.set_ylabel("genomes per species")
+    for s in ids:
+        best = [r.get("species_best", {}).get(str(s)) for r in rows]
+        xs = [g for g, b in zip(gens, best) if b is not None]
+        bottom.plot(xs, [b for b in best if b is not None], marker=".", lw=1, label=f"species {s}")
+    bottom.plot(gens, [r["fitness_mean"] for r in rows], "k--", lw=1, label="population mean")
+    bottom.set_ylabel("best fitness in species")
+    bottom.set_xlabel("generation")
+    if len(ids) <= 12:
+        bottom.legend(fontsize=7, ncol=3)
+    return _save(plt, fig, path)

@@ -45,6 +45,7 @@ METHODS: dict[str, Method] = {
     "ga": Method("ga", "The simple genetic algorithm of Such et al. (seed 001)"),
     "rs": Method("rs", "Random search (seed 001)"),
     "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
+    "neat": Method("neat", "NEAT on rays with seed 003's reproduction schemes (neat-python, batched evaluator)"),
     "ddqn": Method("ddqn", "Double DQN over 15 steering bins, seed 001's baseline (Felix Yu's Donkey DDQN)"),
 }
 

@@ -1,0 +1,333 @@
+"""NEAT on ray sensors (seed 003), on neat-python 2.0 with a batched evaluator.
+
+The loop, top to bottom:
+
+    population <- neat.Population(INI config, seed)                 # neat-python's genomes and species
+    every generation:
+        compile every genome into one padded layout                # drivelab.drivers.neat_net
+        drive all of them at once: pop x episodes cars in one World, fixed-length episodes
+            (ending early on wall contact), the whole population's networks in one kernel
+        fitness = mean training return (reward "checkpoints", or "safe")
+        the generation's best genome drives the held-out seed003 suite (clean laps counted)
+        reproduce with the chosen scheme (default | purge | nopurge), speciate
+        checkpoint: the population, its species and reproduction state, Python's random state
+
+Inputs (15, seed 003): 12 rays, forward and lateral speed, acceleration (scaled as in
+:func:`drivelab.drivers.neat_net.neat_inputs`); outputs (4): gas, reverse, left, right
+(action mode ``neat``). The INI file is neat-python's own (``drivelab train neat
+--write-config FILE`` writes the default: seed 003's hyper-parameters); ``neat_params``
+overrides single entries (``{"DefaultGenome.conn_add_prob": 0.3}``).
+
+Determinism and resume: neat-python draws from Python's global ``random``, seeded by
+``Population(seed=...)``; a checkpoint holds the whole population object and that
+generator's state, so a resumed run ends with the same best genome as an uninterrupted
+one (neat-python's own Checkpointer re-runs the last generation and does not promise it).
+"""
+
+from __future__ import annotations
+
+import pickle
+import random
+import time
+from configparser import ConfigParser
+from pathlib import Path
+from typing import ClassVar, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..drivers.neat_net import NEATDriver, activate, check_config, compile_genomes, neat_inputs
+from ..envs.drive import DriveCore
+from ..files import atomic_write
+from ..sim import world as W
+from ..sim.tracks import track_set
+from .base import ConfigError, LearnerConfig, Trained
+from .neat_reproduction import SCHEMES
+from .rundir import RunDirError
+
+# Seed 003's hyper-parameters (§5) where it states them; neat-python's example values elsewhere.
+DEFAULT_INI = """\
+# drivelab's NEAT defaults: seed 003's hyper-parameters (num_hidden, node and connection
+# add/delete, weight and bias mutation, pop 50); the rest as neat-python's examples.
+[NEAT]
+fitness_criterion     = max
+fitness_threshold     = 1e9
+pop_size              = 50
+reset_on_extinction   = True
+no_fitness_termination = True
+
+[DefaultGenome]
+activation_default      = sigmoid
+activation_mutate_rate  = 0.0
+activation_options      = sigmoid
+aggregation_default     = sum
+aggregation_mutate_rate = 0.0
+aggregation_options     = sum
+bias_init_mean          = 0.0
+bias_init_stdev         = 1.0
+bias_init_type          = gaussian
+bias_max_value          = 30.0
+bias_min_value          = -30.0
+bias_mutate_power       = 0.1
+bias_mutate_rate        = 0.1
+bias_replace_rate       = 0.02
+compatibility_disjoint_coefficient = 1.0
+compatibility_weight_coefficient   = 0.5
+conn_add_prob           = 0.5
+conn_delete_prob        = 0.5
+enabled_default         = True
+enabled_mutate_rate     = 0.01
+enabled_rate_to_true_add  = 0.0
+enabled_rate_to_false_add = 0.0
+feed_forward            = True
+initial_connection      = partial_direct 0.5
+node_add_prob           = 0.02
+node_delete_prob        = 0.02
+num_hidden              = 10
+num_inputs              = 15
+num_outputs             = 4
+response_init_mean      = 1.0
+response_init_stdev     = 0.0
+response_init_type      = gaussian
+response_max_value      = 30.0
+response_min_value      = -30.0
+response_mutate_power   = 0.0
+response_mutate_rate    = 0.0
+response_replace_rate   = 0.0
+single_structural_mutation = false
+structural_mutation_surer  = default
+weight_init_mean        = 0.0
+weight_init_stdev       = 1.0
+weight_init_type        = gaussian
+weight_max_value        = 30
+weight_min_value        = -30
+weight_mutate_power     = 0.1
+weight_mutate_rate      = 0.9
+weight_replace_rate     = 0.02
+
+[DefaultSpeciesSet]
+compatibility_threshold = 3.6
+
+[DefaultStagnation]
+species_fitness_func = max
+max_stagnation       = 15
+species_elitism      = 2
+
+[DefaultReproduction]
+elitism            = 2
+survival_threshold = 0.2
+min_species_size   = 2
+
+[PurgeReproduction]
+elitism      = 1
+min_mutation = 0.1
+
+[NoPurgeReproduction]
+elitism       = 1
+crossover_max = 0.4
+mutation_max  = 0.6
+"""
+
+
+class Config(LearnerConfig):
+    """Every setting of a NEAT run (``config.yaml`` holds exactly this; the INI beside it)."""
+
+    method: Literal["neat"] = "neat"
+    preset: str = "seed003"
+    reproduction: Literal["default", "purge", "nopurge"] = "purge"
+    neat_config: str | None = Field(None, description="an INI file of neat-python (default: seed 003's)")
+    neat_params: dict[str, str | float | int | bool] = Field({}, description="INI overrides, 'Section.key': value")
+    pop: int = Field(50, ge=4)
+    generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
+    style: Literal["road", "circuit", "ninety"] = "ninety"
+    reward: Literal["checkpoints", "safe"] = "checkpoints"
+    episodes: int = Field(1, ge=1, description="training tracks per generation (ninety/train, drawn by seed)")
+    episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
+    heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps)")
+    eval_suites: list[str] = ["seed003"]
+
+    RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("generations",)
+    FLAGS: ClassVar[dict] = {
+        "pop": ("pop", Optional[int], "population size"),
+        "generations": ("generations", Optional[int], "generations to evolve"),
+        "reproduction": ("reproduction", Optional[str], "default (neat-python) | purge | nopurge (seed 003)"),
+        "reward": ("reward", Optional[str], "checkpoints | safe"),
+        "style": ("style", Optional[str], "ninety | circuit | road"),
+        "neat-config": ("neat_config", Optional[str], "a neat-python INI file"),
+    }
+
+    @model_validator(mode="after")
+    def _checks(self):
+        for key in self.neat_params:
+            if "." not in key:
+                raise ValueError(f"neat_params key {key!r}: write 'Section.key', e.g. 'DefaultGenome.conn_add_prob'")
+        return self
+
+
+def defaults(preset: str | None) -> dict:
+    if preset not in (None, "seed003"):
+        raise ConfigError(f"unknown preset {preset!r}; expected seed003")
+    return {"preset": "seed003"}
+
+
+def write_config(path: str | Path) -> Path:
+    """The default INI (seed 003's hyper-parameters), for ``--write-config FILE``."""
+    atomic_write(path, DEFAULT_INI)
+    return Path(path)
+
+
+def neat_config(config: Config, out: Path):
+    """The neat-python Config of a run: the INI, the overrides and pop, written to ``out``."""
+    import neat
+
+    parser = ConfigParser()
+    if config.neat_config:
+        path = Path(config.neat_config)
+        if not path.is_file():
+            raise ConfigError(f"neat_config {path}: no such file")
+        parser.read_string(path.read_text())
+    else:
+        parser.read_string(DEFAULT_INI)
+    for key, value in config.neat_params.items():
+        section, _, name = key.partition(".")
+        if not parser.has_section(section):
+            raise ConfigError(f"neat_params {key!r}: the INI has no section [{section}]")
+        parser.set(section, name, str(value).lower() if isinstance(value, bool) else str(value))
+    parser.set("NEAT", "pop_size", str(config.pop))
+    scheme = SCHEMES[config.reproduction]
+    if not parser.has_section(scheme.__name__):
+        raise ConfigError(f"the NEAT config has no [{scheme.__name__}] section for --reproduction {config.reproduction}")
+    with open(out, "w") as f:
+        parser.write(f)
+    try:
+        cfg = neat.Config(neat.DefaultGenome, scheme, neat.DefaultSpeciesSet, neat.DefaultStagnation, str(out))
+    except Exception as exc:  # noqa: BLE001 - neat-python raises plain exceptions naming the item
+        raise ConfigError(f"NEAT config {config.neat_config or 'default'}: {exc}") from None
+    try:
+        check_config(cfg)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return cfg
+
+
+# -- the batched evaluator -------------------------------------------------------------
+def drive_population(genomes, cfg, style: str, tracks: list[int], steps: int, reward: str, seed: int):
+    """Every genome on every track, all at once. Returns (fitness, clean lap, env steps):
+    fitness the mean return over the tracks; clean lap: a lap before any wall contact."""
+    net = compile_genomes(genomes, cfg)
+    g, e = len(genomes), len(tracks)
+    n = g * e
+    core = DriveCore(n, style, obs_mode=["rays", "proprio"], action_mode="neat", reward=reward,
+                     termination="terminate", tracks=sorted(set(tracks)))
+    core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [t for _ in range(g) for t in tracks]})
+    car_genome = np.repeat(np.arange(g), e)
+    st = core.world.state
+    total = np.zeros(n)
+    live = np.ones(n, dtype=bool)
+    obs = core.observe()
+    used = 0
+    for _ in range(steps):
+        rewards, term, _, _ = core.step(activate(net, neat_inputs(obs), car_genome).astype(np.float32))
+        total += np.where(live, rewards, 0.0)
+        used += int(live.sum())
+        live &= ~term
+        if not live.any():
+            break
+        obs = core.observe()
+    laps = st[W.LAPS].reshape(g, e)
+    return total.reshape(g, e).mean(axis=1), (laps >= 1).any(axis=1), used
+
+
+def heldout_laps(genome, cfg, suite_name: str) -> float:
+    """Fraction of the suite's episodes the genome laps without wall contact."""
+    from ..eval.evaluate import evaluate
+    from ..eval.suites import get_suite
+
+    result = evaluate(NEATDriver(compile_genomes([genome], cfg)), get_suite(suite_name), keep_trajectories=False)
+    return float(np.mean([(r["laps"] or 0) >= 1 and not r["crashed"] for r in result.episodes]))
+
+
+# -- the loop ----------------------------------------------------------------------------
+def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
+    import neat
+
+    ini = run_dir.path / "neat.ini"
+    run_dir.path.mkdir(parents=True, exist_ok=True)
+    cfg = neat_config(config, ini)
+    pool = track_set(config.style, f"{config.style}/train")
+    steps = 0
+    elapsed = 0.0
+    best, best_fitness, first_train_lap, first_heldout_lap = None, -np.inf, None, None
+    if resume:
+        ck = run_dir.load_checkpoint()
+        if ck.get("method") != "neat":
+            raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not neat")
+        pop = ck["population"]
+        random.setstate(ck["random"])
+        steps, elapsed, best, best_fitness = ck["steps"], ck["elapsed"], ck["best"], ck["best_fitness"]
+        first_train_lap, first_heldout_lap = ck["first_train_lap"], ck["first_heldout_lap"]
+        run_dir.truncate_metrics(lambda r: r["generation"] < pop.generation)
+    else:
+        run_dir.write_config(config.model_dump())
+        pop = neat.Population(cfg, seed=config.seed)
+    while pop.generation < config.generations:
+        if config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes:
+            break
+        t0 = time.perf_counter()
+        gen = pop.generation
+        g_rng = np.random.default_rng([config.seed, gen])
+        tracks = [int(pool[i]) for i in g_rng.integers(0, len(pool), size=config.episodes)]
+        items = sorted(pop.population.items())
+        fitness, lapped, used = drive_population([g for _, g in items], cfg, config.style, tracks,
+                                                 config.episode_steps, config.reward, config.seed * 100_003 + gen)
+        steps += used
+        for (_, genome), f in zip(items, fitness):
+            genome.fitness = float(f)
+        gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
+        if gen_best.fitness > best_fitness:
+            best, best_fitness = pickle.loads(pickle.dumps(gen_best)), gen_best.fitness
+        held = heldout_laps(gen_best, cfg, config.heldout_suite)
+        if first_train_lap is None and lapped.any():
+            first_train_lap = gen
+        if first_heldout_lap is None and held > 0:
+            first_heldout_lap = gen
+        species = {int(sid): max(m.fitness for m in s.members.values()) for sid, s in pop.species.species.items()}
+        elapsed += time.perf_counter() - t0
+        row = {"generation": gen, "steps": steps, "elapsed_s": round(elapsed, 3),
+               "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
+               "lapped_train": int(lapped.sum()), "heldout_laps": held, "n_species": len(species),
+               "species_best": {str(k): v for k, v in species.items()},
+               "species_size": {str(k): len(s.members) for k, s in pop.species.species.items()},
+               "best_nodes": len(gen_best.nodes), "best_connections": sum(c.enabled for c in gen_best.connections.values())}
+        run_dir.log(row)
+        log(f"generation {gen}: best {row['fitness_best']:.1f}  mean {row['fitness_mean']:.1f}  "
+            f"{row['lapped_train']} lapped  held-out laps {held:.0%}  {len(species)} species")
+        # the next generation: the scheme's reproduction, then neat-python's speciation
+        pop.population = pop.reproduction.reproduce(cfg, pop.species, cfg.pop_size, pop.generation)
+        if not pop.species.species:
+            pop.population = pop.reproduction.create_new(cfg.genome_type, cfg.genome_config, cfg.pop_size)
+        pop.species.speciate(cfg, pop.population, pop.generation)
+        pop.generation += 1
+        run_dir.save_checkpoint({"method": "neat", "population": pop, "random": random.getstate(), "steps": steps,
+                                 "elapsed": elapsed, "best": best, "best_fitness": best_fitness,
+                                 "first_train_lap": first_train_lap, "first_heldout_lap": first_heldout_lap})
+        progress(pop.generation, config.generations, f"gen {gen}  best {row['fitness_best']:.1f}  "
+                                                     f"held-out laps {held:.0%}")
+    if best is None:
+        raise RunDirError(f"{run_dir.path}: no generation finished")
+    with open(run_dir.path / "best_genome.pickle", "wb") as f:  # neat-python's own genome, for its tools
+        pickle.dump(best, f)
+    from ..eval.plots import plot_neat_network, plot_species
+
+    plot_neat_network(best, cfg, run_dir.path / "best_network.png",
+                      title=f"best genome {best.key}: fitness {best_fitness:.1f}")
+    plot_species(run_dir.metrics(), run_dir.path / "species.png")
+    summary = {"steps": steps, "generations": pop.generation, "train_s": round(elapsed, 2), "pop": config.pop,
+               "reproduction": config.reproduction, "best_fitness": best_fitness, "best_genome": best.key,
+               "first_train_lap_generation": first_train_lap, "first_heldout_lap_generation": first_heldout_lap,
+               "budget": {"generations": config.generations, "minutes": config.budget_minutes}}
+    driver = NEATDriver(compile_genomes([best], cfg), genome_key=best.key)
+    return Trained(config, driver, summary, ("generation", "generation"),
+                   [("training return (checkpoints)", [("fitness_best", "best genome"), ("fitness_mean", "mean")]),
+                    ("held-out tracks lapped cleanly", [("heldout_laps", "generation's best genome")])],
+                   f"NEAT ({config.reproduction}) on {config.style} (seed {config.seed})")
