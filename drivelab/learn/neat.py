@@ -5,7 +5,8 @@ The loop, top to bottom:
     population <- neat.Population(INI config, seed)                 # neat-python's genomes and species
     every generation:
         compile every genome into one padded layout                # drivelab.drivers.neat_net
-        drive all of them at once: pop x episodes cars in one World, fixed-length episodes
+        drive all of them at once on the run's training tracks (drawn once from the seed, as
+            seed 003 trained on one track): pop x episodes cars in one World, fixed-length episodes
             (ending early on wall contact), the whole population's networks in one kernel
         fitness = mean training return (reward "checkpoints", or "safe")
         the generation's best genome drives the held-out seed003 suite (clean laps counted)
@@ -141,7 +142,8 @@ class Config(LearnerConfig):
     generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
     style: Literal["road", "circuit", "ninety"] = "ninety"
     reward: Literal["checkpoints", "safe"] = "checkpoints"
-    episodes: int = Field(1, ge=1, description="training tracks per generation (ninety/train, drawn by seed)")
+    episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: seed 003 "
+                                               "trained on one track)")
     episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
     heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps)")
     eval_suites: list[str] = ["seed003"]
@@ -275,8 +277,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             break
         t0 = time.perf_counter()
         gen = pop.generation
-        g_rng = np.random.default_rng([config.seed, gen])
-        tracks = [int(pool[i]) for i in g_rng.integers(0, len(pool), size=config.episodes)]
+        tracks = [int(pool[i]) for i in np.random.default_rng([config.seed, 0]).integers(0, len(pool), size=config.episodes)]
         items = sorted(pop.population.items())
         fitness, lapped, used = drive_population([g for _, g in items], cfg, config.style, tracks,
                                                  config.episode_steps, config.reward, config.seed * 100_003 + gen)
