@@ -31,15 +31,17 @@ RUNS = {
     "pilotnet": ("human10", ["--set", "epochs=6"], [0, 1, 2]),
     "cnn_mlp": ("human10", ["--model", "cnn_mlp", "--targets", "steering_throttle", "--set", "epochs=6"], [0]),
     "memory_2x2": ("human10", ["--memory", "2,2", "--set", "epochs=6"], [0]),
+    # ResNet-50 costs 4x PilotNet's compute per pixel-row: on 2 cores it sees half-size frames
+    # (33x200 -> 33x100) and trains 2 epochs, or its closed-loop evaluation alone takes over an hour
     "resnet50_frozen": ("human10", ["--model", "resnet50_frozen", "--backbone-weights", "{root}/backbone.pth",
-                                    "--set", "epochs=4"], [0]),
+                                    "--set", "epochs=2", "--set", "input_shape=[33,100]"], [0]),
 }
 TITLES = {
     "weak": "PilotNet, 1 lap (calibration's weak driver)",
     "pilotnet": "PilotNet (steering; speed controller)",
     "cnn_mlp": "CNN+MLP (steering + throttle, previous action in)",
     "memory_2x2": "PilotNet + memory (2 frames, 2 rows apart)",
-    "resnet50_frozen": "frozen ResNet-50 (pretrained here) + FC head",
+    "resnet50_frozen": "frozen ResNet-50 (pretrained here) + FC head, 33x100 input",
 }
 
 

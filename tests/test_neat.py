@@ -21,7 +21,11 @@ QUICK = dict(pop=12, generations=3, episode_steps=150, eval_suites=[], heldout_s
 
 
 def _config(tmp_path, reproduction="default", **params):
-    c = learn.make_config("neat", reproduction=reproduction, pop=30, neat_params=params)
+    nested = {}
+    for key, value in params.items():
+        section, name = key.split(".")
+        nested.setdefault(section, {})[name] = value
+    c = learn.make_config("neat", reproduction=reproduction, pop=30, neat_params=nested)
     return N.neat_config(c, tmp_path / f"{reproduction}.ini")
 
 
@@ -55,7 +59,7 @@ def test_recurrent_or_unsupported_configs_are_refused(tmp_path):
         _config(tmp_path, **{"DefaultGenome.feed_forward": False})
     with pytest.raises(learn.ConfigError, match="activation cube not supported"):
         _config(tmp_path, **{"DefaultGenome.activation_options": "sigmoid cube"})
-    with pytest.raises(learn.ConfigError, match="no section \\[Genome\\]"):
+    with pytest.raises(learn.ConfigError, match="neat_params.Genome: the INI has no section \\[Genome\\]"):
         _config(tmp_path, **{"Genome.x": 1})
 
 
@@ -104,7 +108,8 @@ def test_neat_cli_writes_its_ini_and_trains(tmp_path):
     text = ini.read_text()
     assert "num_hidden              = 10" in text and "conn_add_prob           = 0.5" in text
     proc = cli("train", "neat", "--neat-config", str(ini), "--pop", "8", "--generations", "2", "--reproduction",
-               "nopurge", "--set", "episode_steps=100", "--set", "heldout_suite=ninety/val", "--eval-suite", "",
+               "nopurge", "--set", "neat_params.DefaultGenome.conn_add_prob=0.3", "--set", "episode_steps=100", "--set", "heldout_suite=ninety/val", "--eval-suite", "",
                "--out", str(tmp_path / "run"), "--json")
     assert '"reproduction": "nopurge"' in proc.stdout
+    assert "conn_add_prob = 0.3" in (tmp_path / "run" / "neat.ini").read_text()
     assert set(SCHEMES) == {"default", "purge", "nopurge"}

@@ -17,7 +17,8 @@ Inputs (15, seed 003): 12 rays, forward and lateral speed, acceleration (scaled 
 :func:`drivelab.drivers.neat_net.neat_inputs`); outputs (4): gas, reverse, left, right
 (action mode ``neat``). The INI file is neat-python's own (``drivelab train neat
 --write-config FILE`` writes the default: seed 003's hyper-parameters); ``neat_params``
-overrides single entries (``{"DefaultGenome.conn_add_prob": 0.3}``).
+overrides single entries by section (``{"DefaultGenome": {"conn_add_prob": 0.3}}``,
+``--set neat_params.DefaultGenome.conn_add_prob=0.3``).
 
 Determinism and resume: neat-python draws from Python's global ``random``, seeded by
 ``Population(seed=...)``; a checkpoint holds the whole population object and that
@@ -35,7 +36,7 @@ from pathlib import Path
 from typing import ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from ..drivers.neat_net import NEATDriver, activate, check_config, compile_genomes, neat_inputs
 from ..envs.drive import DriveCore
@@ -137,7 +138,8 @@ class Config(LearnerConfig):
     preset: str = "seed003"
     reproduction: Literal["default", "purge", "nopurge"] = "purge"
     neat_config: str | None = Field(None, description="an INI file of neat-python (default: seed 003's)")
-    neat_params: dict[str, str | float | int | bool] = Field({}, description="INI overrides, 'Section.key': value")
+    neat_params: dict[str, dict[str, str | float | int | bool]] = Field(
+        {}, description="INI overrides by section: {DefaultGenome: {conn_add_prob: 0.3}}")
     pop: int = Field(50, ge=4)
     generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
     style: Literal["road", "circuit", "ninety"] = "ninety"
@@ -157,13 +159,6 @@ class Config(LearnerConfig):
         "style": ("style", Optional[str], "ninety | circuit | road"),
         "neat-config": ("neat_config", Optional[str], "a neat-python INI file"),
     }
-
-    @model_validator(mode="after")
-    def _checks(self):
-        for key in self.neat_params:
-            if "." not in key:
-                raise ValueError(f"neat_params key {key!r}: write 'Section.key', e.g. 'DefaultGenome.conn_add_prob'")
-        return self
 
 
 def defaults(preset: str | None) -> dict:
@@ -190,11 +185,11 @@ def neat_config(config: Config, out: Path):
         parser.read_string(path.read_text())
     else:
         parser.read_string(DEFAULT_INI)
-    for key, value in config.neat_params.items():
-        section, _, name = key.partition(".")
+    for section, entries in config.neat_params.items():
         if not parser.has_section(section):
-            raise ConfigError(f"neat_params {key!r}: the INI has no section [{section}]")
-        parser.set(section, name, str(value).lower() if isinstance(value, bool) else str(value))
+            raise ConfigError(f"neat_params.{section}: the INI has no section [{section}]")
+        for name, value in entries.items():
+            parser.set(section, name, str(value).lower() if isinstance(value, bool) else str(value))
     parser.set("NEAT", "pop_size", str(config.pop))
     scheme = SCHEMES[config.reproduction]
     if not parser.has_section(scheme.__name__):
