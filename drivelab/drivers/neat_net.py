@@ -161,13 +161,17 @@ def activate(net: CompiledPopulation, inputs: np.ndarray, car_genome: np.ndarray
     return out
 
 
+RAY_SCALE = 5.0  # rays in units of 10 m: in an 8 m corridor the side rays differ by tenths, not hundredths
+
+
 def neat_inputs(obs: dict, wheelbase: float = 2.6, lr: float = 1.3) -> np.ndarray:
-    """Seed 003's 15 inputs from the env's rays + proprio: the 12 rays (distance / range),
-    forward and lateral speed of the car's centre / 10 m/s, longitudinal acceleration / 4 m/s^2."""
+    """Seed 003's 15 inputs from the env's rays + proprio: the 12 rays (distance / 10 m for
+    the default 50 m range), forward and lateral speed of the car's centre / 10 m/s,
+    longitudinal acceleration / 4 m/s^2."""
     p = np.asarray(obs["proprio"], np.float64)
     speed, steer, accel = p[:, 0], p[:, 1], p[:, 3]
     beta = np.arctan(lr / wheelbase * np.tan(steer))  # slip angle at the centre (the bicycle model)
-    return np.concatenate([np.asarray(obs["rays"], np.float64), (speed * np.cos(beta))[:, None] / 10.0,
+    return np.concatenate([RAY_SCALE * np.asarray(obs["rays"], np.float64), (speed * np.cos(beta))[:, None] / 10.0,
                            (speed * np.sin(beta))[:, None] / 10.0, accel[:, None] / 4.0], axis=1)
 
 
@@ -193,7 +197,7 @@ class NEATDriver:
 
     def config(self) -> dict:
         return {"n_slots": self.net.n_slots, "genome_key": self.genome_key, "obs_mode": self.obs_mode,
-                "action_mode": self.action_mode, "inputs": "rays 12, forward and lateral speed / 10, accel / 4"}
+                "action_mode": self.action_mode, "inputs": "rays 12 / 10 m, forward and lateral speed / 10 m/s, accel / 4 m/s^2"}
 
     def state(self) -> dict:
         import torch
