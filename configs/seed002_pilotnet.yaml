@@ -1,7 +1,8 @@
 # Seed 002 §3.2.1: PilotNet predicting steering (speed held by the controller), Adam 3e-4,
 # MAE, L2 5e-4, upsampled steering bins of 0.01, three cameras with +-0.2.
-#   drivelab record expert --style circuit --tracks circuit/train --laps 10 \
-#       --cameras left,center,right --recovery --every 2 --out data/circuit10
+# The seed002 suites run the rc realism profile: record in it.
+#   drivelab record expert --demonstrator human-like --realism rc --style circuit \
+#       --tracks circuit/train --laps 10 --cameras left,center,right --every 2 --out data/circuit10
 #   drivelab train bc --config configs/seed002_pilotnet.yaml --out runs/pilotnet
 method: bc
 data: [data/circuit10]
