@@ -139,13 +139,15 @@ def test_control_modes(server):
 
 
 def test_several_clients_and_a_client_that_dies_mid_request(server):
-    # a client sends and vanishes before its reply: the ROUTER drops the reply, nobody waits
-    ctx = zmq.Context.instance()
+    # a client sends and vanishes before its reply (its context ends once the request is out):
+    # the ROUTER's reply finds nobody and is dropped; nobody waits for it
+    ctx = zmq.Context()
     dead = ctx.socket(zmq.REQ)
-    dead.setsockopt(zmq.LINGER, 0)
+    dead.setsockopt(zmq.LINGER, 5000)  # closing flushes the request first
     dead.connect(server.address)
     dead.send_multipart(predict_request(np.zeros((*SHAPE, 3), np.uint8)))
     dead.close()
+    ctx.term()
     results, errors = [], []
 
     def client(k):
@@ -167,7 +169,7 @@ def test_several_clients_and_a_client_that_dies_mid_request(server):
         t.join(timeout=120)
     assert not errors and len(results) == 60 and all(results)
     log = server.stop(signal.SIGINT)
-    assert server.proc.returncode == 0 and "from 5 clients" in log
+    assert server.proc.returncode == 0 and "61 requests (0 bad) from 5 clients" in log
 
 
 def test_lazy_pirate_recovers_when_the_server_comes_up(driver_file):
