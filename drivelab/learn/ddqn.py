@@ -325,6 +325,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                 or (config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes))
 
     t_last = time.perf_counter()
+    learning = False
     while not spent():
         if not config.threads:  # torch's threads spin and stall on a busy machine: idle cores only
             n = auto_threads()
@@ -350,7 +351,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         autoreset = done
         step += config.num_envs
         # learn: the online net picks the next action, the target net scores it
-        if replay.transitions() >= config.learning_starts and (step // config.num_envs) % config.train_every == 0:
+        learning = learning or replay.transitions() >= config.learning_starts  # counted until it starts
+        if learning and (step // config.num_envs) % config.train_every == 0:
             s_, a, r, d, s2 = replay.sample(rng, config.batch_size)
             s_, s2 = to_input(s_, device), to_input(s2, device)
             a, r = torch.from_numpy(a).to(device), torch.from_numpy(r).to(device)
