@@ -29,9 +29,9 @@ import numpy as np
 
 from ..envs import actions as A
 from ..eval.metrics import eq1
+from .protocol import SpeedController, require_camera_driver
 
 PORT = 9091
-KP, KI = 0.5, 0.3
 
 
 class DonkeyError(RuntimeError):
@@ -139,16 +139,13 @@ def drive_donkey(driver, host: str = "127.0.0.1", port: int = PORT, scene: str =
                  steps: int = 1200, max_cte: float = 8.0, target_speed: float = 2.0, reset_on_event: bool = True,
                  progress=None, log=print, timeout_s: float = 10.0, retries: int = 3) -> dict:
     """Drive ``steps`` telemetry frames of the Donkey simulator with a camera driver."""
-    modes = [driver.obs_mode] if isinstance(getattr(driver, "obs_mode", None), str) else None
-    if modes != ["camera"]:
-        raise ValueError("the Donkey simulator gives a camera and telemetry: drive it with a camera driver "
-                         f"(this one observes {getattr(driver, 'obs_mode', 'privileged state')!r})")
+    require_camera_driver(driver, "the Donkey bridge")
     shape = tuple(driver.camera_shape)
     client = DonkeyClient(host, port, timeout_s=timeout_s, retries=retries, log=log)
     try:
         load_scene(client, scene, shape)
         driver.reset(1)
-        integral, prev_xz = 0.0, None
+        speed_hold, prev_xz = SpeedController(target_speed), None
         abs_cte, eq1s, distance, interventions, hits, done = [], [], 0.0, 0, 0, 0
         while done < steps:
             msg = client.wait_for("telemetry")
@@ -162,12 +159,8 @@ def drive_donkey(driver, host: str = "127.0.0.1", port: int = PORT, scene: str =
                 distance += float(np.hypot(*(xz - prev_xz)))
             prev_xz = xz
             steer, throttle, _, _ = A.to_controls(driver.action_mode, driver.act(frame[None], None), 1, target_speed)
-            if throttle is None:  # a steering-only driver: hold the target speed like the sim's own controller
-                err = target_speed - speed
-                integral = min(max(integral + err * 0.05, -2.0), 2.0)
-                thr = float(np.clip(KP * err + KI * integral, -1.0, 1.0))
-            else:
-                thr = float(throttle[0])
+            # a steering-only driver: hold the target speed like the built-in simulator's controller
+            thr = speed_hold.update(speed) if throttle is None else float(throttle[0])
             client.send("control", steering=f"{float(steer[0]):.4f}", throttle=f"{max(thr, 0.0):.4f}",
                         brake=f"{max(-thr, 0.0):.4f}")
             abs_cte.append(abs(cte))
@@ -178,7 +171,7 @@ def drive_donkey(driver, host: str = "127.0.0.1", port: int = PORT, scene: str =
             if reset_on_event and (abs(cte) > max_cte or hit):
                 interventions += 1
                 client.send("reset_car")
-                prev_xz, integral = None, 0.0
+                prev_xz, speed_hold = None, SpeedController(target_speed)
             if progress is not None:
                 progress(1)
         client.send("exit_scene")

@@ -92,6 +92,29 @@ def parse_request(parts: list[bytes]) -> tuple[dict, np.ndarray | None]:
     return header, np.frombuffer(parts[1], dtype=dtype).reshape(shape)
 
 
+class SpeedController:
+    """A PI controller on speed, for drivers that only steer: the simulator's gains and
+    its integral clamp by default (drivelab.sim.vehicle), drive.py's for Udacity."""
+
+    def __init__(self, target: float, kp: float = 0.5, ki: float = 0.3, dt: float = 0.05, clamp: float | None = 2.0):
+        self.target, self.kp, self.ki, self.dt, self.clamp = target, kp, ki, dt, clamp
+        self.integral = 0.0
+
+    def update(self, speed: float) -> float:
+        err = self.target - speed
+        self.integral += err * self.dt
+        if self.clamp is not None:
+            self.integral = min(max(self.integral, -self.clamp), self.clamp)
+        return float(np.clip(self.kp * err + self.ki * self.integral, -1.0, 1.0))
+
+
+def require_camera_driver(driver, where: str) -> None:
+    """Outside the built-in simulator a driver sees one camera and nothing else."""
+    if getattr(driver, "obs_mode", None) != "camera" or len(getattr(driver, "cameras", ("center",))) != 1:
+        raise ValueError(f"{where} serves drivers that see one camera and nothing else (a camera driver; "
+                         f"this one observes {getattr(driver, 'obs_mode', None) or 'privileged state'!r})")
+
+
 def reply(**fields) -> bytes:
     return json.dumps({"ok": True, **fields}).encode()
 

@@ -18,7 +18,6 @@ so a drive on a real car becomes training data (and DAgger data).
 from __future__ import annotations
 
 import copy
-import json
 import signal
 import threading
 import time
@@ -27,20 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from ..envs import actions as A
-from .protocol import MODES, ProtocolError, error_reply, parse_request, reply
-
-KP, KI = 0.5, 0.3  # the simulator's PI speed controller (drivelab.sim.vehicle), for steering-only models
+from .protocol import MODES, ProtocolError, SpeedController, error_reply, parse_request, reply, require_camera_driver
 
 
 class Predictor:
     """One driver answering requests from any number of clients."""
 
     def __init__(self, driver, target_speed: float = 8.0, share: float = 0.5, record: str | Path | None = None):
-        modes = [driver.obs_mode] if isinstance(getattr(driver, "obs_mode", None), str) else \
-            list(getattr(driver, "obs_mode", []) or [])
-        if modes != ["camera"] or len(getattr(driver, "cameras", ("center",))) != 1:
-            raise ValueError("the predictor serves drivers that see one camera and nothing else "
-                             f"(this one observes {getattr(driver, 'obs_mode', 'privileged state')!r})")
+        require_camera_driver(driver, "the predictor")
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"share must be in [0, 1], got {share}")
         self.template = driver
@@ -69,23 +62,25 @@ class Predictor:
         if who not in self.clients:
             driver = copy.deepcopy(self.template) if self.clients else self.template
             driver.reset(1)
-            self.clients[who] = {"driver": driver, "integral": 0.0, "episode": len(self.clients), "frames": 0}
+            self.clients[who] = {"driver": driver, "speed": SpeedController(self.target_speed),
+                                 "episode": len(self.clients), "frames": 0}
         return self.clients[who]
 
-    def handle(self, who: bytes, parts: list[bytes]) -> bytes:
-        """The reply to one request (an error reply for a bad one; never raises on input)."""
+    def handle(self, who: bytes, parts: list[bytes]) -> tuple[bytes, str | None]:
+        """(reply, None) for a good request, (error reply, the problem) for a bad one; never
+        raises on input."""
         self.requests += 1
         try:
             header, frame = parse_request(parts)
             if frame is None:
-                return reply(**self.info())
+                return reply(**self.info()), None
             if tuple(frame.shape[:2]) != self.camera_shape:
                 raise ProtocolError(f"frame of {frame.shape[0]}x{frame.shape[1]}, the driver sees "
                                     f"{self.camera_shape[0]}x{self.camera_shape[1]} frames")
-            return reply(**self.predict(who, frame, header["state"], header["mode"]))
+            return reply(**self.predict(who, frame, header["state"], header["mode"])), None
         except ProtocolError as exc:
             self.errors += 1
-            return error_reply(str(exc))
+            return error_reply(str(exc)), str(exc)
 
     def predict(self, who: bytes, frame: np.ndarray, state: dict, mode: str) -> dict:
         c = self._client(who)
@@ -95,9 +90,7 @@ class Predictor:
         steer, throttle, hold, _ = A.to_controls(self.action_mode, action, 1, self.target_speed)
         m_steer = float(steer[0])
         if throttle is None:  # steering-only model: a PI controller holds the target speed
-            err = self.target_speed - float(state["speed"])
-            c["integral"] = min(max(c["integral"] + err * 0.05, -2.0), 2.0)
-            m_throttle, throttle_source = float(np.clip(KP * err + KI * c["integral"], -1, 1)), "controller"
+            m_throttle, throttle_source = c["speed"].update(float(state["speed"])), "controller"
         else:
             m_throttle, throttle_source = float(throttle[0]), "model"
         e_steer, e_throttle = float(state["steering"]), float(state["throttle"])
@@ -160,9 +153,9 @@ def serve(predictor: Predictor, bind: str = "tcp://127.0.0.1:5555", stop: thread
             who, rest = msg[0], msg[1:]
             envelope = [who, b""] if rest and rest[0] == b"" else [who]
             body = rest[1:] if rest and rest[0] == b"" else rest
-            answer = predictor.handle(who, body)
-            if answer.startswith(b'{"ok": false'):
-                log(f"bad request from client {who.hex()}: {json.loads(answer)['error']}")
+            answer, problem = predictor.handle(who, body)
+            if problem is not None:
+                log(f"bad request from client {who.hex()}: {problem}")
             sock.send_multipart(envelope + [answer])
     finally:
         sock.close()

@@ -19,37 +19,22 @@ from __future__ import annotations
 import asyncio
 import threading
 
-import numpy as np
-
 from ..envs import actions as A
 from .donkey import decode_image
+from .protocol import SpeedController, require_camera_driver
 
 PORT = 4567
-MPH = 0.44704  # m/s per mph
-
-
-class SpeedController:
-    """drive.py's PI controller on speed in mph."""
-
-    def __init__(self, target_mph: float = 9.0, kp: float = 0.1, ki: float = 0.002):
-        self.target, self.kp, self.ki, self.integral = target_mph, kp, ki, 0.0
-
-    def update(self, mph: float) -> float:
-        err = self.target - mph
-        self.integral += err
-        return float(np.clip(self.kp * err + self.ki * self.integral, -1.0, 1.0))
 
 
 class UdacityBridge:
     """Answers the simulator's telemetry with the driver's commands (one car)."""
 
     def __init__(self, driver, target_mph: float = 9.0, log=print):
-        if getattr(driver, "obs_mode", None) != "camera":
-            raise ValueError("the Udacity simulator gives one camera: drive it with a camera driver "
-                             f"(this one observes {getattr(driver, 'obs_mode', 'privileged state')!r})")
+        require_camera_driver(driver, "the Udacity bridge")
         self.driver = driver
         self.shape = tuple(driver.camera_shape)
-        self.controller = SpeedController(target_mph)
+        # drive.py's PI controller: speed in mph, integral summed per frame, unclamped
+        self.controller = SpeedController(target_mph, kp=0.1, ki=0.002, dt=1.0, clamp=None)
         self.log = log
         self.frames = self.errors = self.manual = 0
         driver.reset(1)
