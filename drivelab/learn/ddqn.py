@@ -169,12 +169,11 @@ class Frames:
         return np.concatenate([s[:, i] for i in range(s.shape[1])], axis=-1)
 
     def _one(self, obs) -> np.ndarray:
-        if not self.camera:
-            parts = obs if isinstance(obs, dict) else {self.c.obs_mode if isinstance(self.c.obs_mode, str) else
-                                                      self.c.obs_mode[0]: obs}
-            modes = [self.c.obs_mode] if isinstance(self.c.obs_mode, str) else self.c.obs_mode
-            return np.concatenate([np.asarray(parts[m], np.float32) for m in modes], axis=1)
-        return grey(obs) if self.c.grey else obs
+        if self.camera:
+            return grey(obs) if self.c.grey else obs
+        if not isinstance(obs, dict):  # one vector mode
+            return np.asarray(obs, np.float32)
+        return np.concatenate([np.asarray(obs[m], np.float32) for m in self.c.obs_mode], axis=1)
 
 
 def to_input(x: np.ndarray, device) -> torch.Tensor:

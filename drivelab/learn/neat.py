@@ -28,6 +28,7 @@ one (neat-python's own Checkpointer re-runs the last generation and does not pro
 
 from __future__ import annotations
 
+import copy
 import pickle
 import random
 import time
@@ -252,6 +253,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     run_dir.path.mkdir(parents=True, exist_ok=True)
     cfg = neat_config(config, ini)
     pool = track_set(config.style, f"{config.style}/train")
+    tracks = [int(pool[i]) for i in np.random.default_rng([config.seed, 0]).integers(0, len(pool), size=config.episodes)]
     steps = 0
     elapsed = 0.0
     best, best_fitness, first_train_lap, first_heldout_lap = None, -np.inf, None, None
@@ -272,7 +274,6 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             break
         t0 = time.perf_counter()
         gen = pop.generation
-        tracks = [int(pool[i]) for i in np.random.default_rng([config.seed, 0]).integers(0, len(pool), size=config.episodes)]
         items = sorted(pop.population.items())
         fitness, lapped, used = drive_population([g for _, g in items], cfg, config.style, tracks,
                                                  config.episode_steps, config.reward, config.seed * 100_003 + gen)
@@ -281,7 +282,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             genome.fitness = float(f)
         gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
         if gen_best.fitness > best_fitness:
-            best, best_fitness = pickle.loads(pickle.dumps(gen_best)), gen_best.fitness
+            best, best_fitness = copy.deepcopy(gen_best), gen_best.fitness
         held = heldout_laps(gen_best, cfg, config.heldout_suite)
         if first_train_lap is None and lapped.any():
             first_train_lap = gen
