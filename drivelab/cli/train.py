@@ -8,6 +8,7 @@ Every command has the common options below plus the method's own flags (its
 
 from __future__ import annotations
 
+import copy
 import inspect
 from pathlib import Path
 from typing import Any, Optional
@@ -48,14 +49,20 @@ def parse_assignment(text: str, option: str) -> tuple[str, str]:
     return key.strip(), value
 
 
-def _overrides(flags: dict, given: dict, sets: list[str]) -> dict:
+def _is_list(config_cls, path: str) -> bool:
+    field = config_cls.model_fields.get(path)
+    return field is not None and "list" in str(field.annotation)
+
+
+def _overrides(flags: dict, given: dict, sets: list[str], config_cls=None) -> dict:
     tree: dict = {}
     for name, value in given.items():
         if value is None:
             continue
         path = flags[name][0]
         try:
-            value = LISTS[path](value) if path in LISTS else value
+            listed = path in LISTS and (config_cls is None or _is_list(config_cls, path))
+            value = LISTS[path](value) if listed else value
         except ValueError:
             fail(f"--{name} {value!r}: expected a comma list of whole numbers, such as 2,4")
         set_path(tree, path, value)
@@ -65,10 +72,7 @@ def _overrides(flags: dict, given: dict, sets: list[str]) -> dict:
     return tree
 
 
-def _sweep_runs(method: str, preset, out: Path, sweep: str | None, overrides: dict) -> list[tuple[Path, dict]]:
-    """One run per value of ``--sweep KEY=a,b,c`` (``KEY`` alone: the preset's values), each in OUT/KEY=V."""
-    if sweep is None:
-        return [(out, overrides)]
+def _sweep_values(method: str, preset, sweep: str) -> tuple[str, list]:
     key, eq, values = sweep.partition("=")
     key = key.strip()
     module = learn.METHODS[method].load()
@@ -76,18 +80,28 @@ def _sweep_runs(method: str, preset, out: Path, sweep: str | None, overrides: di
         if not hasattr(module, "default_sweep"):
             fail(f"--sweep {sweep!r}: give the values, e.g. --sweep {key}=a,b,c")
         try:
-            vals = module.default_sweep(preset, key)
+            return key, module.default_sweep(preset, key)
         except ValueError as exc:
             fail(str(exc))
-    else:
-        vals = [yaml.safe_load(v) for v in split_csv(values)]
-        if not vals:
-            fail(f"--sweep {sweep!r}: no values")
-    runs = []
-    for v in vals:
-        tree = {**overrides}
-        set_path(tree, key, v)
-        runs.append((out / f"{key}={v:g}" if isinstance(v, (int, float)) else out / f"{key}={v}", tree))
+    vals = [yaml.safe_load(v) for v in split_csv(values)]
+    if not vals:
+        fail(f"--sweep {sweep!r}: no values")
+    return key, vals
+
+
+def _sweep_runs(method: str, preset, out: Path, sweeps: list[str] | None, overrides: dict) -> list[tuple[Path, dict]]:
+    """One run per value of ``--sweep KEY=a,b,c`` (``KEY`` alone: the method's values), each in
+    OUT/KEY=V; several ``--sweep`` make a grid, OUT/KEY1=V1/KEY2=V2."""
+    runs = [(out, overrides)]
+    for sweep in sweeps or []:
+        key, vals = _sweep_values(method, preset, sweep)
+        grown = []
+        for run_out, tree in runs:
+            for v in vals:
+                branch = copy.deepcopy(tree)
+                set_path(branch, key, v)
+                grown.append((run_out / (f"{key}={v:g}" if isinstance(v, (int, float)) else f"{key}={v}"), branch))
+        runs = grown
     return runs
 
 
@@ -135,8 +149,9 @@ def command_for(method: str):
                             default=typer.Option(None, help=text)) for name, (_, typ, text) in flags.items()],
         inspect.Parameter("set", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],
                           default=typer.Option(None, "--set", help="any other setting: KEY=VALUE (e.g. es.l2=0.01)")),
-        inspect.Parameter("sweep", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
-                          default=typer.Option(None, help="KEY=a,b,c: one run per value in OUT/KEY=V")),
+        inspect.Parameter("sweep", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],
+                          default=typer.Option(None, help="KEY=a,b,c: one run per value in OUT/KEY=V; "
+                                                          "repeat for a grid (OUT/KEY1=V1/KEY2=V2)")),
         inspect.Parameter("resume", inspect.Parameter.KEYWORD_ONLY, annotation=bool, default=typer.Option(
             False, help="continue the run in OUT from its last checkpoint (only budget, evaluation and compute may change)")),
         inspect.Parameter("json_out", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
@@ -159,11 +174,11 @@ def command_for(method: str):
         sets, sweep, resume, json_out = kw.pop("set") or [], kw.pop("sweep"), kw.pop("resume"), kw.pop("json_out")
         if resume and (preset or config_file):
             fail("--resume continues the run's saved config.yaml; drop --preset / --config")
-        overrides = _overrides({k.replace("-", "_"): v for k, v in flags.items()}, kw, sets)
+        overrides = _overrides({k.replace("-", "_"): v for k, v in flags.items()}, kw, sets, entry.config)
         results = [_train_one(method, preset, config_file, run_out, tree, resume)
                    for run_out, tree in _sweep_runs(method, preset, out, sweep, overrides)]
         if json_out:
-            emit_json(results[0] if sweep is None else {"sweep": results})
+            emit_json(results[0] if not sweep else {"sweep": results})
             return
         for r in results:
             _show(r)

@@ -6,6 +6,12 @@ back when they are released, as a gamepad stick would. A joystick, if one is plu
 in, is read instead: axis 0 steers, axis 1 (pushed forward) is throttle. Esc or closing
 the window ends the drive (a recording keeps every row written so far).
 
+Takeover (gated DAgger, HG-DAgger): while Space (or joystick button 0) is held,
+:attr:`takeover` is True and the human's commands drive the car instead of the learner's.
+
+The window paces the drive at the simulator's clock (20 steps a second) so a person can
+follow it; ``realtime=False`` runs as fast as the simulator does.
+
 The window shows the camera (scaled up) and the speed. Key state is kept from the
 event queue, so the driver also works with injected events and no display
 (``SDL_VIDEODRIVER=dummy``), which is how it is tested.
@@ -19,13 +25,14 @@ from ..sim.vehicle import DT
 from .base import StopDriving
 
 LEFT_KEYS, RIGHT_KEYS, UP_KEYS, DOWN_KEYS = ("left", "a"), ("right", "d"), ("up", "w"), ("down", "s")
+TAKEOVER_KEYS = ("space",)
 
 
 class HumanDriver:
     uses_privileged = False
     action_mode = "continuous"
 
-    def __init__(self, scale: int = 2, steer_rate: float = 3.0, joystick: bool = True):
+    def __init__(self, scale: int = 2, steer_rate: float = 3.0, joystick: bool = True, realtime: bool = True):
         try:
             import pygame
         except ImportError:
@@ -43,6 +50,7 @@ class HumanDriver:
                 self.stick.init()
         self.screen = None
         self.font = None
+        self.clock = pygame.time.Clock() if realtime else None
 
     def reset(self, n: int) -> None:
         if n != 1:
@@ -57,6 +65,13 @@ class HumanDriver:
             if ev.type in (pg.KEYDOWN, pg.KEYUP):
                 name = pg.key.name(ev.key)
                 (self.keys.add if ev.type == pg.KEYDOWN else self.keys.discard)(name)
+
+    @property
+    def takeover(self) -> bool:
+        """True while the human holds the takeover key (Space) or joystick button 0."""
+        if self.stick is not None and self.stick.get_numbuttons() and self.stick.get_button(0):
+            return True
+        return any(k in self.keys for k in TAKEOVER_KEYS)
 
     def act(self, obs, state=None) -> np.ndarray:
         self.poll()
@@ -85,9 +100,11 @@ class HumanDriver:
         self.screen.fill((20, 20, 20))
         self.screen.blit(pg.transform.scale(surf, (w * self.scale, h * self.scale)), (0, 0))
         speed = float(info["speed"][0]) if "speed" in info else 0.0
-        text = self.font.render(f"{speed:5.1f} m/s   steer {self.steer:+.2f}", True, (240, 240, 240))
-        self.screen.blit(text, (6, h * self.scale + 4))
+        label = f"{speed:5.1f} m/s   steer {self.steer:+.2f}" + ("   TAKEOVER" if self.takeover else "")
+        self.screen.blit(self.font.render(label, True, (240, 240, 240)), (6, h * self.scale + 4))
         pg.display.flip()
+        if self.clock is not None:
+            self.clock.tick(1.0 / DT)
 
     def close(self) -> None:
         self.pg.display.quit()

@@ -85,11 +85,15 @@ def _perturbed(style: str, seeds, per_track: int, suite_seed: int, offset: float
                  for s in seeds for _ in range(per_track))
 
 
-def _seed002(test: list[int]) -> list[Suite]:
+def _seed002(test: list[int], val: list[int]) -> list[Suite]:
     """Seed 002's suites, version 2: the rc realism profile, a start perturbation per
-    episode, and an intervention when the car leaves the track or stops."""
+    episode, and an intervention when the car leaves the track or stops. ``seed002-val``
+    is the same on validation tracks: what DAgger keeps its best policy by."""
     rc = dict(termination="intervene", max_cte=2.7, realism="rc")
     return [
+        Suite("seed002-val", 1, "seed 002 validation: the first 5 circuit validation tracks, one lap each from a "
+              "perturbed start, rc realism, intervene when the car leaves the track or stops: 5 laps",
+              _perturbed("circuit", val[:5], 1, 2004, 0.5, 5.0, max_steps=4000, laps=1, **rc)),
         Suite("seed002-laps", 2, "seed 002 Tables 1-4: the first 5 circuit test tracks, 5 one-lap episodes "
               "each from a perturbed start (up to 0.5 m and 5 degrees), rc realism, intervene when the car leaves "
               "the track or stops: 25 laps",
@@ -123,7 +127,7 @@ def _build() -> dict[str, Suite]:
         "seed001", 1, "seed 001: road test tracks, 1,200 steps (60 s) at the target speed, "
         "terminate beyond 1.75 m of cte",
         tuple(Episode("road", s, "terminate", 1200, cte_limit=1.75, max_cte=1.75) for s in test)))
-    suites += _seed002(list(test))
+    suites += _seed002(list(test), list(TRACK_SETS["val"]))
     suites.append(Suite(
         "seed003", 1, "seed 003: ninety test tracks, 1 lap or 3,000 steps, terminate on wall contact",
         tuple(Episode("ninety", s, "terminate", 3000, laps=1, max_cte=4.0) for s in test)))

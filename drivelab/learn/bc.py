@@ -145,6 +145,32 @@ def _batches(ds, order, batch_size, device=None):
         yield inputs, torch.stack([it[1] for it in items]).to(device, non_blocking=True)
 
 
+def make_optimizer(config: Config, model) -> torch.optim.Optimizer:
+    if config.optimizer == "adam":
+        return torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    return torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
+
+
+def loss_function(config: Config):
+    return torch.nn.L1Loss() if config.loss == "mae" else torch.nn.MSELoss()
+
+
+def train_epoch(model, opt, loss_fn, ds, order, batch_size, device, on_batch=None) -> tuple[float, int]:
+    """One pass over ``ds`` in ``order``; returns (summed loss, samples seen)."""
+    model.train()
+    total, seen = 0.0, 0
+    for xb, yb in _batches(ds, order, batch_size, device):
+        loss = loss_fn(model(*xb), yb)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        total += float(loss.detach()) * len(yb)
+        seen += len(yb)
+        if on_batch is not None:
+            on_batch(seen)
+    return total, seen
+
+
 def _predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
     model.eval()
     preds, trues = [], []
@@ -202,11 +228,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                             rows=val_rows, inputs=inputs)
     spec = config.model_spec()
     model = build_model(spec).to(device=device, memory_format=torch.channels_last)
-    opt = (torch.optim.Adam(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-           if config.optimizer == "adam" else
-           torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum,
-                           weight_decay=config.weight_decay))
-    loss_fn = torch.nn.L1Loss() if config.loss == "mae" else torch.nn.MSELoss()
+    opt = make_optimizer(config, model)
+    loss_fn = loss_function(config)
     start, best, best_state, stale, elapsed = 0, float("inf"), None, 0, 0.0
     if resume:
         ck = run_dir.load_checkpoint()
@@ -220,18 +243,11 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             break
         t_epoch = time.perf_counter()
         torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
-        model.train()
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
-        total, seen = 0.0, 0
-        for xb, yb in _batches(train_ds, order, config.batch_size, device):
-            loss = loss_fn(model(*xb), yb)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(yb)
-            seen += len(yb)
-            progress(epoch * len(train_ds) + seen, total_images, f"epoch {epoch + 1}/{config.epochs}")
+        total, seen = train_epoch(model, opt, loss_fn, train_ds, order, config.batch_size, device,
+                                  lambda seen: progress(epoch * len(train_ds) + seen, total_images,
+                                                        f"epoch {epoch + 1}/{config.epochs}"))
         pred, true = _predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
         train_s = time.perf_counter() - t_epoch

@@ -100,12 +100,14 @@ class SpeedController:
         self.target, self.kp, self.ki, self.dt, self.clamp = target, kp, ki, dt, clamp
         self.integral = 0.0
 
-    def update(self, speed: float) -> float:
-        err = self.target - speed
-        self.integral += err * self.dt
+    def update(self, speed):
+        """The throttle for this step: a float for one car, an array for an array of speeds."""
+        err = self.target - np.asarray(speed, dtype=np.float64)
+        self.integral = self.integral + err * self.dt
         if self.clamp is not None:
-            self.integral = min(max(self.integral, -self.clamp), self.clamp)
-        return float(np.clip(self.kp * err + self.ki * self.integral, -1.0, 1.0))
+            self.integral = np.clip(self.integral, -self.clamp, self.clamp)
+        out = np.clip(self.kp * err + self.ki * self.integral, -1.0, 1.0)
+        return float(out) if out.ndim == 0 else out
 
 
 def require_camera_driver(driver, where: str) -> None:

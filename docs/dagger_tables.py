@@ -1,0 +1,142 @@
+"""Seed 002 Tables 3, 4 and 5 (DAgger against the incremental baseline) on the rc profile.
+
+    python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
+    python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables
+    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=3 --iterations=4,8   # a smaller grid
+
+The initial models come from ``docs/seed002_tables.py``: the weak PilotNet (``weak_s0``,
+one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-lap static
+recording (``pilotnet_s0``) for Table 5; the baseline's frames come from that recording
+(``human10``, in order).
+
+Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
+do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
+--iterations``), and each stage's result (best-of-prefix on ``seed002-val``, evaluated on
+``seed002-laps``) is kept as ``N=<n>.json`` - the same numbers as separate runs, a third
+of the compute. Every step is a drivelab command, printed before it runs, and skipped
+when its output exists.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
+ITERATIONS = [4, 8, 12]
+DECAYS = [-0.02, -0.05, -0.08]
+LENGTHS = [400, 800, 1600]  # seed 002: 400, 600, 800, 1200, 1600, 2000 (a subset on 2 cores)
+
+
+def sh(args: list[str]) -> None:
+    print("$ drivelab " + " ".join(args[len(DRIVELAB):]), flush=True)
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+
+
+def staged(out: Path, flags: list[str], stages: list[int], suites: str = "seed002-laps") -> None:
+    """One run resumed through ``stages`` iteration counts, each stage's result kept."""
+    for n in stages:
+        if (out / f"N={n}.json").exists():
+            continue
+        started = (out / "checkpoints").exists()
+        cmd = [*DRIVELAB, "train", "dagger", "--out", str(out), "--iterations", str(n), "--json"]
+        sh(cmd + ["--resume"] if started else cmd + flags + ["--eval-suite", suites])
+        shutil.copy(out / "result.json", out / f"N={n}.json")
+
+
+def table3(seed002: Path, root: Path) -> None:
+    weak = ["--init", str(seed002 / "weak_s0")]
+    staged(root / "table3" / "baseline", [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10")],
+           ITERATIONS)
+    for c in DECAYS:
+        staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS)
+
+
+def best_cell(root: Path) -> tuple[int, float]:
+    cells = {(n, c): ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
+    cells = {k: v for k, v in cells.items() if v is not None}
+    return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
+
+
+def table4(seed002: Path, root: Path) -> None:
+    n, c = best_cell(root)
+    weak = ["--init", str(seed002 / "weak_s0")]
+    for m in LENGTHS:
+        staged(root / "table4" / f"length={m}" / "baseline",
+               [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10"), "--iteration-length", str(m)],
+               [n])
+        staged(root / "table4" / f"length={m}" / "dagger", [*weak, "--decay", str(c), "--iteration-length", str(m)],
+               [n])
+
+
+def table5(seed002: Path, root: Path) -> None:
+    n, c = best_cell(root)
+    static = root / "table5" / "static"
+    if not (static / "results.json").exists():
+        sh([*DRIVELAB, "eval", str(seed002 / "pilotnet_s0"), "--suite", "seed002-endurance", "--out", str(static),
+            "--no-videos", "--json"])
+    full = ["--init", str(seed002 / "pilotnet_s0")]
+    staged(root / "table5" / "incremental", [*full, "--baseline", "incremental", "--data", str(seed002 / "human10")],
+           [n], "seed002-endurance")
+    staged(root / "table5" / "dagger", [*full, "--decay", str(c)], [n], "seed002-endurance")
+
+
+def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text())
+    return (data["eval"][suite] if "eval" in data else data)["summary"]
+
+
+def ipl(path: Path) -> float | None:
+    s = summary(path)
+    return None if s is None else s["interventions_per_lap"]
+
+
+def cell(path: Path) -> str:
+    v = ipl(path)
+    return "-" if v is None else f"{v:.2f}"
+
+
+def tables(root: Path) -> str:
+    t3 = root / "table3"
+    out = ["Table 3: interventions per lap on seed002-laps (25 laps), iteration length 800",
+           "", "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS),
+           "| incremental baseline | " + " | ".join(cell(t3 / "baseline" / f"N={n}.json") for n in ITERATIONS) + " |"]
+    out += [f"| DAgger, decay {c} | " + " | ".join(cell(t3 / f"decay={c}" / f"N={n}.json") for n in ITERATIONS) + " |"
+            for c in DECAYS]
+    n, c = best_cell(root)
+    out += ["", f"Table 4: interventions per lap by iteration length (N = {n}, decay {c})", "",
+            "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
+    for m in LENGTHS:
+        d = root / "table4" / f"length={m}"
+        if m == 800:
+            d_base, d_dag = t3 / "baseline" / f"N={n}.json", t3 / f"decay={c}" / f"N={n}.json"
+        else:
+            d_base, d_dag = d / "baseline" / f"N={n}.json", d / "dagger" / f"N={n}.json"
+        out.append(f"| {m} | {cell(d_base)} | {cell(d_dag)} |")
+    t5 = root / "table5"
+    out += ["", f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
+            f"N = {n}, decay {c}", "", "| model | interventions / 5 min | MLHP |", "|---|---:|---:|"]
+    for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
+                       ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
+                       ("DAgger fine-tuned", t5 / "dagger" / f"N={n}.json")):
+        s = summary(path, "seed002-endurance")
+        out.append(f"| {name} | " + ("- | - |" if s is None else
+                                     f"{s['interventions_per_5min']:.2f} | {s['mlhp_mean']:.3f} |"))
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    seed002, root = Path(sys.argv[1]), Path(sys.argv[2])
+    parts = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--tables=")), "3,5,4").split(",")
+    ITERATIONS[:] = [int(x) for x in next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--iterations=")),
+                                          "4,8,12").split(",")]
+    if "--table" not in sys.argv:
+        root.mkdir(parents=True, exist_ok=True)
+        for part in parts:
+            {"3": table3, "4": table4, "5": table5}[part](seed002, root)
+    print(tables(root))

@@ -1,0 +1,425 @@
+"""DAgger: online imitation with a programmed or a human expert (seed 002 §2.2.4, §3.5).
+
+    policy <- the initial behavior-cloning run's driver (--init RUN_DIR)
+    D      <- that run's recordings
+    score the policy on the validation suite (iteration 0)
+    for i in 0 .. N-1:
+        beta_i <- the schedule: exponential exp(c * i) (seed 002), linear or constant
+        drive until m states are stored: each step, per car, the expert's action is
+            executed with probability beta_i, else the learner's (in the control mode);
+            the expert's action is always the label
+            (takeover="gated", HG-DAgger: the learner drives; the expert takes over - a
+             human holding Space, a programmed expert beyond gate_cte - and labels only then)
+        D_i -> data/iter_XX/ in the recording format;  D <- D + D_i
+        fine-tune the policy on D for `epochs` epochs (retrain="scratch": from new weights)
+        score it on the validation suite; keep the best; checkpoint
+    driver.pt <- the best policy
+
+baseline="incremental" is seed 002's control: no driving; D_i is the next m rows of a
+static recording (--data DIR, in order), so both see equally many frames.
+
+The expert reads the privileged state (a human reads the window); the learner sees what
+the env shows it (under ``realism="rc"``: late, noisy frames). States are stored every
+``every`` steps (2: 10 Hz, as the static recordings), so 800 states are about one lap.
+Every iteration is a function of (seed, iteration): a resumed run redoes an interrupted
+iteration and continues as if never stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from pathlib import Path
+from typing import ClassVar, Literal, Optional
+
+import numpy as np
+import torch
+from pydantic import Field, model_validator
+
+from ..data import read_dataset
+from ..data.balance import flatten, upsample
+from ..data.dataset import DecodedCache, DrivingDataset
+from ..data.log import concat
+from ..data.record import EPISODE_CLOCK
+from ..data.transforms import Augment
+from ..data.udacity import UdacityWriter
+from ..drivers.policy import TorchDriver
+from ..drivers.saved import load_driver
+from ..envs.drive import DriveCore
+from ..models import build_model, resolve_device
+from ..serve.protocol import MODES, SpeedController
+from ..sim import world as W
+from ..sim.tracks import track_set
+from . import bc
+from .base import ConfigError, LearnerConfig, Trained, validate
+from .rundir import RunDir, RunDirError, SuiteNames
+
+EXPERTS = ("human-like", "pure-pursuit", "stanley", "human")
+
+
+class Config(LearnerConfig):
+    """Every setting of a DAgger run (``config.yaml`` holds exactly this)."""
+
+    method: Literal["dagger"] = "dagger"
+    init: str = Field(description="the behavior-cloning run directory DAgger starts from (its driver and data)")
+    iterations: int = Field(8, ge=1, description="N: DAgger iterations (seed 002: 4, 8, 12)")
+    iteration_length: int = Field(800, ge=1, description="m: states stored per iteration (800 ~ one lap)")
+    schedule: Literal["exponential", "linear", "constant"] = "exponential"
+    decay: float = Field(-0.05, le=0, description="exponential: beta_i = exp(decay * i) (seed 002: -0.02, -0.05, -0.08)")
+    rampdown: int | None = Field(None, ge=1, description="linear: beta falls from 1 to 0 over this many iterations "
+                                                          "(default: all of them)")
+    beta: float = Field(0.5, ge=0, le=1, description="constant: beta every iteration")
+    expert: Literal["human-like", "pure-pursuit", "stanley", "human"] = "human-like"
+    takeover: Literal["none", "gated"] = Field("none", description="gated: HG-DAgger, the expert labels only "
+                                                                   "while it takes over")
+    gate_cte: float = Field(1.0, gt=0, description="gated, programmed expert: take over beyond this |cte| (m), "
+                                                   "hand back within a third of it")
+    control: Literal["model_drives", "model_steers", "expert", "shared"] = Field(
+        "model_drives", description="seed 002 §3.6: what the learner's turn executes")
+    share: float = Field(0.5, ge=0, le=1, description="shared control: the learner's weight")
+    baseline: Literal["none", "incremental"] = "none"
+    data: str | None = Field(None, description="incremental baseline: the static recording its frames come from")
+    retrain: Literal["finetune", "scratch"] = "finetune"
+    epochs: int = Field(1, ge=1, description="epochs on the aggregate after each iteration (a fine-tune: one pass)")
+    include_init_data: bool = Field(True, description="aggregate the initial run's recordings too")
+    cars: int = Field(1, ge=1, description="cars driving at once, each on its own track")
+    tracks: str = "circuit/train"
+    realism: Literal["none", "rc"] = "rc"
+    every: int = Field(2, ge=1, description="store every k-th step (2: 10 Hz)")
+    val_suite: str = Field("seed002-val", description="the suite the best policy is kept by")
+    keep_best: bool = Field(True, description="score every iteration on val_suite and keep the best policy; "
+                                              "False: keep the last, no validation drives")
+    eval_suites: SuiteNames = ["seed002-laps"]
+
+    RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("iterations",)
+    FLAGS: ClassVar[dict] = {
+        "init": ("init", Optional[str], "the behavior-cloning run directory to start from"),
+        "iterations": ("iterations", Optional[int], "N: DAgger iterations"),
+        "iteration-length": ("iteration_length", Optional[int], "m: states stored per iteration"),
+        "schedule": ("schedule", Optional[str], "exponential | linear | constant"),
+        "decay": ("decay", Optional[float], "exponential schedule: beta_i = exp(decay * i)"),
+        "beta": ("beta", Optional[float], "constant schedule: beta"),
+        "expert": ("expert", Optional[str], "human-like | pure-pursuit | stanley | human (pygame window)"),
+        "takeover": ("takeover", Optional[str], "none | gated (HG-DAgger: the expert labels only when it takes over)"),
+        "control": ("control", Optional[str], "model_drives | model_steers | expert | shared"),
+        "baseline": ("baseline", Optional[str], "none | incremental (seed 002's baseline, frames from --data)"),
+        "data": ("data", Optional[str], "incremental baseline: the static recording"),
+        "retrain": ("retrain", Optional[str], "finetune | scratch"),
+        "epochs": ("epochs", Optional[int], "epochs on the aggregate after each iteration"),
+        "realism": ("realism", Optional[str], "none | rc"),
+    }
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.baseline == "incremental" and not self.data:
+            raise ValueError("baseline incremental draws its frames from a static recording: give data (--data DIR)")
+        if self.expert == "human" and self.cars != 1:
+            raise ValueError("a human expert drives one car: cars must be 1")
+        from ..eval.suites import get_suite
+
+        get_suite(self.val_suite)  # an unknown suite is named now, not after the first iteration
+        return self
+
+
+def betas(config: Config) -> list[float]:
+    """beta_i for i = 0 .. N-1 (beta_0 = 1 for exponential and linear: the expert drives first)."""
+    n = config.iterations
+    if config.schedule == "exponential":  # imitation's ExponentialBetaSchedule(p) is p**i = exp(ln(p) i)
+        return [math.exp(config.decay * i) for i in range(n)]
+    if config.schedule == "linear":  # imitation's LinearBetaSchedule(rampdown_rounds)
+        r = config.rampdown or n
+        return [min(1.0, max(0.0, (r - i) / r)) for i in range(n)]
+    return [config.beta] * n
+
+
+def defaults(preset: str | None) -> dict:
+    if preset is not None:
+        raise ConfigError(f"dagger has no presets (got {preset!r}); seed 002's grids: --sweep iterations, "
+                          "--sweep decay, --sweep iteration_length")
+    return {}
+
+
+SWEEPS = {"iterations": [4, 8, 12], "decay": [-0.02, -0.05, -0.08],
+          "iteration_length": [400, 600, 800, 1200, 1600, 2000]}
+
+
+def default_sweep(preset: str | None, key: str) -> list:
+    """Seed 002's grid values (§3.5)."""
+    if key not in SWEEPS:
+        raise ValueError(f"--sweep {key}: seed 002's grid sweeps {', '.join(SWEEPS)}; give other values as KEY=a,b,c")
+    return SWEEPS[key]
+
+
+# -- the expert and the control modes ----------------------------------------------------
+def make_expert(config: Config, iteration: int):
+    from ..drivers.experts import HumanLike, PurePursuit, Stanley
+
+    if config.expert == "human":
+        from ..drivers.human import HumanDriver
+
+        return HumanDriver()
+    if config.expert == "stanley":
+        return Stanley("continuous")
+    if config.expert == "pure-pursuit":
+        return PurePursuit("continuous")
+    return HumanLike(PurePursuit("continuous"), seed=config.seed * 1000 + iteration)
+
+
+def learner_controls(learner, obs, speed: np.ndarray, controller: SpeedController) -> tuple[np.ndarray, np.ndarray]:
+    """The learner's (steering, throttle); a steering-only model's speed is held by a PI controller."""
+    a = np.asarray(learner.act(obs, None), dtype=np.float64).reshape(len(speed), -1)
+    throttle = a[:, 1] if a.shape[1] > 1 else controller.update(speed)
+    return a[:, 0], np.asarray(throttle, dtype=np.float64)
+
+
+def executed_controls(control: str, share: float, learner: tuple, expert: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """What a learner's turn executes in each of seed 002's control modes."""
+    (ls, lt), (es, et) = learner, expert
+    if control == "model_drives":
+        return ls, lt
+    if control == "model_steers":
+        return ls, et
+    if control == "expert":
+        return es, et
+    return share * ls + (1 - share) * es, share * lt + (1 - share) * et
+
+
+# -- one iteration's driving ---------------------------------------------------------------
+def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, out: Path, progress=None) -> dict:
+    """Drive until ``iteration_length`` states are written to ``out``; returns the iteration's numbers."""
+    n = config.cars
+    rng = np.random.default_rng([config.seed, 3, iteration])
+    pool = track_set("circuit", config.tracks)
+    chosen = [int(pool[i]) for i in rng.choice(len(pool), size=n, replace=len(pool) < n)]
+    core = DriveCore(n, "circuit", obs_mode="camera", action_mode="continuous", termination="intervene",
+                     camera_shape=learner.camera_shape, cameras=learner.cameras, tracks=sorted(set(chosen)),
+                     realism=config.realism)
+    core.reset_cars(np.arange(n), [config.seed * 100_000 + iteration * n + k for k in range(n)], {"track_seed": chosen})
+    expert = make_expert(config, iteration)
+    expert.reset(n)
+    learner.reset(n)
+    speed_hold = SpeedController(core.target_speed)
+    st = core.world.state
+    human = config.expert == "human"
+    gated = config.takeover == "gated"
+    taking_over = np.zeros(n, dtype=bool)
+    written = steps = expert_steps = takeovers = 0
+    info = {"method": "dagger", "iteration": iteration, "beta": beta, "expert": config.expert,
+            "takeover": config.takeover, "control": config.control, "realism": config.realism, "track_seeds": chosen,
+            "seed": config.seed}
+    obs = core.observe()
+    with UdacityWriter(out, learner.cameras, info=info) as writer:
+        while written < config.iteration_length:
+            state = core.privileged()
+            e = np.asarray(expert.act(obs, state), dtype=np.float64).reshape(n, 2)
+            mine = learner_controls(learner, obs, st[W.SPEED], speed_hold)
+            ls, lt = executed_controls(config.control, config.share, mine, (e[:, 0], e[:, 1]))
+            if gated:  # HG-DAgger: the expert takes over beyond the gate (or while the human holds Space)
+                was = taking_over.copy()
+                if human:
+                    taking_over[:] = expert.takeover
+                else:
+                    cte = np.abs(st[W.CTE])
+                    taking_over = (cte > config.gate_cte) | (taking_over & (cte > config.gate_cte / 3))
+                takeovers += int((taking_over & ~was).sum())
+                use_expert = taking_over.copy()
+            else:
+                use_expert = rng.random(n) < beta
+            steer = np.where(use_expert, e[:, 0], ls)
+            throttle = np.where(use_expert, e[:, 1], lt)
+            expert_steps += int(use_expert.sum())
+            if steps % config.every == 0:
+                labelled = use_expert if gated else np.ones(n, dtype=bool)
+                frames = obs if isinstance(obs, dict) else {"camera": obs}
+                key = "camera" if len(learner.cameras) == 1 else None
+                for i in np.flatnonzero(labelled):
+                    if written >= config.iteration_length:
+                        break
+                    images = {c: frames[key or f"camera_{c}"][i] for c in learner.cameras}
+                    writer.write(i * EPISODE_CLOCK + steps, images, float(e[i, 0]), float(max(e[i, 1], 0.0)),
+                                 float(max(-e[i, 1], 0.0)), float(st[W.SPEED, i]), episode=i,
+                                 track_seed=chosen[i])
+                    written += 1
+            core.step(np.stack([steer, throttle], axis=1).astype(np.float32))
+            steps += 1
+            obs = core.observe()
+            if human:
+                expert.show(obs, core.info_arrays())
+            if progress is not None:
+                progress(written)
+            if gated and steps > 200 * config.iteration_length:
+                break  # a learner that needs no takeover stores nothing: stop looking
+    laps = float(st[W.LAPS].sum())
+    return {"states": written, "steps": steps, "expert_share": expert_steps / max(steps * n, 1),
+            "interventions": int(st[W.INTERVENTIONS].sum()), "takeovers": takeovers if gated else None,
+            "laps_driven": laps, "track_seeds": chosen}
+
+
+# -- the aggregate and the fine-tuning -------------------------------------------------
+def aggregate(config: Config, init_data: list[str], run_dir: RunDir, upto: int):
+    """(log, rows, datasets): D after iteration ``upto`` - the initial recordings, then
+    each iteration's (DAgger) or the static recording's first (upto + 1) * m rows (baseline)."""
+    dirs = list(init_data) if config.include_init_data else []
+    if config.baseline == "incremental":
+        dirs.append(config.data)
+    else:
+        dirs += [str(iteration_dir(run_dir, i)) for i in range(upto + 1)]
+    logs = [read_dataset(d) for d in dirs]
+    rows, offset = [], 0
+    for j, (d, log) in enumerate(zip(dirs, logs)):
+        k = len(log)
+        if config.baseline == "incremental" and j == len(dirs) - 1:  # the static recording comes last
+            need = (upto + 1) * config.iteration_length
+            if need > k:
+                raise ValueError(f"{config.data}: the incremental baseline needs {need} rows "
+                                 f"({upto + 1} iterations of {config.iteration_length}) and the recording has {k}")
+            k = need
+        rows.append(np.arange(offset, offset + k))
+        offset += len(log)
+    return logs, dirs, np.concatenate(rows)
+
+
+def iteration_dir(run_dir: RunDir, i: int) -> Path:
+    return run_dir.path / "data" / f"iter_{i:02d}"
+
+
+class DecodedCaches:
+    """One decoded-image cache per recording: a grown aggregate decodes only its new recording."""
+
+    def __init__(self, logs, dirs, cameras, pre):
+        self.caches = [DecodedCache(log, cameras, pre, Path(d) / ".drivelab_cache") for log, d in zip(logs, dirs)]
+        self.where = {p: c for c in self.caches for p in c.index}
+
+    def get(self, path: str) -> np.ndarray:
+        return self.where[path].get(path)
+
+
+def fine_tune(model, opt, recipe: bc.Config, config: Config, run_dir: RunDir, init_data, iteration: int,
+              device, progress=None) -> dict:
+    """``epochs`` epochs of the behavior-cloning recipe on the aggregate after ``iteration``."""
+    logs, dirs, rows = aggregate(config, init_data, run_dir, iteration)
+    log = concat(logs)
+    pre = recipe.preprocess(bc._jpeg_quality(recipe.data))
+    cache = DecodedCaches(logs, dirs, ["center"], pre)
+    rng = np.random.default_rng([config.seed, 1, iteration])
+    if recipe.balance == "flatten":
+        rows = rows[flatten(log.steering[rows], rng)]
+    elif recipe.balance == "upsample":
+        rows = rows[upsample(log.steering[rows], rng)]
+    ds = DrivingDataset(log, pre, ["center"], cache, augment=Augment() if recipe.augment else None,
+                        seed=config.seed, targets=recipe.targets, memory=tuple(recipe.memory), rows=rows,
+                        inputs=bc.MODEL_INPUTS.get(recipe.model, "image"))
+    loss_fn = bc.loss_function(recipe)
+    total = seen = 0
+    for epoch in range(config.epochs):
+        torch.manual_seed(config.seed * 1000 + iteration * config.epochs + epoch)
+        ds.set_epoch(iteration * config.epochs + epoch)
+        order = np.random.default_rng([config.seed, 2, iteration, epoch]).permutation(len(ds))
+        t, s = bc.train_epoch(model, opt, loss_fn, ds, order, recipe.batch_size, device,
+                              None if progress is None else lambda k, e=epoch: progress(e * len(ds) + k,
+                                                                                        config.epochs * len(ds)))
+        total, seen = total + t, seen + s
+    model.eval()
+    return {"train_loss": total / max(seen, 1), "aggregate_rows": int(len(np.unique(rows))),
+            "samples_per_epoch": len(ds)}
+
+
+def validation_score(driver, config: Config) -> dict:
+    """Interventions per lap and MLHP on the validation suite (lower, then higher, is better)."""
+    from ..eval.evaluate import evaluate
+    from ..eval.suites import get_suite
+
+    if not config.keep_best:
+        return {"val_interventions_per_lap": None, "val_mlhp": None}
+    s = evaluate(driver, get_suite(config.val_suite), seed=config.seed, keep_trajectories=False).to_json()["summary"]
+    return {"val_interventions_per_lap": s["interventions_per_lap"], "val_mlhp": s["mlhp_mean"]}
+
+
+def better(row: dict, best: dict | None) -> bool:
+    if best is None:
+        return True
+    if row["val_interventions_per_lap"] is None:  # no validation suite: the latest policy
+        return True
+    return (row["val_interventions_per_lap"], -row["val_mlhp"]) < (best["val_interventions_per_lap"], -best["val_mlhp"])
+
+
+# -- the loop ----------------------------------------------------------------------
+def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Trained:
+    init = Path(config.init)
+    if not (init / "config.yaml").is_file() or not (init / "driver.pt").is_file():
+        raise RunDirError(f"{init}: not a finished behavior-cloning run (needs config.yaml and driver.pt)")
+    recipe = validate(bc.Config, RunDir(init).read_config(), str(init / "config.yaml"))
+    learner = load_driver(init, device=config.device)
+    if not isinstance(learner, TorchDriver) or learner.obs_mode != "camera":
+        raise RunDirError(f"{init}: DAgger fine-tunes a camera network from behavior cloning")
+    device = resolve_device(config.device)
+    model = learner.model.to(device=device, memory_format=torch.channels_last)
+    opt = bc.make_optimizer(recipe, model)
+    schedule = betas(config)
+    start, best, best_state, elapsed = 0, None, None, 0.0
+    if resume:
+        ck = run_dir.load_checkpoint()
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        start, best, best_state, elapsed = ck["iteration"], ck["best"], ck["best_state"], ck["elapsed"]
+        run_dir.truncate_metrics(lambda r: r["iteration"] <= start)
+    else:
+        run_dir.write_config(config.model_dump())
+    for stale in sorted((run_dir.path / "data").glob("iter_*")):  # an interrupted iteration is redone
+        if int(stale.name.split("_")[1]) >= start:
+            shutil.rmtree(stale)
+    if start == 0:  # iteration 0: the initial policy on the validation suite
+        progress(0, None, "scoring the initial policy on the validation suite")
+        row = {"iteration": 0, "beta": None, "states": 0, **validation_score(learner, config), "elapsed_s": 0.0}
+        run_dir.log(row)
+        best, best_state = {**row}, learner.state()
+        run_dir.save_checkpoint({"iteration": 0, "model": learner.state(), "optimizer": opt.state_dict(),
+                                 "best": best, "best_state": best_state, "elapsed": 0.0})
+    for i in range(start, config.iterations):
+        if config.budget_minutes is not None and elapsed >= 60 * config.budget_minutes:
+            break
+        t0 = time.perf_counter()
+        beta = schedule[i]
+        tag = f"iteration {i + 1}/{config.iterations}"
+        if config.baseline == "incremental":
+            driven = {"states": config.iteration_length, "steps": 0, "expert_share": 1.0, "interventions": None,
+                      "takeovers": None, "laps_driven": None}
+        else:
+            driven = collect(config, learner, i, beta, iteration_dir(run_dir, i),
+                             lambda k: progress(k, config.iteration_length, f"{tag}: driving, beta {beta:.2f}"))
+        if config.retrain == "scratch":
+            torch.manual_seed(config.seed * 1000 + i)
+            fresh = build_model(learner.model_spec).to(device)
+            model.load_state_dict(fresh.state_dict())
+            opt = bc.make_optimizer(recipe, model)
+        fit = fine_tune(model, opt, recipe, config, run_dir, recipe.data, i, device,
+                        lambda done, total: progress(done, total, f"{tag}: training on the aggregate"))
+        progress(0, None, f"{tag}: validation")
+        score = validation_score(learner, config)
+        elapsed += time.perf_counter() - t0
+        row = {"iteration": i + 1, "beta": beta, **{k: v for k, v in driven.items() if k != "track_seeds"},
+               **fit, **score, "elapsed_s": round(elapsed, 2)}
+        is_best = better(row, best)
+        if is_best:
+            best, best_state = {**row}, learner.state()
+        run_dir.log(row)
+        run_dir.save_checkpoint({"iteration": i + 1, "model": learner.state(), "optimizer": opt.state_dict(),
+                                 "best": best, "best_state": best_state, "elapsed": elapsed})
+        log(f"{tag}: beta {beta:.3f}  interventions {driven['interventions']}  "
+            f"validation {score['val_interventions_per_lap']} interventions/lap" + ("  (best)" if is_best else ""))
+    driver = TorchDriver.from_file(learner.config(), best_state, device=config.device)
+    rows = run_dir.metrics()
+    done = [r for r in rows if r["iteration"] > 0]
+    summary = {"init": str(init), "baseline": config.baseline, "iterations": len(done),
+               "iteration_length": config.iteration_length, "schedule": config.schedule, "decay": config.decay,
+               "betas": [round(b, 4) for b in schedule[:len(done)]], "best_iteration": best["iteration"],
+               "best_val_interventions_per_lap": best["val_interventions_per_lap"],
+               "states": sum(r["states"] for r in done), "train_s": round(elapsed, 2),
+               "collection_interventions": [r.get("interventions") for r in done]}
+    name = "incremental baseline" if config.baseline == "incremental" else f"DAgger ({config.schedule})"
+    return Trained(config, driver, summary, ("iteration", "iteration"),
+                   [("interventions per lap (validation)", [("val_interventions_per_lap", name)]),
+                    ("MLHP (validation)", [("val_mlhp", name)]),
+                    ("beta, expert share", [("beta", "beta"), ("expert_share", "expert's share of steps")])],
+                   f"{name} from {init.name} (seed {config.seed})")

@@ -1,0 +1,172 @@
+"""DAgger: schedules, control modes, the collection loop, aggregation, the baseline, resume."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from drivelab import learn
+from drivelab.data import read_udacity
+from drivelab.learn import dagger
+from drivelab.learn.rundir import RunDir, RunDirError
+
+from conftest import cli
+
+TINY = dict(iteration_length=30, cars=2, keep_best=False, eval_suites=[], every=1)
+
+
+@pytest.fixture(scope="module")
+def init_run(tmp_path_factory):
+    """A small behavior-cloning run on two short drives of the expert (80x160 frames)."""
+    from drivelab.data.record import record
+    from drivelab.drivers import PurePursuit
+
+    root = tmp_path_factory.mktemp("dagger_init")
+    record(PurePursuit("continuous"), root / "rec", style="circuit", laps=2, camera_shape=(80, 160), max_steps=60,
+           seed=2)
+    learn.run(learn.make_config("bc", data=[str(root / "rec")], epochs=1, cameras=["center"], eval_suites=[]),
+              root / "bc")
+    return root
+
+
+def test_schedules_start_with_the_expert_and_follow_their_formula():
+    exp = dagger.betas(learn.make_config("dagger", init="x", iterations=12, decay=-0.08))
+    assert exp[0] == 1.0 and exp[11] == pytest.approx(math.exp(-0.88))
+    lin = dagger.betas(learn.make_config("dagger", init="x", iterations=4, schedule="linear"))
+    assert lin == [1.0, 0.75, 0.5, 0.25]
+    assert dagger.betas(learn.make_config("dagger", init="x", iterations=3, schedule="constant", beta=0.3)) == [0.3] * 3
+    assert dagger.default_sweep(None, "decay") == [-0.02, -0.05, -0.08]
+    with pytest.raises(ValueError, match="sweeps iterations, decay, iteration_length"):
+        dagger.default_sweep(None, "lr")
+
+
+def test_control_modes_mix_learner_and_expert_as_seed_002_describes():
+    mine, theirs = (np.array([0.5]), np.array([0.2])), (np.array([-0.5]), np.array([0.8]))
+    assert dagger.executed_controls("model_drives", 0.5, mine, theirs) == mine
+    assert dagger.executed_controls("model_steers", 0.5, mine, theirs) == (mine[0], theirs[1])
+    assert dagger.executed_controls("expert", 0.5, mine, theirs) == theirs
+    s, t = dagger.executed_controls("shared", 0.25, mine, theirs)
+    assert s[0] == pytest.approx(0.25 * 0.5 - 0.75 * 0.5) and t[0] == pytest.approx(0.25 * 0.2 + 0.75 * 0.8)
+
+
+def test_bad_settings_and_inits_are_named(tmp_path):
+    with pytest.raises(learn.ConfigError, match="give data"):
+        learn.make_config("dagger", init="x", baseline="incremental")
+    with pytest.raises(learn.ConfigError, match="decay"):
+        learn.make_config("dagger", init="x", decay=0.1)
+    with pytest.raises(RunDirError, match="not a finished behavior-cloning run"):
+        learn.run(learn.make_config("dagger", init=str(tmp_path / "nothing"), **TINY), tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # nothing was started
+
+
+def test_collection_labels_every_state_with_the_expert_and_mixes_by_beta(init_run, tmp_path):
+    learner = learn.METHODS["bc"].load()  # noqa: F841 - the registry imports cleanly
+    from drivelab.drivers.saved import load_driver
+
+    config = learn.make_config("dagger", init=str(init_run / "bc"), expert="pure-pursuit", realism="none", **TINY)
+    runs = {}
+    for beta in (1.0, 0.5):
+        for name in ("a", "b"):  # two learners: the init and one with other weights
+            drv = load_driver(init_run / "bc")
+            if name == "b":
+                torch.manual_seed(5)
+                for p in drv.model.parameters():
+                    p.data.normal_(0, 0.3)
+            out = tmp_path / f"{beta}_{name}"
+            numbers = dagger.collect(config, drv, iteration=1, beta=beta, out=out)
+            runs[beta, name] = (numbers, read_udacity(out))
+    for key, (numbers, log) in runs.items():
+        assert numbers["states"] == len(log) == 30
+        assert json.loads((tmp_path / f"{key[0]}_{key[1]}" / "drivelab.json").read_text())["beta"] == key[0]
+    assert runs[1.0, "a"][0]["expert_share"] == 1.0
+    # with beta 1 the learner never acts: the same states, the same labels, whatever its weights
+    np.testing.assert_array_equal(runs[1.0, "a"][1].steering, runs[1.0, "b"][1].steering)
+    assert 0.3 < runs[0.5, "a"][0]["expert_share"] < 0.7
+    # with beta 0.5 the learner's actions move the car, so the states (and the expert's labels) differ
+    assert not np.array_equal(runs[0.5, "a"][1].steering, runs[0.5, "b"][1].steering)
+
+
+def test_gated_takeover_labels_only_the_experts_turns(init_run, tmp_path):
+    from drivelab.drivers.saved import load_driver
+
+    drv = load_driver(init_run / "bc")
+    torch.manual_seed(1)
+    for p in drv.model.parameters():  # a learner that steers hard: it leaves the lane, the expert takes over
+        p.data.normal_(0, 0.5)
+    config = learn.make_config("dagger", init=str(init_run / "bc"), expert="pure-pursuit", takeover="gated",
+                               gate_cte=0.5, realism="none", **TINY)
+    numbers = dagger.collect(config, drv, iteration=0, beta=1.0, out=tmp_path / "gated")
+    assert numbers["takeovers"] >= 1 and numbers["states"] == 30
+    assert numbers["expert_share"] < 1.0  # the learner drove between takeovers, and those steps are not stored
+    assert numbers["steps"] * config.cars > numbers["states"]
+
+
+def test_dagger_run_aggregates_fine_tunes_and_resumes_as_if_never_stopped(init_run, tmp_path):
+    kw = dict(init=str(init_run / "bc"), expert="pure-pursuit", decay=-0.5, seed=4, **TINY)
+    whole = learn.run(learn.make_config("dagger", iterations=2, **kw), tmp_path / "whole")
+    learn.run(learn.make_config("dagger", iterations=1, **kw), tmp_path / "parts")
+    (tmp_path / "parts" / "data" / "iter_01").mkdir(parents=True)  # debris of an interrupted iteration
+    (tmp_path / "parts" / "data" / "iter_01" / "junk").write_text("x")
+    parts = learn.run(learn.make_config("dagger", resume_from=tmp_path / "parts", iterations=2), tmp_path / "parts",
+                      resume=True)
+    for run in (whole, parts):
+        assert [len(read_udacity(run.out / "data" / f"iter_{i:02d}")) for i in range(2)] == [30, 30]
+        assert run.result["betas"] == [1.0, round(math.exp(-0.5), 4)]
+    a, b = RunDir(tmp_path / "whole").metrics(), RunDir(tmp_path / "parts").metrics()
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "elapsed_s"} for r in rows]  # noqa: E731
+    assert strip(a) == strip(b) and [r["iteration"] for r in a] == [0, 1, 2]
+    init_rows = len(read_udacity(init_run / "rec"))
+    assert a[1]["aggregate_rows"] == init_rows + 30 and a[2]["aggregate_rows"] == init_rows + 60
+    wa, wb = whole.driver.state(), parts.driver.state()
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    # the weights moved: the policy was fine-tuned on the aggregate
+    from drivelab.drivers.saved import load_driver
+    w0 = load_driver(init_run / "bc").state()
+    assert any(not torch.equal(w0[k], wa[k]) for k in wa)
+    assert (tmp_path / "whole" / "learning_curve.png").stat().st_size > 0
+
+
+def test_incremental_baseline_draws_static_frames_in_order_and_says_when_they_run_out(init_run, tmp_path):
+    rec = str(init_run / "rec")  # the static recording: 2 drives of 60 steps
+    config = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=rec,
+                               iterations=2, **{**TINY, "iteration_length": 25})
+    result = learn.run(config, tmp_path / "base").result
+    rows = RunDir(tmp_path / "base").metrics()
+    init_rows = len(read_udacity(rec))
+    assert [r["aggregate_rows"] for r in rows[1:]] == [init_rows + 25, init_rows + 50]
+    assert not (tmp_path / "base" / "data").exists() and result["collection_interventions"] == [None, None]
+    too_long = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=rec,
+                                 iterations=1, **{**TINY, "iteration_length": 500})
+    with pytest.raises(ValueError, match=r"rec: the incremental baseline needs 500 rows"):
+        learn.run(too_long, tmp_path / "short")
+
+
+def test_cli_grid_sweeps_make_nested_runs(init_run, tmp_path):
+    proc = cli("train", "dagger", "--init", str(init_run / "bc"), "--expert", "pure-pursuit", "--realism", "none",
+               "--iterations", "1", "--sweep", "decay=-0.1,-0.2", "--sweep", "iteration_length=10",
+               "--set", "keep_best=false", "--set", "cars=1", "--set", "every=1", "--eval-suite", "",
+               "--out", str(tmp_path / "grid"), "--json")
+    runs = json.loads(proc.stdout)["sweep"]
+    assert [r["out"] for r in runs] == [str(tmp_path / "grid" / "decay=-0.1" / "iteration_length=10"),
+                                        str(tmp_path / "grid" / "decay=-0.2" / "iteration_length=10")]
+    assert all(r["states"] == 10 for r in runs)
+
+
+def test_human_takeover_key(monkeypatch):
+    pygame = pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
+    from drivelab.drivers.human import HumanDriver
+
+    human = HumanDriver(joystick=False, realtime=False)
+    human.reset(1)
+    human.act(None)
+    assert not human.takeover
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_SPACE))
+    human.act(None)
+    assert human.takeover
+    pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_SPACE))
+    human.act(None)
+    assert not human.takeover
