@@ -17,16 +17,19 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	@echo "removing the previous demo run $(OUT)/es_rays (if any), to train it afresh"
-	rm -rf $(OUT)/es_rays
-	$(PY) -m drivelab.cli tracks --style road --track-seed 2000 --out $(OUT)/track.png
-	$(PY) -m drivelab.cli drive expert --style road --track-seed 2000 --steps 3000 \
-		--video $(OUT)/expert_road.mp4 --plot $(OUT)/expert_road.png
-	$(PY) -m drivelab.cli eval expert --suite seed001 --out $(OUT)/eval_expert_seed001
-	$(PY) -m drivelab.cli train es --preset rays --budget-steps 1000000 --out $(OUT)/es_rays --eval-videos
-	@echo "demo outputs in $(OUT)/"
+	$(PY) -m drivelab.cli tracks --style circuit --track-seed 1000 --out $(OUT)/track.png
+	$(PY) -m drivelab.cli drive expert --style circuit --track-seed 1000 --steps 2000 \
+		--video $(OUT)/expert_circuit.mp4 --plot $(OUT)/expert_circuit.png
+	# every method on the same circuits and suite (resumes if interrupted; a finished run is kept)
+	$(PY) -m drivelab.cli study configs/studies/quick.yaml --out $(OUT)/quick
+	@echo "demo outputs in $(OUT)/; the comparison report: $(OUT)/quick/report.html"
 
 test: $(STAMP)
+	# the report test opens report.html in headless Chromium: install it where we may (else it skips)
+	command -v chromium >/dev/null || (test "$$(id -u)" = 0 && command -v apt-get >/dev/null && \
+		{ apt-get update -qq >/dev/null 2>&1; DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		--no-install-recommends chromium >/dev/null; }) || \
+		echo "chromium not installed: the browser check of the study report will be skipped"
 	$(PY) -m pytest -q
 
 test-slow: $(STAMP)

@@ -1,0 +1,248 @@
+"""A study file and the plan it makes: recordings, then learners x seeds, in dependency order.
+
+A study file (``configs/studies/*.yaml``)::
+
+    name: quick
+    seeds: [0, 1]                 # every learner is trained once per seed
+    suites: [circuit/val]         # every result is evaluated on the same suites
+    budget: {steps: 300000}       # steps -> each method's budget_steps; minutes -> budget_minutes
+    videos: true                  # the first seed's best and worst episode per suite
+    recordings:                   # data the imitation learners need, recorded once
+      expert: {driver: expert, style: circuit, laps: 4, camera_shape: [80, 160], every: 2}
+    learners:
+      - {name: es, method: es, preset: rays, set: {style: circuit}}
+      - {name: bc, method: bc, set: {data: ["{recording:expert}"], epochs: 3}}
+      - {name: dagger, method: dagger, set: {init: "{run:bc}"}}   # the same seed's bc run
+
+``{recording:NAME}`` is the recording's folder, ``{run:NAME}`` the run folder of learner
+NAME with the same seed; either makes the job wait for it. Methods whose budget is not
+in environment steps (bc: epochs, dagger: iterations, neat: generations) keep their own,
+and the report says which budget each learner had.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from ..learn.base import ConfigError
+from ..learn.rundir import SuiteNames, read_config_file
+
+REF = re.compile(r"\{(recording|run):([A-Za-z0-9_.-]+)\}")
+
+
+class Budget(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    steps: int | None = Field(None, gt=0, description="environment steps, for methods that count them")
+    minutes: float | None = Field(None, gt=0, description="wall-clock minutes per run (every method)")
+
+
+class Recording(BaseModel):
+    """``drivelab record``'s settings (see drivelab.data.record)."""
+
+    model_config = ConfigDict(extra="forbid")
+    driver: str = "expert"
+    demonstrator: str = Field("exact", description="exact | human-like")
+    style: str = "circuit"
+    tracks: str | None = None
+    laps: int = Field(4, ge=1)
+    camera_shape: list[int] = [80, 160]
+    every: int = Field(2, ge=1)
+    recovery: bool = False
+    realism: str = "none"
+    seed: int = 0
+
+
+class Learner(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    method: str
+    preset: str | None = None
+    title: str | None = None
+    set: dict = {}
+
+    @field_validator("method")
+    @classmethod
+    def _known(cls, v):
+        from ..learn import METHODS
+
+        if v not in METHODS:
+            raise ValueError(f"unknown method {v!r}; expected one of {', '.join(METHODS)}")
+        return v
+
+
+class StudyConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    description: str = ""
+    seeds: list[int] = Field([0], min_length=1)
+    suites: SuiteNames
+    budget: Budget = Budget()
+    videos: bool = True
+    recordings: dict[str, Recording] = {}
+    learners: list[Learner] = Field(min_length=1)
+
+
+def read_study(path: str | Path) -> StudyConfig:
+    """A study file, validated; errors name the file and the field."""
+    data = read_config_file(path)
+    try:
+        study = StudyConfig(**data)
+    except ValidationError as exc:
+        raise ConfigError(f"{path}: " + "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'study'}: {e['msg']}" for e in exc.errors())) from None
+    names = [learner.name for learner in study.learners]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{path}: learners: two learners are named {next(n for n in names if names.count(n) > 1)!r}")
+    return study
+
+
+@dataclass
+class Job:
+    """One thing to do: a recording, or a learner trained with one seed (and evaluated)."""
+
+    key: str  # "recording/expert", "run/es/seed=0"
+    kind: str  # "recording" | "run"
+    out: Path
+    settings: dict  # recording settings, or the learner's config overrides
+    needs: list[str] = field(default_factory=list)
+    learner: str | None = None
+    method: str | None = None
+    preset: str | None = None
+    seed: int | None = None
+    estimate_s: float = 0.0
+
+    @property
+    def done(self) -> bool:
+        if self.kind == "recording":
+            return (self.out / "driving_log.csv").is_file() and (self.out / ".complete").is_file()
+        return (self.out / "result.json").is_file()
+
+
+def recording_dir(out: Path, name: str) -> Path:
+    return out / "data" / name
+
+
+def run_dir(out: Path, learner: str, seed: int) -> Path:
+    return out / "runs" / learner / f"seed={seed}"
+
+
+def _resolve(value, out: Path, seed: int, needs: list[str], learners: set[str], recordings: set[str], where: str):
+    """Placeholders in a learner's settings -> paths, collecting the jobs they need."""
+    if isinstance(value, dict):
+        return {k: _resolve(v, out, seed, needs, learners, recordings, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, list):
+        return [_resolve(v, out, seed, needs, learners, recordings, where) for v in value]
+    if not isinstance(value, str):
+        return value
+
+    def sub(m):
+        kind, name = m.groups()
+        if kind == "recording":
+            if name not in recordings:
+                raise ConfigError(f"{where}: no recording named {name!r} (the study has: {', '.join(recordings) or 'none'})")
+            needs.append(f"recording/{name}")
+            return str(recording_dir(out, name))
+        if name not in learners:
+            raise ConfigError(f"{where}: no learner named {name!r}")
+        needs.append(f"run/{name}/seed={seed}")
+        return str(run_dir(out, name, seed))
+
+    return REF.sub(sub, value)
+
+
+def plan(study: StudyConfig, out: str | Path) -> list[Job]:
+    """Every job of the study, each after the jobs it needs; configs validated now."""
+    from .. import learn
+
+    out = Path(out)
+    jobs = [Job(f"recording/{name}", "recording", recording_dir(out, name), rec.model_dump(),
+                estimate_s=estimate_recording(rec)) for name, rec in study.recordings.items()]
+    names = {learner.name for learner in study.learners}
+    for order, lr in enumerate(study.learners):
+        for seed in study.seeds:
+            needs: list[str] = []
+            where = f"learners[{order}] ({lr.name}).set"
+            settings = _resolve(dict(lr.set), out, seed, needs, names, set(study.recordings), where)
+            settings = {**settings, "seed": seed, "eval_suites": list(study.suites),
+                        "eval_videos": bool(study.videos and seed == study.seeds[0])}
+            fields = learn.METHODS[lr.method].config.model_fields
+            if study.budget.steps is not None and "budget_steps" in fields and "budget_steps" not in lr.set:
+                settings["budget_steps"] = study.budget.steps
+            if study.budget.minutes is not None and "budget_minutes" not in lr.set:
+                settings["budget_minutes"] = study.budget.minutes
+            try:  # a config error is found before anything runs (paths may not exist yet)
+                config = learn.make_config(lr.method, lr.preset, **settings)
+            except ConfigError as exc:
+                raise ConfigError(f"{where}: {exc}") from None
+            jobs.append(Job(f"run/{lr.name}/seed={seed}", "run", run_dir(out, lr.name, seed), settings, needs,
+                            learner=lr.name, method=lr.method, preset=lr.preset, seed=seed,
+                            estimate_s=estimate_run(config, study)))
+    keys = {j.key for j in jobs}
+    for j in jobs:
+        for n in j.needs:
+            if n not in keys:
+                raise ConfigError(f"{j.key} needs {n}, which the study does not make")
+    return _ordered(jobs)
+
+
+def _ordered(jobs: list[Job]) -> list[Job]:
+    """Jobs in an order where each comes after what it needs (a cycle is an error)."""
+    by_key, done, out = {j.key: j for j in jobs}, set(), []
+
+    def visit(j: Job, path: tuple):
+        if j.key in done:
+            return
+        if j.key in path:
+            raise ConfigError(f"the study's learners need each other in a cycle: {' -> '.join(path + (j.key,))}")
+        for n in j.needs:
+            visit(by_key[n], path + (j.key,))
+        done.add(j.key)
+        out.append(j)
+
+    for j in jobs:
+        visit(j, ())
+    return out
+
+
+# -- estimates (for --dry-run): rates measured on 2 quiet cores; a guide, not a promise --
+STEPS_PER_S = {"es": 60_000, "ga": 60_000, "rs": 60_000, "cmaes": 50_000, "ddqn": 3_000}
+CAMERA_STEPS_PER_S = {"es": 3_000, "ga": 3_000, "rs": 3_000, "cmaes": 3_000, "ddqn": 400}
+EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 1_500}
+BC_IMAGES_PER_S = 450
+
+
+def estimate_recording(rec: Recording) -> float:
+    return rec.laps * 1800 / 400  # ~1,800 steps a lap, ~400 camera steps/s with JPEG writes
+
+
+def estimate_run(config, study: StudyConfig) -> float:
+    from ..eval.suites import get_suite
+
+    method = config.method
+    camera = "camera" in str(getattr(config, "obs_mode", None) or getattr(getattr(config, "policy", None),
+                                                                           "obs_mode", "camera"))
+    if method in ("bc", "dagger"):
+        camera = True
+    elif method == "neat":
+        camera = False
+    if getattr(config, "budget_steps", None):
+        rate = (CAMERA_STEPS_PER_S if camera else STEPS_PER_S).get(method, 5_000)
+        train = config.budget_steps / rate
+    elif method == "neat":
+        train = config.generations * getattr(config, "pop", 50) * 1_500 / 40_000
+    elif method == "bc":
+        train = config.epochs * 4 * 1_800 / 2 / BC_IMAGES_PER_S
+    elif method == "dagger":
+        train = config.iterations * (config.iteration_length * config.every / 200 + 3 * config.iteration_length / BC_IMAGES_PER_S)
+    else:
+        train = 60.0
+    if config.budget_minutes:
+        train = min(train, 60 * config.budget_minutes)
+    rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
+    evals = sum(sum(e.max_steps for e in get_suite(s).episodes) for s in config.eval_suites) / rate
+    return train + evals
+

@@ -1,0 +1,247 @@
+"""The study's report: ``report.html`` (self-contained: images inline, videos beside it
+in ``report_files/``) and ``report.md`` with the same tables.
+
+Per suite: every learner's mean +- std over seeds, the IQM of per-episode scores with its
+95 % stratified-bootstrap interval, an interval plot per metric, and the probability that
+one learner beats another. Then each learner's learning curve (its first seed), the
+tracks with the driven trajectories and the videos of the best and worst episode, and the
+machine, versions, budgets and seeds the numbers came from.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import platform
+import shutil
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from ..files import atomic_write
+from . import stats
+from .plan import Job, StudyConfig
+
+# per-episode metrics the statistics run on: key, label, higher is better, format
+METRICS = [("mlhp", "MLHP", True, "{:.1%}"), ("distance", "distance (m)", True, "{:.0f}"),
+           ("interventions", "interventions per episode", False, "{:.2f}")]
+SUMMARY = [("mlhp_mean", "MLHP", "{:.1%}"), ("distance_mean", "distance m", "{:.0f}"),
+           ("laps_mean", "laps", "{:.2f}"), ("interventions_per_lap", "interventions / lap", "{:.2f}"),
+           ("crash_rate", "crash rate", "{:.0%}"), ("eval_mean", "Eval", "{:.0f}")]
+
+
+@dataclass
+class Entry:
+    """One learner's results: per seed, result.json and each suite's episodes."""
+
+    name: str
+    method: str
+    title: str
+    results: dict[int, dict] = field(default_factory=dict)
+    episodes: dict[str, dict[int, list[dict]]] = field(default_factory=dict)  # suite -> seed -> episodes
+    dirs: dict[int, Path] = field(default_factory=dict)
+
+    def scores(self, suite: str, key: str) -> np.ndarray | None:
+        """(seeds, episodes) matrix of one metric; None where a value is missing."""
+        per_seed = self.episodes.get(suite, {})
+        if not per_seed:
+            return None
+        rows = [[e.get(key) for e in eps] for _, eps in sorted(per_seed.items())]
+        if any(v is None for r in rows for v in r):
+            return None
+        return np.asarray(rows, dtype=np.float64)
+
+
+def suite_dir(suite: str) -> str:
+    return suite.replace("/", "_")
+
+
+def collect(study: StudyConfig, jobs: list[Job]) -> list[Entry]:
+    titles = {lr.name: lr.title or (lr.method + (f" ({lr.preset})" if lr.preset else "")) for lr in study.learners}
+    entries: dict[str, Entry] = {}
+    for job in jobs:
+        if job.kind != "run" or not job.done:
+            continue
+        e = entries.setdefault(job.learner, Entry(job.learner, job.method, titles[job.learner]))
+        e.results[job.seed] = json.loads((job.out / "result.json").read_text())
+        e.dirs[job.seed] = job.out
+        for suite in study.suites:
+            path = job.out / "eval" / suite_dir(suite) / "results.json"
+            if path.is_file():
+                e.episodes.setdefault(suite, {})[job.seed] = json.loads(path.read_text())["episodes"]
+    return [entries[lr.name] for lr in study.learners if lr.name in entries]
+
+
+def budget_text(result: dict) -> str:
+    b = result.get("budget") or {}
+    parts = []
+    if result.get("steps") is not None:
+        parts.append(f"{result['steps']:,} steps")
+    elif "generations" in b:
+        parts.append(f"{result.get('generations', b['generations'])} generations")
+    elif result.get("method") == "dagger":
+        parts.append(f"{result['iterations']} iterations of {result['iteration_length']} states")
+    elif result.get("epochs") is not None:
+        parts.append(f"{result['epochs']} epochs")
+    if b.get("minutes"):
+        parts.append(f"<= {b['minutes']} min")
+    return ", ".join(parts) or "-"
+
+
+def fmt(value, spec: str) -> str:
+    return "-" if value is None or (isinstance(value, float) and np.isnan(value)) else spec.format(value)
+
+
+def mean_std(values, spec: str) -> str:
+    xs = [v for v in values if v is not None]
+    if not xs:
+        return "-"
+    return fmt(float(np.mean(xs)), spec) + (f" +- {fmt(float(np.std(xs)), spec)}" if len(xs) > 1 else "")
+
+
+def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
+    """The rows of one suite's tables: summaries, IQM intervals and probabilities of improvement."""
+    summary_rows = []
+    for e in entries:
+        sums = [r["eval"][suite]["summary"] for r in e.results.values() if suite in r.get("eval", {})]
+        first = next(iter(e.results.values()))
+        summary_rows.append([e.title, budget_text(first), str(len(sums)),
+                             *[mean_std([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
+                             fmt(float(np.mean([r["wall_s"] for r in e.results.values()])), "{:.0f}")])
+    intervals = {}
+    for key, label, higher, spec in METRICS:
+        rows = []
+        for e in entries:
+            s = e.scores(suite, key)
+            if s is not None:
+                point, lo, hi = stats.interval(s, seed=seed)
+                rows.append((e.title, point, lo, hi))
+        if rows:
+            intervals[key] = {"label": label, "higher": higher, "spec": spec, "rows": rows}
+    poi = []
+    mlhp = [(e.title, e.scores(suite, "mlhp")) for e in entries]
+    mlhp = [(t, s) for t, s in mlhp if s is not None]
+    for tx, x in mlhp:
+        row = [tx]
+        for ty, y in mlhp:
+            row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(*stats.poi_interval(x, y, reps=500, seed=seed)))
+        poi.append(row)
+    return {"summary_header": ["learner", "budget", "seeds", *[label for _, label, _ in SUMMARY], "wall s"],
+            "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
+
+
+def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
+    from ..eval.plots import _pyplot, _save
+
+    metrics = tables["intervals"]
+    if not metrics:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 0.5 + 0.45 * max(
+        len(m["rows"]) for m in metrics.values())), squeeze=False)
+    for ax, (key, m) in zip(axes[0], metrics.items()):
+        names = [r[0] for r in m["rows"]][::-1]
+        pts = np.array([r[1:] for r in m["rows"]][::-1])
+        y = np.arange(len(names))
+        ax.barh(y, pts[:, 2] - pts[:, 1], left=pts[:, 1], height=0.6, color="#9ecae1", label="95% CI")
+        ax.plot(pts[:, 0], y, "|", color="#08519c", markersize=16, markeredgewidth=2.5, label="IQM")
+        ax.set_yticks(y, names if ax is axes[0][0] else [""] * len(names), fontsize=8)
+        ax.set_xlabel(m["label"] + ("" if m["higher"] else " (lower is better)"), fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+    fig.suptitle(f"{suite}: IQM over seeds x episodes, 95% stratified-bootstrap intervals", fontsize=10)
+    return _save(plt, fig, path)
+
+
+def machine() -> dict:
+    import torch
+
+    import drivelab
+
+    return {"drivelab": drivelab.__version__, "python": platform.python_version(), "torch": torch.__version__,
+            "numpy": np.__version__, "platform": platform.platform(), "cpus": os.cpu_count(),
+            "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none",
+            "generated": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+
+
+def _inline(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
+
+
+def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int = 0) -> dict[str, Path]:
+    """report.html and report.md in ``out`` from the finished runs of ``jobs``."""
+    from jinja2 import Environment, PackageLoader, select_autoescape
+
+    out = Path(out)
+    files = out / "report_files"
+    if files.exists():
+        shutil.rmtree(files)
+    files.mkdir(parents=True)
+    entries = collect(study, jobs)
+    if not entries:
+        raise ValueError(f"{out}: no finished runs to report on yet")
+    suites = []
+    for suite in study.suites:
+        tables = suite_tables(entries, suite, seed)
+        plot = interval_plot(tables, suite, files / f"intervals_{suite_dir(suite)}.png")
+        suites.append({"name": suite, "tables": tables, "plot": _inline(plot) if plot else None,
+                       "plot_file": plot.relative_to(out).as_posix() if plot else None})
+    learners = []
+    for e in entries:
+        first = min(e.dirs)
+        run = e.dirs[first]
+        curve = run / "learning_curve.png"
+        views = []
+        for suite in study.suites:
+            d = run / "eval" / suite_dir(suite)
+            tracks = sorted(d.glob("track_*.png"))[:2]
+            videos = []
+            for label in ("best", "worst"):
+                for src in sorted(d.glob(f"{label}_episode.*")):
+                    dst = files / f"{e.name}_{suite_dir(suite)}_{src.name}"
+                    shutil.copy(src, dst)
+                    videos.append({"label": label, "src": dst.relative_to(out).as_posix(),
+                                   "kind": "video" if src.suffix == ".mp4" else "image"})
+            views.append({"suite": suite, "tracks": [_inline(t) for t in tracks], "videos": videos})
+        learners.append({"name": e.name, "title": e.title, "method": e.method, "seed": first,
+                         "curve": _inline(curve) if curve.is_file() else None, "views": views,
+                         "budget": budget_text(e.results[first]), "seeds": sorted(e.results)})
+    context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
+               "missing": [j.key for j in jobs if j.kind == "run" and not j.done]}
+    env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
+    html = env.get_template("report.html").render(**context)
+    atomic_write(out / "report.html", html)
+    atomic_write(out / "report.md", markdown(context))
+    return {"html": out / "report.html", "md": out / "report.md"}
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def markdown(context: dict) -> str:
+    study, m = context["study"], context["machine"]
+    lines = [f"# Study `{study.name}`", "", study.description.strip(), "",
+             f"Seeds {', '.join(map(str, study.seeds))}; budget: " +
+             (f"{study.budget.steps:,} environment steps" if study.budget.steps else "each method's own") +
+             (f", at most {study.budget.minutes} minutes a run" if study.budget.minutes else "") +
+             f". drivelab {m['drivelab']}, Python {m['python']}, torch {m['torch']}, {m['cpus']} CPUs, "
+             f"GPU: {m['gpu']}; {m['generated']}.", ""]
+    for s in context["suites"]:
+        t = s["tables"]
+        lines += [f"## {s['name']}", "", *_md_table(t["summary_header"], t["summary"]), ""]
+        for key, iv in t["intervals"].items():
+            lines += [f"IQM of {iv['label']} over seeds x episodes, 95 % stratified-bootstrap interval:", ""]
+            lines += _md_table(["learner", "IQM", "95 % CI"],
+                               [[r[0], fmt(r[1], iv["spec"]), f"[{fmt(r[2], iv['spec'])}, {fmt(r[3], iv['spec'])}]"]
+                                for r in iv["rows"]]) + [""]
+        if t["poi"]:
+            lines += ["Probability that the row's learner has the higher MLHP than the column's (95 % CI):", "",
+                      *_md_table(t["poi_header"], t["poi"]), ""]
+        if s["plot_file"]:
+            lines += [f"![intervals on {s['name']}]({s['plot_file']})", ""]
+    if context["missing"]:
+        lines += [f"Not finished yet: {', '.join(context['missing'])}.", ""]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,134 @@
+"""Studies: the statistics, the plan, a tiny study end to end, resume, and the report in a browser."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from drivelab import study
+from drivelab.learn import ConfigError
+from drivelab.study import stats
+
+from chromium import find_chromium, open_page
+from conftest import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100, "val_steps": 100, "val_episodes": 2}
+
+
+def tiny_study(tmp_path, **extra) -> Path:
+    data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["circuit/val"],
+            "budget": {"steps": 4000}, "videos": True,
+            "learners": [{"name": "rs", "method": "rs", "preset": "rays", "set": TINY_ES},
+                         {"name": "es", "method": "es", "preset": "rays", "set": TINY_ES}], **extra}
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+# -- statistics ------------------------------------------------------------------------
+def test_iqm_trims_a_quarter_from_each_end():
+    assert stats.iqm(np.arange(1, 9)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert stats.iqm([1, 2, 3]) == pytest.approx(2.0)  # a quarter of 3 rounds down to nothing trimmed
+    assert stats.iqm([[0, 100], [1, 2], [3, -50]]) == pytest.approx(np.mean([1, 2]))  # all scores, flattened
+
+
+def test_bootstrap_intervals_are_seeded_and_bracket_the_estimate():
+    scores = np.random.default_rng(0).normal(size=(3, 20))
+    a, b = stats.interval(scores, seed=4), stats.interval(scores, seed=4)
+    assert a == b and a[1] <= a[0] <= a[2]
+    assert stats.interval(scores, seed=5) != a
+    constant = np.full((2, 5), 0.7)
+    assert stats.interval(constant) == pytest.approx((0.7, 0.7, 0.7))
+
+
+def test_probability_of_improvement_counts_pairs_per_task():
+    x, y = np.array([[2.0, 1.0]]), np.array([[1.0, 1.0], [3.0, 0.0]])
+    # task 0: 2 > 1 (1), 2 < 3 (0) -> 0.5; task 1: 1 = 1 (0.5), 1 > 0 (1) -> 0.75
+    assert stats.probability_of_improvement(x, y) == pytest.approx(0.625)
+    assert stats.probability_of_improvement(y + 10, y) == 1.0
+    p, lo, hi = stats.poi_interval(x, y, reps=300, seed=1)
+    assert lo <= p <= hi
+    with pytest.raises(ValueError, match="same tasks"):
+        stats.probability_of_improvement(x, np.ones((1, 3)))
+
+
+# -- the plan --------------------------------------------------------------------------
+def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
+    path = tiny_study(tmp_path, recordings={"demo": {"laps": 2}}, learners=[
+        {"name": "dagger", "method": "dagger", "set": {"init": "{run:bc}"}},
+        {"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}])
+    jobs = study.plan(study.read_study(path), tmp_path / "out")
+    keys = [j.key for j in jobs]
+    assert keys.index("recording/demo") < keys.index("run/bc/seed=0") < keys.index("run/dagger/seed=0")
+    dagger = next(j for j in jobs if j.key == "run/dagger/seed=1")
+    assert dagger.settings["init"] == str(tmp_path / "out" / "runs" / "bc" / "seed=1")
+    assert dagger.settings["eval_suites"] == ["circuit/val"] and dagger.needs == ["run/bc/seed=1"]
+    es_job = study.plan(study.read_study(tiny_study(tmp_path)), tmp_path / "o2")[0]
+    assert es_job.settings["budget_steps"] == 4000 and es_job.settings["eval_videos"] is True
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"learners": [{"name": "a", "method": "nope"}]}, "unknown method 'nope'"),
+    ({"learners": [{"name": "a", "method": "bc", "set": {"data": ["{recording:x}"]}}]}, "no recording named 'x'"),
+    ({"learners": [{"name": "a", "method": "dagger", "set": {"init": "{run:a}"}}]}, "in a cycle"),
+    ({"learners": [{"name": "a", "method": "rs", "preset": "rays"}, {"name": "a", "method": "es", "preset": "rays"}]},
+     "two learners are named 'a'"),
+    ({"suites": ["no/such"]}, "unknown suite"),
+    ({"learners": [{"name": "a", "method": "rs", "preset": "rays", "set": {"pop": -1}}]}, "pop"),
+])
+def test_bad_study_files_are_named(tmp_path, change, message):
+    path = tiny_study(tmp_path, **change)
+    with pytest.raises(ConfigError, match=message):
+        study.plan(study.read_study(path), tmp_path / "out")
+    bad = cli("study", str(path), "--out", str(tmp_path / "out"), "--dry-run", check=False)
+    assert bad.returncode == 2 and message.split("'")[0] in bad.stderr
+
+
+# -- end to end ------------------------------------------------------------------------
+def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
+    path, out = tiny_study(tmp_path), tmp_path / "study"
+    plan = json.loads(cli("study", str(path), "--out", str(out), "--dry-run", "--json").stdout)
+    assert [j["key"] for j in plan["jobs"]] == ["run/rs/seed=0", "run/rs/seed=1", "run/es/seed=0", "run/es/seed=1"]
+    assert plan["estimate_s"] > 0
+    # interrupt the study once its first run has finished
+    proc = subprocess.Popen([sys.executable, "-m", "drivelab.cli", "study", str(path), "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT, start_new_session=True)
+    first = out / "runs" / "rs" / "seed=0" / "result.json"
+    deadline = time.time() + 300
+    while not first.is_file() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert first.is_file(), proc.stderr.read().decode()[-2000:]
+    stamp = first.stat().st_mtime_ns
+    done = cli("study", str(path), "--out", str(out), "--json")
+    assert first.stat().st_mtime_ns == stamp  # a finished run is never run again
+    assert "1 of 4 jobs already done" in done.stderr or "2 of 4 jobs already done" in done.stderr
+    report = json.loads(done.stdout)
+    assert Path(report["report"]).is_file() and Path(report["markdown"]).is_file()
+    md = Path(report["markdown"]).read_text()
+    assert "| rs (rays) |" in md and "| es (rays) |" in md and "IQM of MLHP" in md
+    # the same numbers as the runs' own results
+    means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
+             ["eval"]["circuit/val"]["summary"]["mlhp_mean"] for s in (0, 1)]
+    assert f"{np.mean(means):.1%} +- {np.std(means):.1%}" in md
+    html = Path(report["report"]).read_text()
+    assert "<video" in html and "data:image/png;base64" in html
+    assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline
+    # the report opens in a browser: every image and video loads, no console error
+    if find_chromium() is None:
+        pytest.skip("Chromium is not installed (apt-get install chromium): the browser check of report.html "
+                    "did not run")
+    page = open_page(Path(report["report"]))
+    assert page["images"] and all(i["ok"] for i in page["images"]), page["images"]
+    assert len(page["videos"]) == 4 and all(v["ok"] for v in page["videos"]), page["videos"]
+    assert page["errors"] == []
