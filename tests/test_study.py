@@ -132,3 +132,9 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     assert page["images"] and all(i["ok"] for i in page["images"]), page["images"]
     assert len(page["videos"]) == 4 and all(v["ok"] for v in page["videos"]), page["videos"]
     assert page["errors"] == []
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs" / "studies").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_study_file_makes_a_plan(path, tmp_path):
+    jobs = study.plan(study.read_study(path), tmp_path / "out")
+    assert jobs and all(j.estimate_s > 0 for j in jobs)

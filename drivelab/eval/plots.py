@@ -239,3 +239,34 @@ def plot_species(rows: list[dict], path: str | Path) -> Path:
     if len(ids) <= 12:
         bottom.legend(fontsize=7, ncol=3)
     return _save(plt, fig, path)
+
+
+def plot_genome(genome: str, path: str | Path, title: str = "") -> Path:
+    """An AGBC genome as a row of blocks: skip units as boxes as tall as their channels
+    (log scale), pool units as narrow bars; the genome string beneath (seed 000 Fig. 9)."""
+    from ..models.agbc import parse
+
+    plt = _pyplot()
+    units = parse(genome)
+    fig, ax = plt.subplots(figsize=(max(4.0, 0.9 * len(units) + 1.5), 2.6))
+    x = 0.0
+    ax.add_patch(plt.Rectangle((x, -0.5), 0.5, 1.0, color="#cccccc"))
+    ax.text(x + 0.25, 0.65, "image", ha="center", fontsize=7)
+    x += 0.8
+    for u in units:
+        if u.startswith("S"):
+            h = 0.4 + 0.25 * np.log2(int(u[1:]) / 32)
+            ax.add_patch(plt.Rectangle((x, -h / 2), 0.7, h, color="#6baed6"))
+            ax.text(x + 0.35, h / 2 + 0.08, u[1:], ha="center", fontsize=7)
+            x += 0.9
+        else:
+            ax.add_patch(plt.Rectangle((x, -0.3), 0.2, 0.6, color="#fd8d3c" if u == "Pmax" else "#74c476"))
+            ax.text(x + 0.1, 0.38, u[1:], ha="center", fontsize=6)
+            x += 0.4
+    ax.add_patch(plt.Rectangle((x, -0.15), 0.4, 0.3, color="#969696"))
+    ax.text(x + 0.2, 0.22, "GAP+FC", ha="center", fontsize=6)
+    ax.set_xlim(-0.2, x + 0.6)
+    ax.set_ylim(-0.9, 1.0)
+    ax.axis("off")
+    ax.set_title((title + "\n" if title else "") + "-".join(units), fontsize=8)
+    return _save(plt, fig, path)

@@ -73,7 +73,7 @@ class Config(LearnerConfig):
 
     FLAGS: ClassVar[dict] = {
         "data": ("data", Optional[list[str]], "recordings (Udacity layout or Donkey tubs); repeat for several"),
-        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet50_frozen | resnet | vgg | densenet_bc"),
+        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet50_frozen | resnet | vgg | densenet_bc | agbc"),
         "backbone-weights": ("backbone_weights", Optional[str],
                              "resnet50_frozen: a torchvision ResNet-50 state dict to freeze (see pretrain-backbone)"),
         "targets": ("targets", Optional[str], "steering | steering_throttle"),

@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from .agbc import GenomeCNN
 from .atari import AtariCNN
 from .classic import VGG, DenseNetBC, ResNet
 from .mlp import MLP
@@ -16,7 +17,7 @@ from .pilotnet import CNNMLP, PilotNet
 from .resnet50 import FrozenResNet
 
 MODELS = {"mlp": MLP, "atari_cnn": AtariCNN, "pilotnet": PilotNet, "cnn_mlp": CNNMLP, "resnet": ResNet,
-          "vgg": VGG, "densenet_bc": DenseNetBC, "resnet50_frozen": FrozenResNet}
+          "vgg": VGG, "densenet_bc": DenseNetBC, "resnet50_frozen": FrozenResNet, "agbc": GenomeCNN}
 
 
 def build_model(spec: dict) -> nn.Module:
@@ -52,5 +53,5 @@ def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-__all__ = ["MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "FrozenResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
+__all__ = ["GenomeCNN", "MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "FrozenResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
            "resolve_device", "DEVICES"]

@@ -210,7 +210,7 @@ def _ordered(jobs: list[Job]) -> list[Job]:
 
 # -- estimates (for --dry-run): rates measured on 2 quiet cores; a guide, not a promise --
 STEPS_PER_S = {"es": 60_000, "ga": 60_000, "rs": 60_000, "cmaes": 50_000, "ddqn": 3_000}
-CAMERA_STEPS_PER_S = {"es": 3_000, "ga": 3_000, "rs": 3_000, "cmaes": 3_000, "ddqn": 400}
+CAMERA_STEPS_PER_S = {"es": 3_000, "ga": 3_000, "rs": 3_000, "cmaes": 3_000, "ddqn": 50}  # DDQN: a CNN update a step
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 1_500}
 BC_IMAGES_PER_S = 450
 

@@ -1,0 +1,19 @@
+# Seed 000 Table 1's hand-designed baselines on drivelab data: PilotNet, ResNet, VGG and
+# DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
+# offline (in each run's result.json) and closed loop on seed002-laps. AGBC's searched
+# network joins this study when the AGBC method lands.
+name: seed000
+description: Seed 000's baselines for AGBC, one recipe, evaluated closed loop.
+seeds: [0]
+suites: [seed002-laps]
+videos: true
+recordings:
+  human10: {driver: expert, demonstrator: human-like, realism: rc, style: circuit, laps: 10, every: 2,
+            camera_shape: [160, 320]}
+learners:
+  - {name: pilotnet, method: bc, title: PilotNet, set: {data: ["{recording:human10}"], cameras: [center], epochs: 6}}
+  - {name: resnet, method: bc, title: ResNet, set: {data: ["{recording:human10}"], cameras: [center], epochs: 6,
+                                                   model: resnet}}
+  - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human10}"], cameras: [center], epochs: 6, model: vgg}}
+  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human10}"], cameras: [center],
+                                                             epochs: 6, model: densenet_bc}}

@@ -1,0 +1,28 @@
+# Seed 002 on the rc profile: behavior cloning from human-like demonstrations (Tables 1-2)
+# and DAgger against the incremental baseline from the weak model (Tables 3-5's method).
+# docs/seed002_tables.py and docs/dagger_tables.py print the papers' table layouts; the
+# DAgger grid (iterations x decay x length) is `drivelab train dagger --sweep ...`.
+name: seed002
+description: Seed 002's imitation pipeline on the RC-car profile, evaluated on seed002-laps v2.
+seeds: [0, 1, 2]
+suites: [seed002-laps]
+videos: true
+recordings:
+  human10: {driver: expert, demonstrator: human-like, realism: rc, style: circuit, laps: 10, every: 2,
+            camera_shape: [160, 320]}
+  weak2: {driver: expert, demonstrator: human-like, realism: rc, style: circuit, laps: 2, every: 1,
+          camera_shape: [160, 320], seed: 1}
+learners:
+  - {name: pilotnet, method: bc, title: "PilotNet (steering)",
+     set: {data: ["{recording:human10}"], cameras: [center], epochs: 6}}
+  - {name: cnn_mlp, method: bc, title: "CNN+MLP (steering + throttle)",
+     set: {data: ["{recording:human10}"], cameras: [center], epochs: 6, model: cnn_mlp,
+           targets: steering_throttle}}
+  - {name: memory_2x2, method: bc, title: "PilotNet + memory 2x2",
+     set: {data: ["{recording:human10}"], cameras: [center], epochs: 6, memory: [2, 2]}}
+  - {name: weak, method: bc, title: "PilotNet, 1 lap (DAgger's weak start)",
+     set: {data: ["{recording:weak2}"], cameras: [center], epochs: 5, val_fraction: 0.5}}
+  - {name: incremental, method: dagger, title: "weak + incremental baseline, 8 x 800",
+     set: {init: "{run:weak}", baseline: incremental, data: "{recording:human10}", iterations: 8}}
+  - {name: dagger, method: dagger, title: "weak + DAgger, 8 x 800, decay -0.02",
+     set: {init: "{run:weak}", iterations: 8, decay: -0.02}}

@@ -1,0 +1,13 @@
+# Seed 003: NEAT on 12 rays + velocities on ninety tracks (walled corridors, 90-degree
+# corners), neat-python's reproduction against seed 003's "purging the weak" and
+# "no purging", 5 seeds x 10 generations of 50 genomes, evaluated on the seed003 suite.
+# docs/neat_table.py prints the generations-to-a-lap table from the same runs.
+name: seed003
+description: NEAT with seed 003's three reproduction schemes on ninety tracks.
+seeds: [0, 1, 2, 3, 4]
+suites: [seed003]
+videos: true
+learners:
+  - {name: default, method: neat, title: "NEAT, neat-python's reproduction", set: {reproduction: default}}
+  - {name: purge, method: neat, title: "NEAT, purging the weak", set: {reproduction: purge}}
+  - {name: nopurge, method: neat, title: "NEAT, no purging", set: {reproduction: nopurge}}
