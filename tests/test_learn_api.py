@@ -29,7 +29,7 @@ def run_files(out):
 
 
 def test_the_registry_is_the_one_list_of_methods():
-    assert list(learn.METHODS) == ["bc", "es", "ga", "rs", "cmaes", "neat", "ddqn", "agbc", "dagger"]
+    assert list(learn.METHODS) == ["bc", "es", "ga", "rs", "cmaes", "neat", "ddqn", "dagger", "agbc"]
     for name, method in learn.METHODS.items():
         assert method.config.model_fields["method"].default == name
         assert callable(method.load().train) and callable(method.load().defaults)

@@ -1,5 +1,6 @@
 # Every method of drivelab on the same circuits, the same suite and one set of metrics,
-# at budgets small enough for about 15 minutes on 2 cores (make demo runs this).
+# at budgets small enough for a short run on 2 cores (make demo runs this; the README
+# gives the measured time).
 # The neuroevolution methods and DDQN get the same environment steps; NEAT counts
 # generations, behavior cloning epochs, DAgger iterations (the report's budget column).
 name: quick
@@ -36,3 +37,8 @@ learners:
     title: "DAgger from the bc run (camera)"
     set: {init: "{run:bc}", iterations: 2, iteration_length: 300, expert: pure-pursuit, realism: none,
           keep_best: false}
+  - name: agbc
+    method: agbc
+    title: "AGBC searched CNN (camera)"
+    set: {data: ["{recording:expert}"], pop: 4, generations: 2, max_units: 4, input_shape: [33, 100],
+          proxy_epochs: 1, proxy_rows: 400, final_epochs: 3}

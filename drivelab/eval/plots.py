@@ -154,7 +154,11 @@ def plot_curves(rows: list[dict], x: tuple[str, str], panels: list[tuple[str, li
                 ax.plot(*zip(*pts), label=label, lw=1.5, marker="." if len(pts) < 30 else None)
         ax.set_ylabel(ylabel, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        if ax.lines:
+            ax.legend(loc="best", fontsize=8)
+        else:  # e.g. DAgger without validation drives: say so rather than show empty axes silently
+            ax.text(0.5, 0.5, "not measured in this run", ha="center", va="center", transform=ax.transAxes,
+                    fontsize=9, color="#777777")
     axes[-1, 0].set_xlabel(xlabel)
     axes[0, 0].set_title(title)
     return _save(plt, fig, path)

@@ -47,8 +47,8 @@ METHODS: dict[str, Method] = {
     "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
     "neat": Method("neat", "NEAT on rays with seed 003's reproduction schemes (neat-python, batched evaluator)"),
     "ddqn": Method("ddqn", "Double DQN over 15 steering bins, seed 001's baseline (Felix Yu's Donkey DDQN)"),
-    "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (seed 000); --search random"),
     "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (seed 002)"),
+    "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (seed 000); --search random"),
 }
 
 

@@ -111,8 +111,13 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
         summary_rows.append([e.title, budget_text(first), str(len(sums)),
                              *[mean_std([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
                              fmt(float(np.mean([r["wall_s"] for r in e.results.values()])), "{:.0f}")])
+    from ..eval.suites import get_suite
+
+    intervene = get_suite(suite).episodes[0].termination == "intervene"
     intervals = {}
     for key, label, higher, spec in METRICS:
+        if key == "interventions" and not intervene:
+            continue  # a suite that ends episodes instead never intervenes
         rows = []
         for e in entries:
             s = e.scores(suite, key)
