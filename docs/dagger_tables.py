@@ -51,8 +51,9 @@ def table3(seed002: Path, root: Path) -> None:
     weak = ["--init", str(seed002 / "weak_s0")]
     staged(root / "table3" / "baseline", [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10")],
            ITERATIONS)
-    for c in DECAYS:
-        staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS)
+    for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
+        for c in DECAYS:
+            staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
 
 
 def best_cell(root: Path) -> tuple[int, float]:

@@ -37,8 +37,9 @@ learners:
     title: "DAgger from the bc run (camera)"
     set: {init: "{run:bc}", iterations: 2, iteration_length: 300, expert: pure-pursuit, realism: none,
           keep_best: false}
-  - name: agbc
+  - name: agbc  # one seed: the searched network can be wide at full resolution, slow to train on CPU
     method: agbc
     title: "AGBC searched CNN (camera)"
-    set: {data: ["{recording:expert}"], pop: 4, generations: 2, max_units: 4, input_shape: [33, 100],
-          proxy_epochs: 1, proxy_rows: 400, final_epochs: 3}
+    seeds: [0]
+    set: {data: ["{recording:expert}"], pop: 4, generations: 2, max_units: 3, input_shape: [22, 66],
+          proxy_epochs: 1, proxy_rows: 200, final_epochs: 2}

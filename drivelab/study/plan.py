@@ -62,6 +62,7 @@ class Learner(BaseModel):
     method: str
     preset: str | None = None
     title: str | None = None
+    seeds: list[int] | None = Field(None, min_length=1, description="this learner's seeds (default: the study's)")
     set: dict = {}
 
     @field_validator("method")
@@ -163,12 +164,12 @@ def plan(study: StudyConfig, out: str | Path) -> list[Job]:
                 estimate_s=estimate_recording(rec)) for name, rec in study.recordings.items()]
     names = {learner.name for learner in study.learners}
     for order, lr in enumerate(study.learners):
-        for seed in study.seeds:
+        for seed in lr.seeds or study.seeds:
             needs: list[str] = []
             where = f"learners[{order}] ({lr.name}).set"
             settings = _resolve(dict(lr.set), out, seed, needs, names, set(study.recordings), where)
             settings = {**settings, "seed": seed, "eval_suites": list(study.suites),
-                        "eval_videos": bool(study.videos and seed == study.seeds[0])}
+                        "eval_videos": bool(study.videos and seed == (lr.seeds or study.seeds)[0])}
             fields = learn.METHODS[lr.method].config.model_fields
             if study.budget.steps is not None and "budget_steps" in fields and "budget_steps" not in lr.set:
                 settings["budget_steps"] = study.budget.steps
