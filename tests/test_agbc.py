@@ -93,7 +93,7 @@ def drives(tmp_path_factory):
     return root / "rec"
 
 
-TINY = dict(pop=4, min_units=1, max_units=3, input_shape=[33, 100], proxy_epochs=1, proxy_rows=60, batch_size=32,
+TINY = dict(pop=4, min_units=1, max_units=3, input_shape=[12, 36], proxy_epochs=1, proxy_rows=60, batch_size=32,
             final_epochs=1, eval_suites=[])
 
 

@@ -25,7 +25,7 @@ TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100, "val_steps": 100,
 
 
 def tiny_study(tmp_path, **extra) -> Path:
-    data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["circuit/val"],
+    data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["seed002-val"],
             "budget": {"steps": 4000}, "videos": True,
             "learners": [{"name": "rs", "method": "rs", "preset": "rays", "set": TINY_ES},
                          {"name": "es", "method": "es", "preset": "rays", "set": TINY_ES}], **extra}
@@ -71,7 +71,7 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     assert keys.index("recording/demo") < keys.index("run/bc/seed=0") < keys.index("run/dagger/seed=0")
     dagger = next(j for j in jobs if j.key == "run/dagger/seed=1")
     assert dagger.settings["init"] == str(tmp_path / "out" / "runs" / "bc" / "seed=1")
-    assert dagger.settings["eval_suites"] == ["circuit/val"] and dagger.needs == ["run/bc/seed=1"]
+    assert dagger.settings["eval_suites"] == ["seed002-val"] and dagger.needs == ["run/bc/seed=1"]
     es_job = study.plan(study.read_study(tiny_study(tmp_path)), tmp_path / "o2")[0]
     assert es_job.settings["budget_steps"] == 4000 and es_job.settings["eval_videos"] is True
 
@@ -119,7 +119,7 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     assert "| rs (rays) |" in md and "| es (rays) |" in md and "IQM of MLHP" in md
     # the same numbers as the runs' own results
     means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
-             ["eval"]["circuit/val"]["summary"]["mlhp_mean"] for s in (0, 1)]
+             ["eval"]["seed002-val"]["summary"]["mlhp_mean"] for s in (0, 1)]
     assert f"{np.mean(means):.1%} +- {np.std(means):.1%}" in md
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
