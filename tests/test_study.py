@@ -83,6 +83,7 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays"}, {"name": "a", "method": "es", "preset": "rays"}]},
      "two learners are named 'a'"),
     ({"suites": ["no/such"]}, "unknown suite"),
+    ({"tables": [{"title": "T", "learners": ["zz"], "columns": [{"key": "steps"}]}]}, "no learner named 'zz'"),
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays", "set": {"pop": -1}}]}, "pop"),
 ])
 def test_bad_study_files_are_named(tmp_path, change, message):
@@ -94,8 +95,13 @@ def test_bad_study_files_are_named(tmp_path, change, message):
 
 
 # -- end to end ------------------------------------------------------------------------
+PAPER_TABLE = {"title": "A paper's table", "suite": "seed002-val", "learners": ["es", "rs"],
+               "columns": [{"key": "summary.mlhp_mean", "label": "MLHP", "format": "{:.1%}"},
+                           {"key": "steps", "format": "{:,.0f}"}]}
+
+
 def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
-    path, out = tiny_study(tmp_path), tmp_path / "study"
+    path, out = tiny_study(tmp_path, tables=[PAPER_TABLE]), tmp_path / "study"
     plan = json.loads(cli("study", str(path), "--out", str(out), "--dry-run", "--json").stdout)
     assert [j["key"] for j in plan["jobs"]] == ["run/rs/seed=0", "run/rs/seed=1", "run/es/seed=0", "run/es/seed=1"]
     assert plan["estimate_s"] > 0
@@ -121,6 +127,9 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
              ["eval"]["seed002-val"]["summary"]["mlhp_mean"] for s in (0, 1)]
     assert f"{np.mean(means):.1%} +- {np.std(means):.1%}" in md
+    paper = md.split("## A paper's table")[1].split("##")[0]
+    assert paper.index("es (rays)") < paper.index("rs (rays)")  # the table's row order
+    assert f"| rs (rays) | {np.mean(means):.1%} +- {np.std(means):.1%} |" in paper
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
     assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline

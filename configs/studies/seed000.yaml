@@ -17,3 +17,11 @@ learners:
   - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human10}"], cameras: [center], epochs: 6, model: vgg}}
   - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human10}"], cameras: [center],
                                                              epochs: 6, model: densenet_bc}}
+tables:
+  - title: "Seed 000 Table 1: one recipe, offline and closed loop"
+    suite: seed002-laps
+    columns:
+      - {key: offline.mae, label: val MAE, format: "{:.3f}"}
+      - {key: offline.acc_0.1, label: "acc within 0.1", format: "{:.1%}"}
+      - {key: parameters, label: parameters, format: "{:,.0f}"}
+      - {key: summary.interventions_per_lap, label: interventions / lap}

@@ -21,3 +21,17 @@ learners:
   - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2", set: {reward: cte_delta}}
   - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
   - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
+tables:
+  - title: "Seed 001 Table 1: the seed001 suite (1,200 steps, ends beyond 1.75 m)"
+    suite: seed001
+    columns:
+      - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+      - {key: summary.distance_mean, label: distance m, format: "{:.0f}"}
+      - {key: summary.eval_mean, label: Eval, format: "{:.0f}"}
+      - {key: steps, label: steps, format: "{:,.0f}"}
+  - title: "Seed 001 Table 2: road/test (to the road's end, safety driver)"
+    suite: road/test
+    columns:
+      - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+      - {key: summary.interventions_per_km, label: interventions / km}
+      - {key: summary.finished_fraction, label: finished, format: "{:.0%}"}

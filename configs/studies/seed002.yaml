@@ -26,3 +26,19 @@ learners:
      set: {init: "{run:weak}", baseline: incremental, data: "{recording:human10}", iterations: 8}}
   - {name: dagger, method: dagger, title: "weak + DAgger, 8 x 800, decay -0.02",
      set: {init: "{run:weak}", iterations: 8, decay: -0.02}}
+tables:
+  - title: "Seed 002 Tables 1-2: behavior cloning on seed002-laps"
+    suite: seed002-laps
+    learners: [pilotnet, cnn_mlp, memory_2x2, weak]
+    columns:
+      - {key: summary.interventions_per_lap, label: interventions / lap}
+      - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+      - {key: summary.lap_time_mean, label: lap time s, format: "{:.1f}"}
+      - {key: summary.autonomy, label: autonomy}
+      - {key: offline.mae, label: val MAE, format: "{:.3f}"}
+  - title: "Seed 002 Table 3's method: DAgger against the incremental baseline (N = 8, length 800)"
+    suite: seed002-laps
+    learners: [weak, incremental, dagger]
+    columns:
+      - {key: summary.interventions_per_lap, label: interventions / lap}
+      - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}

@@ -11,3 +11,12 @@ learners:
   - {name: default, method: neat, title: "NEAT, neat-python's reproduction", set: {reproduction: default}}
   - {name: purge, method: neat, title: "NEAT, purging the weak", set: {reproduction: purge}}
   - {name: nopurge, method: neat, title: "NEAT, no purging", set: {reproduction: nopurge}}
+tables:
+  - title: "Seed 003: generations to the first lap"
+    suite: seed003
+    note: "A run that never laps is left out of the mean (the count says how many did)."
+    columns:
+      - {key: first_heldout_lap_generation, label: generations to a held-out lap, format: "{:.1f}"}
+      - {key: first_train_lap_generation, label: generations to a training lap, format: "{:.1f}"}
+      - {key: summary.mlhp_mean, label: seed003 MLHP, format: "{:.1%}"}
+      - {key: summary.laps_mean, label: laps (final best)}

@@ -75,6 +75,27 @@ class Learner(BaseModel):
         return v
 
 
+class Column(BaseModel):
+    """One column of a paper table: ``summary.KEY`` (the table's suite) or a dotted path
+    into result.json (``offline.mae``, ``first_heldout_lap_generation``)."""
+
+    model_config = ConfigDict(extra="forbid")
+    key: str
+    label: str | None = None
+    format: str = "{:.2f}"
+
+
+class Table(BaseModel):
+    """A table in a paper's layout: rows are learners, cells mean +- std over seeds."""
+
+    model_config = ConfigDict(extra="forbid")
+    title: str
+    suite: str | None = None
+    learners: list[str] | None = Field(None, description="rows, in order (default: every learner)")
+    columns: list[Column] = Field(min_length=1)
+    note: str = ""
+
+
 class StudyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str
@@ -85,6 +106,7 @@ class StudyConfig(BaseModel):
     videos: bool = True
     recordings: dict[str, Recording] = {}
     learners: list[Learner] = Field(min_length=1)
+    tables: list[Table] = []
 
 
 def read_study(path: str | Path) -> StudyConfig:
@@ -98,6 +120,13 @@ def read_study(path: str | Path) -> StudyConfig:
     names = [learner.name for learner in study.learners]
     if len(set(names)) != len(names):
         raise ConfigError(f"{path}: learners: two learners are named {next(n for n in names if names.count(n) > 1)!r}")
+    for k, table in enumerate(study.tables):
+        unknown = [n for n in table.learners or [] if n not in names]
+        if unknown:
+            raise ConfigError(f"{path}: tables[{k}] ({table.title}): no learner named {unknown[0]!r}")
+        if table.suite is not None and table.suite not in study.suites:
+            raise ConfigError(f"{path}: tables[{k}] ({table.title}): suite {table.suite!r} is not among the "
+                              f"study's suites ({', '.join(study.suites)})")
     return study
 
 

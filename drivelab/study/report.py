@@ -138,6 +138,45 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
             "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
 
 
+def lookup(result: dict, key: str, suite: str | None):
+    """A column's value in one run's result.json (None where it has none)."""
+    if key.startswith("summary."):
+        node = result.get("eval", {}).get(suite, {}).get("summary", {})
+        key = key.split(".", 1)[1]
+    else:
+        node = result
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node if isinstance(node, (int, float)) and not isinstance(node, bool) else None
+
+
+def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
+    """The study file's tables: learners as rows, mean +- std over seeds per column."""
+    by_name = {e.name: e for e in entries}
+    out = []
+    for t in study.tables:
+        rows = []
+        for name in t.learners or [lr.name for lr in study.learners]:
+            e = by_name.get(name)
+            if e is None:
+                rows.append([name] + ["not run"] * len(t.columns) + ["0"])
+                continue
+            cells = []
+            for c in t.columns:
+                values = [lookup(r, c.key, t.suite) for r in e.results.values()]
+                have = [v for v in values if v is not None]
+                cell = mean_std(have, c.format)
+                if have and len(have) < len(values):
+                    cell += f" ({len(have)} of {len(values)})"
+                cells.append(cell)
+            rows.append([e.title] + cells + [str(len(e.results))])
+        out.append({"title": t.title, "note": t.note, "rows": rows,
+                    "header": ["learner"] + [c.label or c.key for c in t.columns] + ["seeds"]})
+    return out
+
+
 def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
     from ..eval.plots import _pyplot, _save
 
@@ -214,6 +253,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
                          "curve": _inline(curve) if curve.is_file() else None, "views": views,
                          "budget": budget_text(e.results[first]), "seeds": sorted(e.results)})
     context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
+               "paper_tables": paper_tables(study, entries),
                "missing": [j.key for j in jobs if j.kind == "run" and not j.done]}
     env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
     html = env.get_template("report.html").render(**context)
@@ -234,6 +274,8 @@ def markdown(context: dict) -> str:
              (f", at most {study.budget.minutes} minutes a run" if study.budget.minutes else "") +
              f". drivelab {m['drivelab']}, Python {m['python']}, torch {m['torch']}, {m['cpus']} CPUs, "
              f"GPU: {m['gpu']}; {m['generated']}.", ""]
+    for t in context["paper_tables"]:
+        lines += [f"## {t['title']}", "", *_md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
     for s in context["suites"]:
         t = s["tables"]
         lines += [f"## {s['name']}", "", *_md_table(t["summary_header"], t["summary"]), ""]
