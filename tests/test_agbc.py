@@ -146,8 +146,13 @@ def test_pool_backend_gives_the_local_fitness(drives, tmp_path):
     task = {"recipe": agbc.recipe(config), "data": [str(drives)], "jpeg_quality": 90,
             "cache_dir": str(tmp_path / "cache"), "train_rows": data_rows[:20], "val_rows": data_rows[20:],
             "device": "cpu", "genome": "S32-Pmax-S64", "key": "ab" * 28}
-    local = agbc.proxy_fitness(task)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as each pool worker: torch's sums depend on the thread count
+    try:
+        local = agbc.proxy_fitness(task)
+    finally:
+        torch.set_num_threads(threads)
     pooled = map_tasks(agbc.proxy_fitness, [task, {**task, "genome": "S64", "key": "cd" * 28}], "pool", workers=2,
                        threads=1)
-    assert local["error"] is None and pooled[0]["mae"] == pytest.approx(local["mae"], abs=1e-6)
+    assert local["error"] is None and pooled[0]["mae"] == local["mae"]
     assert pooled[1]["genome"] == "S64" and pooled[1]["error"] is None
