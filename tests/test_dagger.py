@@ -62,7 +62,6 @@ def test_bad_settings_and_inits_are_named(tmp_path):
 
 
 def test_collection_labels_every_state_with_the_expert_and_mixes_by_beta(init_run, tmp_path):
-    learner = learn.METHODS["bc"].load()  # noqa: F841 - the registry imports cleanly
     from drivelab.drivers.saved import load_driver
 
     config = learn.make_config("dagger", init=str(init_run / "bc"), expert="pure-pursuit", realism="none", **TINY)

@@ -183,14 +183,15 @@ class FitnessCache:
         self.path = Path(path)
         self.entries: dict[str, dict] = {}
         if self.path.is_file():
-            for lineno, line in enumerate(self.path.read_text().splitlines(), 1):
+            lines = self.path.read_text().splitlines()
+            for lineno, line in enumerate(lines, 1):
                 if not line.strip():
                     continue
                 try:
                     entry = json.loads(line)
                     self.entries[entry["key"]] = entry
                 except (json.JSONDecodeError, KeyError):
-                    if lineno < len(self.path.read_text().splitlines()):
+                    if lineno < len(lines):
                         raise ValueError(f"{self.path}: line {lineno} is not a cache entry") from None
                     # a last line cut off by a crash: ignored, its genome trains again
 

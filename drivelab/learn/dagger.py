@@ -44,19 +44,16 @@ from ..data.log import concat
 from ..data.record import EPISODE_CLOCK
 from ..data.transforms import Augment
 from ..data.udacity import UdacityWriter
-from ..drivers.policy import TorchDriver
+from ..drivers.policy import TorchDriver, camera_keys
 from ..drivers.saved import load_driver
 from ..envs.drive import DriveCore
 from ..models import build_model, resolve_device
-from ..serve.protocol import MODES, SpeedController
+from ..serve.protocol import SpeedController
 from ..sim import world as W
 from ..sim.tracks import track_set
 from . import bc
 from .base import ConfigError, LearnerConfig, Trained, validate
 from .rundir import RunDir, RunDirError, SuiteNames
-
-EXPERTS = ("human-like", "pure-pursuit", "stanley", "human")
-
 
 class Config(LearnerConfig):
     """Every setting of a DAgger run (``config.yaml`` holds exactly this)."""
@@ -232,11 +229,11 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
             if steps % config.every == 0:
                 labelled = use_expert if gated else np.ones(n, dtype=bool)
                 frames = obs if isinstance(obs, dict) else {"camera": obs}
-                key = "camera" if len(learner.cameras) == 1 else None
+                keys = dict(zip(learner.cameras, camera_keys(learner.cameras)))
                 for i in np.flatnonzero(labelled):
                     if written >= config.iteration_length:
                         break
-                    images = {c: frames[key or f"camera_{c}"][i] for c in learner.cameras}
+                    images = {c: frames[k][i] for c, k in keys.items()}
                     writer.write(i * EPISODE_CLOCK + steps, images, float(e[i, 0]), float(max(e[i, 1], 0.0)),
                                  float(max(-e[i, 1], 0.0)), float(st[W.SPEED, i]), episode=i,
                                  track_seed=chosen[i])

@@ -30,8 +30,7 @@ def run_job(job: Job, threads: int | None = None, progress=None, log=None) -> di
     if threads is not None and "threads" in learn.METHODS[job.method].config.model_fields:
         settings["threads"] = threads
     if resume:
-        config = learn.make_config(job.method, resume_from=job.out, **{k: v for k, v in settings.items()
-                                                                       if k in ("threads",)})
+        config = learn.make_config(job.method, resume_from=job.out, threads=settings.get("threads"))
     else:
         rd.discard_unstarted()
         config = learn.make_config(job.method, job.preset, **settings)
