@@ -1,10 +1,12 @@
 """Tables for docs/results.md from training runs' --json outputs.
 
-    python docs/collect_results.py runs/
+    python docs/collect_results.py runs/             # every table
+    python docs/collect_results.py runs/ ddqn        # one: rays | ddqn | seed001 | bc
 
-Reads ``rays_*.json``, ``seed001_*.json`` and ``bc/*.json`` (each a run's result.json,
-what ``drivelab train ... --json`` prints) and prints markdown tables; means +- std over seeds where there are
-several.
+Reads ``rays_*.json`` (neuroevolution, preset rays), ``ddqn/rays_*.json`` (Double DQN,
+preset rays), ``seed001_*.json`` and ``bc/*.json`` (each a run's result.json, what
+``drivelab train ... --json`` prints) and prints markdown tables; means +- std over seeds
+where there are several. A table with no runs on this machine is an error.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ def load(pattern: str, root: Path) -> dict[str, dict]:
             out[p.stem] = json.loads(p.read_text())
         except (json.JSONDecodeError, OSError):
             pass
+    if not out:
+        raise SystemExit(f"{root}: no {pattern} here (the runs of this table are not on this machine)")
     return out
 
 
@@ -40,15 +44,23 @@ def summary(r: dict, suite: str) -> dict:
     return r["eval"].get(suite, {}).get("summary", {})
 
 
-def rays(root: Path) -> None:
-    runs = load("rays_*.json", root)
-    print("| method | seed | steps | train s | road/test MLHP | finished, 0 interventions | interventions | seed001 MLHP | seed001 Eval |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+def rays(root: Path, pattern: str = "rays_*.json", run_dir=lambda root, stem: root / "rays" / stem[5:]) -> None:
+    """One row per run of the rays preset; ``run_dir`` finds a result's run folder (its episodes)."""
+    runs = load(pattern, root)
+    wall = any("wall_s" in r for r in runs.values())
+    print("| method | seed | steps | train s |" + (" wall s |" if wall else "") +
+          " road/test MLHP | finished, 0 interventions | interventions | seed001 MLHP | seed001 Eval |")
+    print("|---|---:|---:|---:|" + ("---:|" if wall else "") + "---:|---:|---:|---:|---:|")
     for name, r in runs.items():
         t, s1 = summary(r, "road/test"), summary(r, "seed001")
-        clean = _clean_episodes(root / "rays" / name.removeprefix("rays_") / "eval" / "road_test" / "results.json")
-        print(f"| {r['method']} | {r['seed']} | {r['steps']:,} | {r['train_s']:.0f} | {pct(t['mlhp_mean'])} | "
+        clean = _clean_episodes(run_dir(root, name) / "eval" / "road_test" / "results.json")
+        print(f"| {r['method']} | {r['seed']} | {r['steps']:,} | {r['train_s']:.0f} | " +
+              (f"{r.get('wall_s', 0):.0f} | " if wall else "") + f"{pct(t['mlhp_mean'])} | "
               f"{clean}/20 | {t['interventions']} | {pct(s1.get('mlhp_mean'))} | {s1.get('eval_mean', 0):.1f} |")
+
+
+def ddqn(root: Path) -> None:
+    rays(root / "ddqn", "rays_*.json", lambda root, stem: root / stem)
 
 
 def _clean_episodes(path: Path) -> str:
@@ -94,6 +106,10 @@ def bc(root: Path) -> None:
 
 if __name__ == "__main__":
     root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
-    for title, fn in (("rays", rays), ("seed001", seed001), ("behavior cloning", bc)):
-        print(f"\n### {title}\n")
-        fn(root)
+    tables = {"rays": rays, "ddqn": ddqn, "seed001": seed001, "bc": bc}
+    if len(sys.argv) > 2:
+        tables[sys.argv[2]](root)
+    else:
+        for title, fn in tables.items():
+            print(f"\n### {title}\n")
+            fn(root)

@@ -1,7 +1,9 @@
 # Seed 000 Table 1's hand-designed baselines on drivelab data: PilotNet, ResNet, VGG and
 # DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
-# offline (in each run's result.json) and closed loop on seed002-laps. AGBC's searched
-# network joins this study when the AGBC method lands.
+# offline (in each run's result.json) and closed loop on seed002-laps, against AGBC's
+# searched network and the random-search control over the same space with the same budget.
+# The search budget is sized for 2 cores (pop 10 x 10 generations, a one-epoch proxy on
+# 2,000 rows at the full 66x200 input; seed 000 spent 35 GPU-days): a few hours here.
 name: seed000
 description: Seed 000's baselines for AGBC, one recipe, evaluated closed loop.
 seeds: [0]
@@ -17,6 +19,12 @@ learners:
   - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human10}"], cameras: [center], epochs: 6, model: vgg}}
   - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human10}"], cameras: [center],
                                                              epochs: 6, model: densenet_bc}}
+  - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human10}"], pop: 10,
+                                                             generations: 10, proxy_epochs: 1, proxy_rows: 2000,
+                                                             final_epochs: 6}}
+  - {name: agbc_random, method: agbc, title: "random search (same space, same budget)",
+     set: {data: ["{recording:human10}"], search: random, pop: 10, generations: 10, proxy_epochs: 1,
+           proxy_rows: 2000, final_epochs: 6}}
 tables:
   - title: "Seed 000 Table 1: one recipe, offline and closed loop"
     suite: seed002-laps

@@ -1,0 +1,59 @@
+"""docs/build_results.py: generated tables rebuilt from their commands, the rest kept."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "docs" / "build_results.py"
+
+
+def build(path: Path, *flags: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(BUILD), "--file", str(path), *flags], capture_output=True, text=True)
+
+
+def test_blocks_rebuilt_from_their_commands_and_failures_kept(tmp_path):
+    doc = tmp_path / "results.md"
+    doc.write_text("# Results\n\nprose stays\n"
+                   "<!-- generated: python -c \"print('| a |'); print('| 1 |')\" -->\n| old |\n<!-- end generated -->\n"
+                   "between\n"
+                   "<!-- generated: python -c \"import sys; sys.exit('outputs missing')\" -->\n| published |\n"
+                   "<!-- end generated -->\ntail\n")
+    check = build(doc, "--check")
+    assert check.returncode == 1 and "stale" in check.stdout and "outputs missing" in check.stderr
+    assert "| old |" in doc.read_text()  # --check writes nothing
+    done = build(doc)
+    assert done.returncode == 0, done.stderr
+    assert "results.md:8" in done.stderr  # the failing block named by its line
+    assert doc.read_text() == ("# Results\n\nprose stays\n"
+                               "<!-- generated: python -c \"print('| a |'); print('| 1 |')\" -->\n| a |\n| 1 |\n"
+                               "<!-- end generated -->\nbetween\n"
+                               "<!-- generated: python -c \"import sys; sys.exit('outputs missing')\" -->\n"
+                               "| published |\n<!-- end generated -->\ntail\n")
+    assert "stale" not in build(doc, "--check").stdout  # rebuilt: only the kept block is reported
+
+
+def test_a_block_left_open_is_an_error_naming_its_line(tmp_path):
+    doc = tmp_path / "results.md"
+    text = "# R\n\n<!-- generated: python -c \"print(1)\" -->\n| x |\n"
+    doc.write_text(text)
+    p = build(doc)
+    assert p.returncode == 2 and "results.md:3" in p.stderr and "never closed" in p.stderr
+    assert doc.read_text() == text
+    doc.write_text("a\n<!-- end generated -->\n")
+    assert "results.md:2" in build(doc).stderr
+
+
+def test_report_section_prints_one_section_without_images(tmp_path):
+    report = tmp_path / "report.md"
+    report.write_text("# Study\n\n## circuit/val\n\n| l | m |\n|---|---|\n| es | 1 |\n\nIQM:\n\n| l | i |\n|---|---|\n"
+                      "| es | 2 |\n\n![intervals](x.png)\n\n## road/test\n\n| other |\n")
+    p = subprocess.run([sys.executable, str(ROOT / "docs" / "report_section.py"), str(report), "circuit/val"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0 and "x.png" not in p.stdout and "| es | 2 |" in p.stdout and "other" not in p.stdout
+    p = subprocess.run([sys.executable, str(ROOT / "docs" / "report_section.py"), str(report), "circuit/val",
+                        "--first-table"], capture_output=True, text=True)
+    assert p.stdout == "| l | m |\n|---|---|\n| es | 1 |\n"
+    p = subprocess.run([sys.executable, str(ROOT / "docs" / "report_section.py"), str(report), "nowhere"],
+                       capture_output=True, text=True)
+    assert p.returncode != 0 and "nowhere" in p.stderr
