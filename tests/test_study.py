@@ -147,3 +147,13 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
 def test_every_shipped_study_file_makes_a_plan(path, tmp_path):
     jobs = study.plan(study.read_study(path), tmp_path / "out")
     assert jobs and all(j.estimate_s > 0 for j in jobs)
+
+
+def test_estimates_grow_with_the_data_and_the_model(tmp_path):
+    def estimate(laps: int, model: str) -> float:
+        path = tiny_study(tmp_path, recordings={"demo": {"laps": laps}},
+                          learners=[{"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"],
+                                                                           "model": model}}])
+        return next(j.estimate_s for j in study.plan(study.read_study(path), tmp_path / "out") if j.kind == "run")
+
+    assert estimate(2, "pilotnet") < estimate(8, "pilotnet") < estimate(8, "densenet_bc")

@@ -210,7 +210,7 @@ def plan(study: StudyConfig, out: str | Path) -> list[Job]:
                 raise ConfigError(f"{where}: {exc}") from None
             jobs.append(Job(f"run/{lr.name}/seed={seed}", "run", run_dir(out, lr.name, seed), settings, needs,
                             learner=lr.name, method=lr.method, preset=lr.preset, seed=seed,
-                            estimate_s=estimate_run(config, study)))
+                            estimate_s=estimate_run(config, study, out)))
     keys = {j.key for j in jobs}
     for j in jobs:
         for n in j.needs:
@@ -239,40 +239,77 @@ def _ordered(jobs: list[Job]) -> list[Job]:
 
 
 # -- estimates (for --dry-run): rates measured on 2 quiet cores; a guide, not a promise --
-STEPS_PER_S = {"es": 60_000, "ga": 60_000, "rs": 60_000, "cmaes": 50_000, "ddqn": 3_000}
-CAMERA_STEPS_PER_S = {"es": 3_000, "ga": 3_000, "rs": 3_000, "cmaes": 3_000, "ddqn": 50}  # DDQN: a CNN update a step
-EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 1_500}
+# Calibrated on the quick study (measured 9.97 min, estimated 10.2) and per-model training
+# rates at 66x200 (images/s relative to PilotNet's 450).
+STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn": 5_000}
+CAMERA_STEPS_PER_S = {"es": 1_800, "ga": 1_800, "rs": 1_800, "cmaes": 1_800, "ddqn": 50}  # DDQN: a CNN update a step
+EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
+MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.12, "densenet_bc": 0.03,
+               "resnet50_frozen": 0.1, "agbc": 0.1}
+STEPS_PER_LAP = 1_900  # a circuit lap at 8 m/s and 20 Hz
+START_S, VIDEOS_S = 5.0, 15.0  # a run's start-up; the first seed's videos per suite
 
 
 def estimate_recording(rec: Recording) -> float:
-    return rec.laps * 1800 / 400  # ~1,800 steps a lap, ~400 camera steps/s with JPEG writes
+    pixels = rec.camera_shape[0] * rec.camera_shape[1] / (80 * 160)
+    return rec.laps * STEPS_PER_LAP / (2_000 / pixels)  # 2,000 steps/s at 80x160 with JPEG writes
 
 
-def estimate_run(config, study: StudyConfig) -> float:
+def _rows(config, study: StudyConfig, out: Path | None) -> int:
+    """Rows of the recordings a learner reads: planned ones from their laps, others counted."""
+    rows = 0
+    for d in getattr(config, "data", None) or []:
+        name = next((n for n in study.recordings if out is not None and Path(d) == recording_dir(out, n)), None)
+        if name is not None:
+            rows += study.recordings[name].laps * STEPS_PER_LAP // study.recordings[name].every
+        elif (Path(d) / "driving_log.csv").is_file():
+            with open(Path(d) / "driving_log.csv", "rb") as f:
+                rows += sum(1 for _ in f)
+        else:
+            rows += 4 * STEPS_PER_LAP // 2
+    return rows
+
+
+def _images_per_s(model: str, shape) -> float:
+    return BC_IMAGES_PER_S * MODEL_SPEED.get(model, 0.5) * 66 * 200 / (shape[0] * shape[1])
+
+
+def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
     from ..eval.suites import get_suite
 
     method = config.method
     camera = "camera" in str(getattr(config, "obs_mode", None) or getattr(getattr(config, "policy", None),
                                                                            "obs_mode", "camera"))
-    if method in ("bc", "dagger"):
+    if method in ("bc", "dagger", "agbc"):
         camera = True
     elif method == "neat":
         camera = False
+    rows = _rows(config, study, out)
     if getattr(config, "budget_steps", None):
         rate = (CAMERA_STEPS_PER_S if camera else STEPS_PER_S).get(method, 5_000)
         train = config.budget_steps / rate
     elif method == "neat":
         train = config.generations * getattr(config, "pop", 50) * 1_500 / 40_000
     elif method == "bc":
-        train = config.epochs * 4 * 1_800 / 2 / BC_IMAGES_PER_S
-    elif method == "dagger":
-        train = config.iterations * (config.iteration_length * config.every / 200 + 3 * config.iteration_length / BC_IMAGES_PER_S)
+        train = config.epochs * rows * len(config.cameras) * (1 - config.val_fraction) / \
+            _images_per_s(config.model, config.input_shape)
+    elif method == "dagger":  # drive m states (every-th step kept), then fine-tune on the growing aggregate
+        init_rows, m = 4 * STEPS_PER_LAP // 2, config.iteration_length
+        fine_tune = sum(config.epochs * (init_rows + m * (i + 1)) for i in range(config.iterations)) / BC_IMAGES_PER_S
+        val = (config.iterations * sum(e.max_steps for e in get_suite(config.val_suite).episodes)
+               / EVAL_CAR_STEPS_PER_S["camera"]) if config.keep_best else 0.0
+        train = config.iterations * m * config.every / 200 + fine_tune + val
+    elif method == "agbc":  # each genome: its proxy training, then the validation drives
+        rate = _images_per_s("agbc", config.input_shape)
+        genomes = config.pop * config.generations * 0.75  # about a quarter come from the cache
+        train = genomes * (config.proxy_epochs * min(config.proxy_rows, rows) + config.val_fraction * rows) / rate
+        train += config.final_epochs * rows * (1 - config.val_fraction) / rate
     else:
         train = 60.0
     if config.budget_minutes:
         train = min(train, 60 * config.budget_minutes)
     rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
     evals = sum(sum(e.max_steps for e in get_suite(s).episodes) for s in config.eval_suites) / rate
-    return train + evals
-
+    videos = VIDEOS_S * len(config.eval_suites) if getattr(config, "eval_videos", False) else 0.0
+    return START_S + train + evals + videos
