@@ -98,13 +98,14 @@ def ipl(path: Path) -> float | None:
 
 
 def cell(path: Path) -> str:
-    v = ipl(path)
-    return "-" if v is None else f"{v:.2f}"
+    """Interventions per lap, with the count in the suite's laps."""
+    s = summary(path)
+    return "-" if s is None else f"{s['interventions_per_lap']:.2f} ({s['interventions']})"
 
 
 def tables(root: Path) -> str:
     t3 = root / "table3"
-    out = ["Table 3: interventions per lap on seed002-laps (25 laps), iteration length 800",
+    out = ["Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800",
            "", "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS),
            "| incremental baseline | " + " | ".join(cell(t3 / "baseline" / f"N={n}.json") for n in ITERATIONS) + " |"]
     out += [f"| DAgger, decay {c} | " + " | ".join(cell(t3 / f"decay={c}" / f"N={n}.json") for n in ITERATIONS) + " |"
@@ -121,13 +122,14 @@ def tables(root: Path) -> str:
         out.append(f"| {m} | {cell(d_base)} | {cell(d_dag)} |")
     t5 = root / "table5"
     out += ["", f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
-            f"N = {n}, decay {c}", "", "| model | interventions / 5 min | MLHP |", "|---|---:|---:|"]
+            f"N = {n}, decay {c}", "", "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
     for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
                        ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
                        ("DAgger fine-tuned", t5 / "dagger" / f"N={n}.json")):
         s = summary(path, "seed002-endurance")
-        out.append(f"| {name} | " + ("- | - |" if s is None else
-                                     f"{s['interventions_per_5min']:.2f} | {s['mlhp_mean']:.3f} |"))
+        out.append(f"| {name} | " + ("- | - | - |" if s is None else
+                                     f"{s['interventions_per_5min']:.2f} | {s['interventions']} | "
+                                     f"{s['mlhp_mean']:.3f} |"))
     return "\n".join(out)
 
 
