@@ -3,11 +3,15 @@
     python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
     python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables
     python docs/dagger_tables.py runs/seed002 runs/dagger --tables=3 --iterations=4,8   # a smaller grid
+    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=5,4 --cell=4,-0.02   # Tables 4-5 at a chosen cell
 
 The initial models come from ``docs/seed002_tables.py``: the weak PilotNet (``weak_s0``,
 one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-lap static
 recording (``pilotnet_s0``) for Table 5; the baseline's frames come from that recording
 (``human10``, in order).
+
+Tables 4 and 5 use Table 3's best DAgger cell (seed 002: "the best found iteration
+count and decay constant"), or the one ``--cell`` names (kept in ``cell.json``).
 
 Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
 do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
@@ -56,7 +60,18 @@ def table3(seed002: Path, root: Path) -> None:
             staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
 
 
+CELL: list = []  # --cell=N,c: Tables 4-5 at this cell instead of Table 3's best (a smaller grid)
+
+
 def best_cell(root: Path) -> tuple[int, float]:
+    """Tables 4-5's cell: ``--cell``'s (kept in cell.json, so later prints use it), else Table 3's best."""
+    chosen = root / "cell.json"
+    if CELL:
+        root.mkdir(parents=True, exist_ok=True)
+        chosen.write_text(json.dumps([int(CELL[0]), float(CELL[1])]))
+    if chosen.exists():
+        n, c = json.loads(chosen.read_text())
+        return int(n), float(c)
     cells = {(n, c): ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
     cells = {k: v for k, v in cells.items() if v is not None}
     return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
@@ -138,6 +153,7 @@ if __name__ == "__main__":
     parts = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--tables=")), "3,5,4").split(",")
     ITERATIONS[:] = [int(x) for x in next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--iterations=")),
                                           "4,8,12").split(",")]
+    CELL[:] = next((a.split("=", 1)[1].split(",") for a in sys.argv if a.startswith("--cell=")), [])
     if "--table" not in sys.argv:
         root.mkdir(parents=True, exist_ok=True)
         for part in parts:
