@@ -3,7 +3,7 @@
     python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
     python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables
     python docs/dagger_tables.py runs/seed002 runs/dagger --tables=3 --iterations=4,8   # a smaller grid
-    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=5,4 --cell=4,-0.02   # Tables 4-5 at a chosen cell
+    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=4 --cell=4,-0.02   # Table 4 at a chosen cell
 
 The initial models come from ``docs/seed002_tables.py``: the weak PilotNet (``weak_s0``,
 one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-lap static
@@ -11,7 +11,8 @@ recording (``pilotnet_s0``) for Table 5; the baseline's frames come from that re
 (``human10``, in order).
 
 Tables 4 and 5 use Table 3's best DAgger cell (seed 002: "the best found iteration
-count and decay constant"), or the one ``--cell`` names (kept in ``cell.json``).
+count and decay constant"); ``--cell`` runs Table 4 at another (kept in ``cell.json``),
+as a smaller grid where the best cell's iteration lengths take too long.
 
 Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
 do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
@@ -60,11 +61,11 @@ def table3(seed002: Path, root: Path) -> None:
             staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
 
 
-CELL: list = []  # --cell=N,c: Tables 4-5 at this cell instead of Table 3's best (a smaller grid)
+CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
 
 
-def best_cell(root: Path) -> tuple[int, float]:
-    """Tables 4-5's cell: ``--cell``'s (kept in cell.json, so later prints use it), else Table 3's best."""
+def table4_cell(root: Path) -> tuple[int, float]:
+    """``--cell``'s (kept in cell.json, so later prints use it), else Table 3's best."""
     chosen = root / "cell.json"
     if CELL:
         root.mkdir(parents=True, exist_ok=True)
@@ -72,19 +73,23 @@ def best_cell(root: Path) -> tuple[int, float]:
     if chosen.exists():
         n, c = json.loads(chosen.read_text())
         return int(n), float(c)
+    return best_cell(root)
+
+
+def best_cell(root: Path) -> tuple[int, float]:
     cells = {(n, c): ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
     cells = {k: v for k, v in cells.items() if v is not None}
     return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
 
 
 def table4(seed002: Path, root: Path) -> None:
-    n, c = best_cell(root)
+    n, c = table4_cell(root)
     weak = ["--init", str(seed002 / "weak_s0")]
     for m in LENGTHS:
         staged(root / "table4" / f"length={m}" / "baseline",
                [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10"), "--iteration-length", str(m)],
                [n])
-        staged(root / "table4" / f"length={m}" / "dagger", [*weak, "--decay", str(c), "--iteration-length", str(m)],
+        staged(root / "table4" / f"length={m}" / f"decay={c}", [*weak, "--decay", str(c), "--iteration-length", str(m)],
                [n])
 
 
@@ -97,7 +102,7 @@ def table5(seed002: Path, root: Path) -> None:
     full = ["--init", str(seed002 / "pilotnet_s0")]
     staged(root / "table5" / "incremental", [*full, "--baseline", "incremental", "--data", str(seed002 / "human10")],
            [n], "seed002-endurance")
-    staged(root / "table5" / "dagger", [*full, "--decay", str(c)], [n], "seed002-endurance")
+    staged(root / "table5" / f"decay={c}", [*full, "--decay", str(c)], [n], "seed002-endurance")
 
 
 def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
@@ -125,7 +130,7 @@ def tables(root: Path) -> str:
            "| incremental baseline | " + " | ".join(cell(t3 / "baseline" / f"N={n}.json") for n in ITERATIONS) + " |"]
     out += [f"| DAgger, decay {c} | " + " | ".join(cell(t3 / f"decay={c}" / f"N={n}.json") for n in ITERATIONS) + " |"
             for c in DECAYS]
-    n, c = best_cell(root)
+    n, c = table4_cell(root)
     out += ["", f"Table 4: interventions per lap by iteration length (N = {n}, decay {c})", "",
             "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
     for m in LENGTHS:
@@ -133,14 +138,15 @@ def tables(root: Path) -> str:
         if m == 800:
             d_base, d_dag = t3 / "baseline" / f"N={n}.json", t3 / f"decay={c}" / f"N={n}.json"
         else:
-            d_base, d_dag = d / "baseline" / f"N={n}.json", d / "dagger" / f"N={n}.json"
+            d_base, d_dag = d / "baseline" / f"N={n}.json", d / f"decay={c}" / f"N={n}.json"
         out.append(f"| {m} | {cell(d_base)} | {cell(d_dag)} |")
     t5 = root / "table5"
+    n, c = best_cell(root)
     out += ["", f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
             f"N = {n}, decay {c}", "", "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
     for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
                        ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
-                       ("DAgger fine-tuned", t5 / "dagger" / f"N={n}.json")):
+                       ("DAgger fine-tuned", t5 / f"decay={c}" / f"N={n}.json")):
         s = summary(path, "seed002-endurance")
         out.append(f"| {name} | " + ("- | - | - |" if s is None else
                                      f"{s['interventions_per_5min']:.2f} | {s['interventions']} | "
