@@ -157,3 +157,18 @@ def test_estimates_grow_with_the_data_and_the_model(tmp_path):
         return next(j.estimate_s for j in study.plan(study.read_study(path), tmp_path / "out") if j.kind == "run")
 
     assert estimate(2, "pilotnet") < estimate(8, "pilotnet") < estimate(8, "densenet_bc")
+
+
+def test_paper_tables_count_the_runs_that_have_a_value(tmp_path):
+    from drivelab.study.report import Entry, paper_tables
+
+    path = tiny_study(tmp_path, tables=[{"title": "laps", "columns": [{"key": "first_lap", "format": "{:.1f}"}]}])
+    s = study.read_study(path)
+
+    def rows(es_results):
+        entries = [Entry("rs", "rs", "RS", results={0: {"first_lap": 3}, 1: {"first_lap": 5}}),
+                   Entry("es", "es", "ES", results=es_results)]
+        return {r[0]: r[1] for r in paper_tables(s, entries)[0]["rows"]}
+
+    assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "4.0 +- 1.0", "ES": "4.0 (1 of 2)"}
+    assert rows({0: {}, 1: {}})["ES"] == "- (0 of 2)"  # no run has it (never lapped): still counted

@@ -168,7 +168,7 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
                 values = [lookup(r, c.key, t.suite) for r in e.results.values()]
                 have = [v for v in values if v is not None]
                 cell = mean_std(have, c.format)
-                if have and len(have) < len(values):
+                if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)"
                     cell += f" ({len(have)} of {len(values)})"
                 cells.append(cell)
             rows.append([e.title] + cells + [str(len(e.results))])
