@@ -35,8 +35,11 @@ def evaluate(root: Path) -> None:
             if out.exists():
                 continue
             print(f"$ drivelab eval {driver} --suite {suite} --json", flush=True)
-            text = subprocess.run([*DRIVELAB, "eval", driver, "--suite", suite, "--json"], check=True,
-                                  capture_output=True, text=True).stdout
+            p = subprocess.run([*DRIVELAB, "eval", driver, "--suite", suite, "--json"], capture_output=True, text=True)
+            if p.returncode != 0:
+                raise SystemExit(f"drivelab eval {driver} --suite {suite} failed: "
+                                 f"{(p.stderr.strip().splitlines() or ['no output'])[-1]}")
+            text = p.stdout
             json.loads(text)  # a cut-off output is never kept
             out.with_suffix(".tmp").write_text(text)
             os.replace(out.with_suffix(".tmp"), out)
