@@ -44,7 +44,7 @@ def summary(r: dict, suite: str) -> dict:
     return r["eval"].get(suite, {}).get("summary", {})
 
 
-def rays(root: Path, pattern: str = "rays_*.json", run_dir=lambda root, stem: root / "rays" / stem[5:]) -> None:
+def rays(root: Path, pattern: str = "rays_*.json", run_dir=lambda root, stem: root / "rays" / stem.removeprefix("rays_")) -> None:
     """One row per run of the rays preset; ``run_dir`` finds a result's run folder (its episodes)."""
     runs = load(pattern, root)
     wall = any("wall_s" in r for r in runs.values())

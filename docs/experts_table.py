@@ -16,6 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from drivelab.eval.report import num, pct
+
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
 DRIVERS = ("expert", "stanley")
 SUITES_V1 = ("road/val", "road/test", "circuit/val", "circuit/test", "ninety/val", "ninety/test", "seed001",
@@ -45,14 +47,6 @@ def evaluate(root: Path) -> None:
             os.replace(out.with_suffix(".tmp"), out)
 
 
-def pct(x) -> str:
-    return "-" if x is None else f"{100 * x:.1f}%"
-
-
-def num(x, spec: str = "{:.2f}") -> str:
-    return "-" if x is None else spec.format(x)
-
-
 def table(root: Path, suites: tuple[str, ...], last: tuple[str, str]) -> str:
     """One row per driver and suite; ``last`` is the (summary key, label) of the extra column."""
     key, label = last
@@ -65,8 +59,9 @@ def table(root: Path, suites: tuple[str, ...], last: tuple[str, str]) -> str:
                 continue
             s = json.loads(p.read_text())["summary"]
             lines.append(f"| {driver} | {suite} | {pct(s['mlhp_mean'])} | {pct(s['mlhp_best'])} | "
-                         f"{num(s['eval_mean'])} | {num(s['laps_mean'])} | {num(s['interventions_per_lap'])} | "
-                         f"{num(s[key])} | {pct(s['autonomy'])} | {pct(s['crash_rate'])} |")
+                         f"{num(s['eval_mean'], '{:.2f}')} | {num(s['laps_mean'], '{:.2f}')} | "
+                         f"{num(s['interventions_per_lap'], '{:.2f}')} | {num(s[key], '{:.2f}')} | "
+                         f"{pct(s['autonomy'])} | {pct(s['crash_rate'])} |")
     if len(lines) == 2:
         raise SystemExit(f"{root}: no evaluations yet (run without --table)")
     return "\n".join(lines)

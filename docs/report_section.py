@@ -25,11 +25,11 @@ def section(text: str, heading: str, first_table: bool = False) -> list[str]:
             out.append(line)
     if not inside and not out:
         raise SystemExit(f"no section '## {heading}' in the report")
-    if first_table:
-        table = [i for i, line in enumerate(out) if line.startswith("|")]
-        out = out[table[0]:next((i for i in range(table[0], len(out)) if not out[i].startswith("|")), len(out))] \
-            if table else []
-    return [line for line in "\n".join(out).strip("\n").splitlines()]
+    if first_table:  # from the first table row to the first line after it that is not one
+        start = next((i for i, line in enumerate(out) if line.startswith("|")), len(out))
+        end = next((i for i in range(start, len(out)) if not out[i].startswith("|")), len(out))
+        out = out[start:end]
+    return "\n".join(out).strip("\n").splitlines()
 
 
 if __name__ == "__main__":

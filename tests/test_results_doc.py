@@ -57,3 +57,18 @@ def test_report_section_prints_one_section_without_images(tmp_path):
     p = subprocess.run([sys.executable, str(ROOT / "docs" / "report_section.py"), str(report), "nowhere"],
                        capture_output=True, text=True)
     assert p.returncode != 0 and "nowhere" in p.stderr
+
+
+def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path):
+    def script(name, *args):
+        return subprocess.run([sys.executable, str(ROOT / "docs" / name), *map(str, args)], capture_output=True,
+                              text=True)
+
+    missing = script("experts_table.py", tmp_path / "none", "--table")
+    assert missing.returncode != 0 and "no evaluations yet" in missing.stderr
+    assert "no rays_*.json" in script("collect_results.py", tmp_path, "rays").stderr
+    first = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--cell=4,-0.02")
+    assert first.returncode == 0 and "Table 4: interventions per lap by iteration length (N = 4, decay -0.02)" \
+        in first.stdout and "| 400 | - | - |" in first.stdout
+    again = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table")  # cell.json kept it
+    assert "(N = 4, decay -0.02)" in again.stdout and "Table 5" in again.stdout and "N = 12, decay -0.02" in again.stdout

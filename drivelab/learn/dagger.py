@@ -55,6 +55,7 @@ from . import bc
 from .base import ConfigError, LearnerConfig, Trained, validate
 from .rundir import RunDir, RunDirError, SuiteNames
 
+
 class Config(LearnerConfig):
     """Every setting of a DAgger run (``config.yaml`` holds exactly this)."""
 
