@@ -1,7 +1,8 @@
 """Seed 002 Tables 3, 4 and 5 (DAgger against the incremental baseline) on the rc profile.
 
     python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
-    python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables
+    python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables (exit 1 if a cell is empty)
+    python docs/dagger_tables.py runs/seed002 runs/dagger --table --tables=4  # only Table 4
     python docs/dagger_tables.py runs/seed002 runs/dagger --tables=3 --iterations=4,8   # a smaller grid
     python docs/dagger_tables.py runs/seed002 runs/dagger --tables=4 --cell=4,-0.02   # Table 4 at a chosen cell
 
@@ -82,15 +83,20 @@ def best_cell(root: Path) -> tuple[int, float]:
     return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
 
 
+def table4_dirs(root: Path, m: int, c: float) -> tuple[Path, Path]:
+    """The baseline's and DAgger's run folders at iteration length ``m``: 800 is Table 3's."""
+    d = root / "table3" if m == 800 else root / "table4" / f"length={m}"
+    return d / "baseline", d / f"decay={c}"
+
+
 def table4(seed002: Path, root: Path) -> None:
     n, c = table4_cell(root)
     weak = ["--init", str(seed002 / "weak_s0")]
     for m in LENGTHS:
-        staged(root / "table4" / f"length={m}" / "baseline",
-               [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10"), "--iteration-length", str(m)],
-               [n])
-        staged(root / "table4" / f"length={m}" / f"decay={c}", [*weak, "--decay", str(c), "--iteration-length", str(m)],
-               [n])
+        base, dagger = table4_dirs(root, m, c)
+        length = ["--iteration-length", str(m)]
+        staged(base, [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10"), *length], [n])
+        staged(dagger, [*weak, "--decay", str(c), *length], [n])
 
 
 def table5(seed002: Path, root: Path) -> None:
@@ -117,41 +123,55 @@ def ipl(path: Path) -> float | None:
     return None if s is None else s["interventions_per_lap"]
 
 
-def cell(path: Path) -> str:
-    """Interventions per lap, with the count in the suite's laps."""
+def cell(path: Path, missing: list) -> str:
+    """Interventions per lap, with the count in the suite's laps ('-' and noted in ``missing``)."""
     s = summary(path)
-    return "-" if s is None else f"{s['interventions_per_lap']:.2f} ({s['interventions']})"
+    if s is None:
+        missing.append(path)
+        return "-"
+    return f"{s['interventions_per_lap']:.2f} ({s['interventions']})"
 
 
-def tables(root: Path) -> str:
+def table3_text(root: Path, missing: list) -> list[str]:
     t3 = root / "table3"
-    out = ["Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800",
-           "", "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS),
-           "| incremental baseline | " + " | ".join(cell(t3 / "baseline" / f"N={n}.json") for n in ITERATIONS) + " |"]
-    out += [f"| DAgger, decay {c} | " + " | ".join(cell(t3 / f"decay={c}" / f"N={n}.json") for n in ITERATIONS) + " |"
-            for c in DECAYS]
+    rows = [("incremental baseline", t3 / "baseline")] + [(f"DAgger, decay {c}", t3 / f"decay={c}") for c in DECAYS]
+    return ["Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800", "",
+            "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS)] + \
+           [f"| {name} | " + " | ".join(cell(d / f"N={n}.json", missing) for n in ITERATIONS) + " |" for name, d in rows]
+
+
+def table4_text(root: Path, missing: list) -> list[str]:
     n, c = table4_cell(root)
-    out += ["", f"Table 4: interventions per lap by iteration length (N = {n}, decay {c})", "",
-            "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
+    out = [f"Table 4: interventions per lap by iteration length (N = {n}, decay {c})", "",
+           "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
     for m in LENGTHS:
-        d = root / "table4" / f"length={m}"
-        if m == 800:
-            d_base, d_dag = t3 / "baseline" / f"N={n}.json", t3 / f"decay={c}" / f"N={n}.json"
-        else:
-            d_base, d_dag = d / "baseline" / f"N={n}.json", d / f"decay={c}" / f"N={n}.json"
-        out.append(f"| {m} | {cell(d_base)} | {cell(d_dag)} |")
+        base, dagger = table4_dirs(root, m, c)
+        out.append(f"| {m} | {cell(base / f'N={n}.json', missing)} | {cell(dagger / f'N={n}.json', missing)} |")
+    return out
+
+
+def table5_text(root: Path, missing: list) -> list[str]:
     t5 = root / "table5"
     n, c = best_cell(root)
-    out += ["", f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
-            f"N = {n}, decay {c}", "", "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
+    out = [f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
+           f"N = {n}, decay {c}", "", "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
     for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
                        ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
                        ("DAgger fine-tuned", t5 / f"decay={c}" / f"N={n}.json")):
         s = summary(path, "seed002-endurance")
+        if s is None:
+            missing.append(path)
         out.append(f"| {name} | " + ("- | - | - |" if s is None else
                                      f"{s['interventions_per_5min']:.2f} | {s['interventions']} | "
                                      f"{s['mlhp_mean']:.3f} |"))
-    return "\n".join(out)
+    return out
+
+
+def tables(root: Path, parts=("3", "4", "5")) -> tuple[str, list[Path]]:
+    """The tables' text and the result files their empty cells wait for."""
+    missing: list[Path] = []
+    texts = {"3": table3_text, "4": table4_text, "5": table5_text}
+    return "\n\n".join("\n".join(texts[p](root, missing)) for p in sorted(parts)), missing
 
 
 if __name__ == "__main__":
@@ -164,4 +184,7 @@ if __name__ == "__main__":
         root.mkdir(parents=True, exist_ok=True)
         for part in parts:
             {"3": table3, "4": table4, "5": table5}[part](seed002, root)
-    print(tables(root))
+    text, missing = tables(root, parts)
+    print(text)
+    if missing:  # a partial table is printed, but a rebuild of the results page keeps the published one
+        sys.exit(f"{len(missing)} cells have no result yet, e.g. {missing[0]}")

@@ -1,7 +1,7 @@
 """Seed 003's claim on drivelab: generations to the first full lap, default vs purge vs no-purge.
 
     python docs/neat_table.py runs/neat            # runs what is missing (5 seeds x 3 schemes), prints the table
-    python docs/neat_table.py runs/neat --table    # only prints the table
+    python docs/neat_table.py runs/neat --table    # only prints the table (exit 1 if a run is missing)
 
 Each run: ``drivelab train neat --reproduction R --pop 50 --generations 10 --seed S``
 (ninety/train, one 1,500-step episode per generation, reward ``checkpoints``); after every
@@ -69,3 +69,7 @@ if __name__ == "__main__":
         root.mkdir(parents=True, exist_ok=True)
         run(root)
     print(table(root))
+    missing = [f"{scheme}_s{seed}" for scheme in SCHEMES for seed in SEEDS
+               if not (root / f"{scheme}_s{seed}" / "result.json").exists()]
+    if missing:  # a partial table is printed, but a rebuild of the results page keeps the published one
+        sys.exit(f"{root}: {len(missing)} of {len(SCHEMES) * len(SEEDS)} runs have no result yet, e.g. {missing[0]}")

@@ -1,7 +1,7 @@
 """Seed 002 Tables 1 and 2 on the rc profile, from human-like demonstrations.
 
     python docs/seed002_tables.py runs/seed002          # runs what is missing, then prints the table
-    python docs/seed002_tables.py runs/seed002 --table  # only prints the table
+    python docs/seed002_tables.py runs/seed002 --table  # only prints the table (exit 1 if a run is missing)
 
 Every step is a drivelab command (printed before it runs) and is skipped when its output
 exists, so an interrupted run picks up where it stopped:
@@ -104,3 +104,7 @@ if __name__ == "__main__":
         prepare(root)
         train(root)
     print(table(root))
+    missing = [f"{name}_s{seed}" for name, (_, _, seeds) in RUNS.items() for seed in seeds
+               if not (root / f"{name}_s{seed}" / "result.json").exists()]
+    if missing:  # a partial table is printed, but a rebuild of the results page keeps the published one
+        sys.exit(f"{root}: {len(missing)} runs have no result yet, e.g. {missing[0]}")

@@ -145,3 +145,14 @@ def test_processes_writing_the_same_entries_at_once(tmp_path):
         bank.slot("circuit", s)
     assert bank.builds == 0 and bank.cache.rejected == 0
     assert not list(tmp_path.rglob("*.tmp*"))
+
+
+def test_filling_a_bank_with_tracks_like_its_first_never_copies_its_pools():
+    """The pools are sized for a full bank at the first track (lazily mapped memory), so a
+    fresh process meeting its track set pays for its tracks, not for repeated growth."""
+    bank = TrackBank(capacity=8, cache=False)
+    bank.slot("road", 0)
+    pools = [(pool, pool.data) for pool in (bank.tiles, bank.maps, bank.lines)]
+    for seed in range(1, 6):
+        bank.slot("road", seed)
+    assert all(pool.data is data for pool, data in pools)

@@ -67,8 +67,24 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     missing = script("experts_table.py", tmp_path / "none", "--table")
     assert missing.returncode != 0 and "no evaluations yet" in missing.stderr
     assert "no rays_*.json" in script("collect_results.py", tmp_path, "rays").stderr
+    for name in ("neat_table.py", "seed002_tables.py"):  # a partial table must not replace a published one
+        partial = script(name, tmp_path / "none", "--table")
+        assert partial.returncode == 1 and "have no result yet" in partial.stderr
     first = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--cell=4,-0.02")
-    assert first.returncode == 0 and "Table 4: interventions per lap by iteration length (N = 4, decay -0.02)" \
-        in first.stdout and "| 400 | - | - |" in first.stdout
+    assert "Table 4: interventions per lap by iteration length (N = 4, decay -0.02)" in first.stdout \
+        and "| 400 | - | - |" in first.stdout
+    # empty cells are printed as '-', and the exit status says so: a rebuild keeps the published table
+    assert first.returncode == 1 and "cells have no result yet" in first.stderr
+    only4 = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--tables=4")
+    assert "Table 4" in only4.stdout and "Table 3" not in only4.stdout and "Table 5" not in only4.stdout
     again = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table")  # cell.json kept it
     assert "(N = 4, decay -0.02)" in again.stdout and "Table 5" in again.stdout and "N = 12, decay -0.02" in again.stdout
+    import json
+    for m in (400, 800, 1600):  # every cell of Table 4 present: printed and exit 0
+        for arm in ("baseline", "decay=-0.02"):
+            d = tmp_path / "dagger" / ("table3" if m == 800 else f"table4/length={m}") / arm
+            d.mkdir(parents=True, exist_ok=True)
+            summary = {"interventions_per_lap": m / 1000, "interventions": m // 100}
+            (d / "N=4.json").write_text(json.dumps({"eval": {"seed002-laps": {"summary": summary}}}))
+    full = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--tables=4")
+    assert full.returncode == 0 and "| 1600 | 1.60 (16) | 1.60 (16) |" in full.stdout

@@ -404,8 +404,10 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         run_dir.log(row)
         run_dir.save_checkpoint({"iteration": i + 1, "model": learner.state(), "optimizer": opt.state_dict(),
                                  "best": best, "best_state": best_state, "elapsed": elapsed})
-        log(f"{tag}: beta {beta:.3f}  interventions {driven['interventions']}  "
-            f"validation {score['val_interventions_per_lap']} interventions/lap" + ("  (best)" if is_best else ""))
+        what = (f"{config.iteration_length} more static rows" if config.baseline == "incremental"
+                else f"beta {beta:.3f}  interventions {driven['interventions']}")
+        log(f"{tag}: {what}  validation {score['val_interventions_per_lap']} interventions/lap"
+            + ("  (best)" if is_best else ""))
     driver = TorchDriver.from_file(learner.config(), best_state, device=config.device)
     rows = run_dir.metrics()
     done = [r for r in rows if r["iteration"] > 0]

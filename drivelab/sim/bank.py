@@ -11,6 +11,7 @@ evicted; if every slot is in use the bank grows rather than evict a live track.
 
 from __future__ import annotations
 
+import mmap
 from collections import OrderedDict
 
 import numpy as np
@@ -20,6 +21,7 @@ from .cache import RasterCache
 from .tracks import Track, freeze_params, make_track
 
 RASTER_MARGIN = 4.0  # metres of grass kept in the raster beyond the road edge
+HUGE_POOL_BYTES = 4 << 20  # pools this large are mapped for huge pages where the OS has them
 
 
 class _Pool:
@@ -27,7 +29,7 @@ class _Pool:
 
     def __init__(self, tail: tuple, dtype, capacity: int = 1024, fill=0):
         self.tail, self.dtype, self.fill = tail, dtype, fill
-        self.data = np.full((capacity,) + tail, fill, dtype=dtype)
+        self.data = self._empty(capacity)
         self.used = 0
         self.blocks: dict[int, tuple[int, int]] = {}  # slot -> (start, size)
 
@@ -50,13 +52,33 @@ class _Pool:
         cap = len(self.data)
         while cap < 2 * (live + extra):
             cap *= 2
-        new = np.full((cap,) + self.tail, self.fill, dtype=self.dtype)
+        new = self._empty(cap)
         pos = 0
         for slot, (start, n) in sorted(self.blocks.items(), key=lambda kv: kv[1][0]):
             new[pos:pos + n] = self.data[start:start + n]
             self.blocks[slot] = (pos, n)
             pos += n
         self.data, self.used = new, pos
+
+    def reserve(self, capacity: int) -> None:
+        """Room for ``capacity`` rows without another compaction."""
+        if capacity > len(self.data):
+            new = self._empty(capacity)
+            new[:self.used] = self.data[:self.used]
+            self.data = new
+
+    def _empty(self, capacity: int) -> np.ndarray:
+        """Zeroed room for ``capacity`` rows, mapped lazily: a pool sized for a thousand roads
+        costs only what is copied in (np.full wrote every page: seconds per growth)."""
+        shape = (capacity,) + self.tail
+        nbytes = int(np.prod(shape)) * np.dtype(self.dtype).itemsize
+        if self.fill != 0 or nbytes < HUGE_POOL_BYTES or not hasattr(mmap, "MADV_HUGEPAGE"):
+            return np.full(shape, self.fill, dtype=self.dtype)
+        # anonymous memory is zeroed; huge pages make first writes and the kernels' scattered
+        # reads over a gigabyte of tiles cheaper (fewer page faults and TLB misses)
+        buf = mmap.mmap(-1, nbytes)
+        buf.madvise(mmap.MADV_HUGEPAGE)
+        return np.frombuffer(buf, dtype=self.dtype).reshape(shape)
 
     def start(self, slot: int) -> int:
         return self.blocks[slot][0]
@@ -162,7 +184,11 @@ class TrackBank:
     def _store(self, slot: int, track: Track, raster: tuple) -> None:
         ox, oy, ntx, nty, tile_map, tiles = raster
         line = np.column_stack([track.points, track.heading, track.curvature])
-        moved = [pool.add(slot, block) for pool, block in ((self.tiles, tiles), (self.maps, tile_map), (self.lines, line))]
+        blocks = ((self.tiles, tiles), (self.maps, tile_map), (self.lines, line))
+        if not self.tiles.blocks:  # the first track: room for a full bank of tracks its size (lazily
+            for pool, block in blocks:  # mapped, so unused room costs nothing; growing copied everything)
+                pool.reserve(int(1.25 * self.capacity * len(block)))
+        moved = [pool.add(slot, block) for pool, block in blocks]
         self.tracks[slot] = track
         mf = np.zeros(R.NF)
         mf[R.F_OX], mf[R.F_OY] = ox, oy
