@@ -143,7 +143,9 @@ class DrivingDataset(Dataset):
         if self.augment is not None:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             img, steer = self.augment(img, steer, rng)
-        x = torch.from_numpy(np.array(img, copy=True)).permute(2, 0, 1).float().div_(127.5).sub_(1.0)
+        # scaled in numpy: the same float32 values as torch's div_/sub_, without torch's thread pool,
+        # which makes each small op wait for a busy core on a loaded machine (4 ms an image, measured)
+        x = torch.from_numpy(img.astype(np.float32) / np.float32(127.5) - np.float32(1.0)).permute(2, 0, 1)
         y = torch.tensor([steer] if self.targets == "steering" else [steer, throttle], dtype=torch.float32)
         if self.inputs == "image_vector":
             prev = self._previous(row)

@@ -138,7 +138,8 @@ def _batches(ds, order, batch_size, device=None):
     device = device or torch.device("cpu")
     for k in range(0, len(order), batch_size):
         items = [ds[int(i)] for i in order[k:k + batch_size]]
-        inputs = [torch.stack([it[0][j] for it in items]) for j in range(len(items[0][0]))]
+        # stacked by numpy for the reason the dataset scales in numpy (torch.stack waits on busy cores)
+        inputs = [torch.from_numpy(np.stack([it[0][j].numpy() for it in items])) for j in range(len(items[0][0]))]
         # channels-last convolutions are about 1.5x faster on CPU (measured, PilotNet)
         inputs = [(x.contiguous(memory_format=torch.channels_last) if x.dim() == 4 else x)
                   .to(device, non_blocking=True) for x in inputs]
