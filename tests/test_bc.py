@@ -161,6 +161,8 @@ def test_models_have_their_published_shapes():
     assert build_model({"name": "pilotnet", "channels": 6})(torch.zeros(1, 6, 66, 200)).shape == (1, 1)
     with pytest.raises(ValueError, match="6n \\+ 2"):
         build_model({"name": "resnet", "depth": 21})
+    with pytest.raises(ValueError, match=r"input_shape \[48, 144\] is too small for PilotNet"):
+        build_model({"name": "pilotnet", "input_shape": [48, 144]})
 
 
 def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_path):

@@ -30,7 +30,11 @@ def pilotnet_convs(channels: int = 3) -> nn.Sequential:
 
 def _flat_size(convs: nn.Module, channels: int, shape) -> int:
     with torch.no_grad():
-        return int(convs(torch.zeros(1, channels, *shape)).shape[1])
+        try:
+            return int(convs(torch.zeros(1, channels, *shape)).shape[1])
+        except RuntimeError:  # torch's "kernel size can't be greater than actual input size"
+            raise ValueError(f"input_shape {list(shape)} is too small for PilotNet's five unpadded convolutions "
+                             "(at least 61 x 61; its own input is 66 x 200)") from None
 
 
 class PilotNet(nn.Module):
