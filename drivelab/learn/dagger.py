@@ -411,9 +411,12 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     driver = TorchDriver.from_file(learner.config(), best_state, device=config.device)
     rows = run_dir.metrics()
     done = [r for r in rows if r["iteration"] > 0]
+    mixing = config.baseline != "incremental"  # the baseline drives nothing: no beta applies to it
     summary = {"init": str(init), "baseline": config.baseline, "iterations": len(done),
-               "iteration_length": config.iteration_length, "schedule": config.schedule, "decay": config.decay,
-               "betas": [round(b, 4) for b in schedule[:len(done)]], "best_iteration": best["iteration"],
+               "iteration_length": config.iteration_length, "schedule": config.schedule if mixing else None,
+               "decay": config.decay if mixing else None,
+               "betas": [round(b, 4) for b in schedule[:len(done)]] if mixing else None,
+               "best_iteration": best["iteration"],
                "best_val_interventions_per_lap": best["val_interventions_per_lap"],
                "states": sum(r["states"] for r in done), "train_s": round(elapsed, 2),
                "collection_interventions": [r.get("interventions") for r in done]}
