@@ -2,7 +2,7 @@
 # CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward Eq. 1
 # (cte) and Eq. 2 (cte_delta), 300,000 environment steps, evaluated on the seed001 suite
 # and road/test. The noise levels of the tables are each method's sweep
-# (drivelab train es --preset seed001 --sweep sigma). On 2 cores this is about 13 hours
+# (drivelab train es --preset seed001 --sweep sigma). On 2 cores this is about 22 hours
 # (DDQN alone ~1.7 h a run: `--dry-run`); see docs/results.md for what has been run.
 name: seed001
 description: Seed 001's neuroevolution study against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.

@@ -242,7 +242,10 @@ def _ordered(jobs: list[Job]) -> list[Job]:
 # Calibrated on the quick study (measured 9.97 min, estimated 10.2) and per-model training
 # rates at 66x200 (images/s relative to PilotNet's 450).
 STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn": 5_000}
-CAMERA_STEPS_PER_S = {"es": 1_800, "ga": 1_800, "rs": 1_800, "cmaes": 1_800, "ddqn": 50}  # DDQN: a CNN update a step
+# camera (seed001 CNN) neuroevolution: the 30k-step runs measured 98 (ES), 296 (GA), 221 (RS) and
+# 44 (CMA-ES) steps/s on one core each, validation, re-evaluation and checkpoints included (the
+# batched population alone runs at ~1,800); two cores taken as twice that. DDQN: a CNN update a step
+CAMERA_STEPS_PER_S = {"es": 200, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 50}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
 MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.12, "densenet_bc": 0.03,
