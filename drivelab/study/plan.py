@@ -248,6 +248,7 @@ STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn"
 CAMERA_STEPS_PER_S = {"es": 200, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 50}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
+INFERENCE_PER_TRAINING = 3  # images/s driving (forward only) per image/s training
 MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.12, "densenet_bc": 0.03,
                "resnet50_frozen": 0.1, "agbc": 0.1}
 STEPS_PER_LAP = 1_900  # a circuit lap at 8 m/s and 20 Hz
@@ -313,6 +314,9 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
     if config.budget_minutes:
         train = min(train, 60 * config.budget_minutes)
     rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
+    if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders: its forward
+        model = "agbc" if method == "agbc" else config.model  # pass is about a third of a training step
+        rate = min(rate, INFERENCE_PER_TRAINING * _images_per_s(model, config.input_shape))
     evals = sum(sum(e.max_steps for e in get_suite(s).episodes) for s in config.eval_suites) / rate
     videos = VIDEOS_S * len(config.eval_suites) if getattr(config, "eval_videos", False) else 0.0
     return START_S + train + evals + videos
