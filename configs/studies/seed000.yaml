@@ -20,14 +20,15 @@ learners:
   - {name: resnet, method: bc, title: ResNet, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3,
                                                    model: resnet}}
   - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3, model: vgg}}
-  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
-                                                             epochs: 3, model: densenet_bc}}
   - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human5}"], pop: 6,
                                                              generations: 4, proxy_epochs: 1, proxy_rows: 800,
                                                              final_epochs: 3}}
   - {name: agbc_random, method: agbc, title: "random search (same space, same budget)",
      set: {data: ["{recording:human5}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
            proxy_rows: 800, final_epochs: 3}}
+  # DenseNet-BC last: the longest job (a study cut off keeps the others)
+  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
+                                                             epochs: 3, model: densenet_bc}}
 tables:
   - title: "Seed 000 Table 1: one recipe, offline and closed loop"
     suite: seed002-laps
