@@ -172,3 +172,13 @@ def test_paper_tables_count_the_runs_that_have_a_value(tmp_path):
 
     assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "4.0 +- 1.0", "ES": "4.0 (1 of 2)"}
     assert rows({0: {}, 1: {}})["ES"] == "- (0 of 2)"  # no run has it (never lapped): still counted
+
+
+def test_a_column_key_may_hold_dots_of_its_own():
+    from drivelab.study.report import lookup
+
+    result = {"offline": {"mae": 0.09, "acc_0.1": 0.64, "acc_0.05": 0.32},
+              "eval": {"seed002-laps": {"summary": {"interventions_per_lap": 1.9}}}}
+    assert lookup(result, "offline.acc_0.1", None) == 0.64 and lookup(result, "offline.acc_0.05", None) == 0.32
+    assert lookup(result, "offline.mae", None) == 0.09 and lookup(result, "offline.acc_0.2", None) is None
+    assert lookup(result, "summary.interventions_per_lap", "seed002-laps") == 1.9

@@ -145,23 +145,28 @@ def lookup(result: dict, key: str, suite: str | None):
         key = key.split(".", 1)[1]
     else:
         node = result
-    for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
+    while key:  # the longest key that matches at each level: "offline.acc_0.1" is offline -> "acc_0.1"
+        if not isinstance(node, dict):
             return None
-        node = node[part]
+        head = next((k for k in sorted(node, key=len, reverse=True)
+                     if isinstance(k, str) and (key == k or key.startswith(k + "."))), None)
+        if head is None:
+            return None
+        node, key = node[head], key[len(head) + 1:]
     return node if isinstance(node, (int, float)) and not isinstance(node, bool) else None
 
 
 def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
     """The study file's tables: learners as rows, mean +- std over seeds per column."""
     by_name = {e.name: e for e in entries}
+    titles = {lr.name: lr.title or lr.name for lr in study.learners}
     out = []
     for t in study.tables:
         rows = []
         for name in t.learners or [lr.name for lr in study.learners]:
             e = by_name.get(name)
             if e is None:
-                rows.append([name] + ["not run"] * len(t.columns) + ["0"])
+                rows.append([titles.get(name, name)] + ["not run"] * len(t.columns) + ["0"])
                 continue
             cells = []
             for c in t.columns:
