@@ -251,7 +251,7 @@ BC_IMAGES_PER_S = 450
 INFERENCE_PER_TRAINING = 3  # images/s driving (forward only) per image/s training
 # training rate relative to PilotNet at 66x200 (ResNet-20: 24-29 images/s measured in the seed000 study)
 MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.06, "densenet_bc": 0.03,
-               "resnet50_frozen": 0.1, "agbc": 0.1}
+               "resnet50_frozen": 0.1, "agbc": 0.05}  # AGBC genomes: 36-147 s each in the seed000 study
 STEPS_PER_LAP = 1_900  # a circuit lap at 8 m/s and 20 Hz
 START_S, VIDEOS_S = 5.0, 15.0  # a run's start-up; the first seed's videos per suite
 
