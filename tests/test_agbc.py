@@ -94,7 +94,7 @@ def drives(tmp_path_factory):
 
 
 TINY = dict(pop=4, min_units=1, max_units=3, input_shape=[12, 36], proxy_epochs=1, proxy_rows=60, batch_size=32,
-            final_epochs=1, eval_suites=[])
+            final_epochs=1, eval_suites=[], threads=1)  # one torch thread: sums that do not depend on the load
 
 
 def test_search_resume_and_cache(drives, tmp_path):
