@@ -1,5 +1,6 @@
 """docs/build_results.py: generated tables rebuilt from their commands, the rest kept."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -79,7 +80,6 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     assert "Table 4" in only4.stdout and "Table 3" not in only4.stdout and "Table 5" not in only4.stdout
     again = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table")  # cell.json kept it
     assert "(N = 4, decay -0.02)" in again.stdout and "Table 5" in again.stdout and "N = 12, decay -0.02" in again.stdout
-    import json
     for m in (400, 800, 1600):  # every cell of Table 4 present: printed and exit 0
         for arm in ("baseline", "decay=-0.02"):
             d = tmp_path / "dagger" / ("table3" if m == 800 else f"table4/length={m}") / arm

@@ -1,35 +1,58 @@
-# Seed 001 Tables 1-2: ES, GA, random search, CMA-ES and Double DQN training the seed 001
-# CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward Eq. 1
-# (cte) and Eq. 2 (cte_delta), 300,000 environment steps, evaluated on the seed001 suite
-# and road/test. The noise levels of the tables are each method's sweep
-# (drivelab train es --preset seed001 --sweep sigma). On 2 cores this is about 22 hours
-# (DDQN alone ~1.7 h a run: `--dry-run`); see docs/results.md for what has been run.
+# Seed 001 Tables 1-2: ES, GA, random search and Double DQN (and CMA-ES) training the
+# seed 001 CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward
+# Eq. 1 (cte) and Eq. 2 (cte_delta), 300,000 environment steps, evaluated on the seed001
+# suite and road/test. ES and GA run at the three noise levels of their sweep (`drivelab
+# train es --preset seed001 --sweep sigma`), as seed 001 trains each at three variances;
+# random search draws each network from its initialisation (no noise level), CMA-ES (not
+# in seed 001) runs at its preset's sigma. One seed: about 10 h 20 min on 2 cores
+# (`--dry-run`); the cheap runs come first, so a study stopped part way has whole rows.
 name: seed001
 description: Seed 001's neuroevolution study against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.
-seeds: [0, 1, 2]
+seeds: [0]
 suites: [seed001, road/test]
 budget: {steps: 300000}
 videos: true
 learners:
-  - {name: es_eq1, method: es, preset: seed001, title: "ES, Eq. 1", set: {reward: cte}}
-  - {name: es_eq2, method: es, preset: seed001, title: "ES, Eq. 2", set: {reward: cte_delta}}
-  - {name: ga_eq1, method: ga, preset: seed001, title: "GA, Eq. 1", set: {reward: cte}}
-  - {name: ga_eq2, method: ga, preset: seed001, title: "GA, Eq. 2", set: {reward: cte_delta}}
+  - {name: ga_eq1_0.002, method: ga, preset: seed001, title: "GA, Eq. 1, sigma 0.002", set: {reward: cte, sigma: 0.002}}
+  - {name: ga_eq1_0.005, method: ga, preset: seed001, title: "GA, Eq. 1, sigma 0.005", set: {reward: cte, sigma: 0.005}}
+  - {name: ga_eq1_0.01, method: ga, preset: seed001, title: "GA, Eq. 1, sigma 0.01", set: {reward: cte, sigma: 0.01}}
+  - {name: ga_eq2_0.002, method: ga, preset: seed001, title: "GA, Eq. 2, sigma 0.002", set: {reward: cte_delta, sigma: 0.002}}
+  - {name: ga_eq2_0.005, method: ga, preset: seed001, title: "GA, Eq. 2, sigma 0.005", set: {reward: cte_delta, sigma: 0.005}}
+  - {name: ga_eq2_0.01, method: ga, preset: seed001, title: "GA, Eq. 2, sigma 0.01", set: {reward: cte_delta, sigma: 0.01}}
   - {name: rs_eq1, method: rs, preset: seed001, title: "random search, Eq. 1", set: {reward: cte}}
   - {name: rs_eq2, method: rs, preset: seed001, title: "random search, Eq. 2", set: {reward: cte_delta}}
-  - {name: cmaes_eq1, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1", set: {reward: cte}}
-  - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2", set: {reward: cte_delta}}
+  - {name: es_eq1_0.005, method: es, preset: seed001, title: "ES, Eq. 1, sigma 0.005", set: {reward: cte, sigma: 0.005}}
+  - {name: es_eq1_0.02, method: es, preset: seed001, title: "ES, Eq. 1, sigma 0.02", set: {reward: cte, sigma: 0.02}}
+  - {name: es_eq1_0.05, method: es, preset: seed001, title: "ES, Eq. 1, sigma 0.05", set: {reward: cte, sigma: 0.05}}
+  - {name: es_eq2_0.005, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.005", set: {reward: cte_delta, sigma: 0.005}}
+  - {name: es_eq2_0.02, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
+  - {name: es_eq2_0.05, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.05", set: {reward: cte_delta, sigma: 0.05}}
   - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
   - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
+  - {name: cmaes_eq1, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1", set: {reward: cte, sigma: 0.005}}
+  - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2", set: {reward: cte_delta, sigma: 0.005}}
 tables:
-  - title: "Seed 001 Table 1: the seed001 suite (1,200 steps, ends beyond 1.75 m)"
+  - title: "Seed 001 Table 1: trained with Eq. 1, the seed001 suite (20 roads, 1,200 steps, ends beyond 1.75 m, Eq. 1)"
     suite: seed001
+    learners: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05, ddqn_eq1, cmaes_eq1]
     columns:
-      - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+      - {key: summary.mlhp_mean, label: Avg MLHP, format: "{:.1%}"}
+      - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
+      - {key: summary.eval_mean, label: Avg Eval, format: "{:.1f}"}
+      - {key: summary.eval_best, label: Best Eval, format: "{:.1f}"}
       - {key: summary.distance_mean, label: distance m, format: "{:.0f}"}
-      - {key: summary.eval_mean, label: Eval, format: "{:.0f}"}
       - {key: steps, label: steps, format: "{:,.0f}"}
-  - title: "Seed 001 Table 2: road/test (to the road's end, safety driver)"
+  - title: "Seed 001 Table 2: trained with Eq. 2, the seed001 suite (the same roads, scored with Eq. 1)"
+    suite: seed001
+    learners: [ga_eq2_0.002, ga_eq2_0.005, ga_eq2_0.01, rs_eq2, es_eq2_0.005, es_eq2_0.02, es_eq2_0.05, ddqn_eq2, cmaes_eq2]
+    columns:
+      - {key: summary.mlhp_mean, label: Avg MLHP, format: "{:.1%}"}
+      - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
+      - {key: summary.eval_mean, label: Avg Eval, format: "{:.1f}"}
+      - {key: summary.eval_best, label: Best Eval, format: "{:.1f}"}
+      - {key: summary.distance_mean, label: distance m, format: "{:.0f}"}
+      - {key: steps, label: steps, format: "{:,.0f}"}
+  - title: "road/test: to the road's end, a safety driver returning the car to the lane"
     suite: road/test
     columns:
       - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
