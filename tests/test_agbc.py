@@ -10,7 +10,7 @@ from drivelab import learn
 from drivelab.learn import agbc
 from drivelab.learn.rundir import RunDir
 from drivelab.models import build_model
-from drivelab.models.agbc import GenomeCNN, channel_chain, check, max_pools, parse
+from drivelab.models.agbc import GenomeCNN, channel_chain, check, macs, max_pools, parse
 
 SHAPES = [(66, 200), (33, 100), (8, 8), (200, 66), (3, 40)]
 
@@ -56,6 +56,29 @@ def test_random_genomes_decode_and_run_with_their_own_weights(shape):
     convs = [m.conv1.weight for m in twin.features if hasattr(m, "conv1")]
     assert len(convs) == 3 and len({c.data_ptr() for c in convs}) == 3  # the reference code's weight sharing: gone
     assert not torch.equal(convs[1], convs[2])
+
+
+def hooked_macs(net, shape) -> int:
+    """Multiply-accumulates counted by running the network (convolutions and linear layers)."""
+    total = []
+
+    def count(module, inputs, out):
+        per_output = module.in_features if isinstance(module, torch.nn.Linear) else (
+            module.in_channels // module.groups * module.kernel_size[0] * module.kernel_size[1])
+        total.append(out[0].numel() * per_output)
+
+    hooks = [m.register_forward_hook(count) for m in net.modules() if isinstance(m, (torch.nn.Conv2d, torch.nn.Linear))]
+    with torch.no_grad():
+        net.eval()(torch.zeros(1, 3, *shape))
+    for h in hooks:
+        h.remove()
+    return sum(total)
+
+
+@pytest.mark.parametrize("genome", ["S32", "S64-S64-Pmax-S128", "Pavg-S32-Pmax-S256-Pavg-S512-S32", "S512-Pmax-Pmax-S64"])
+@pytest.mark.parametrize("shape", [(66, 200), (33, 100), (13, 37)])
+def test_a_genomes_cost_is_what_its_network_computes(genome, shape):
+    assert macs(parse(genome), shape) == hooked_macs(GenomeCNN(genome, shape), shape)
 
 
 @pytest.mark.parametrize("genome, message", [("S65", "unit 'S65'"), ("S64-Pfoo", "unit 'Pfoo'"),
@@ -136,6 +159,21 @@ def test_random_search_and_a_failed_training(drives, tmp_path, monkeypatch):
     failed = [e for e in entries if e["error"]]
     assert failed and all("OutOfMemoryError" in e["error"] and e["mae"] is None for e in failed)
     assert "S512" not in result["best_genome"] and "S256" not in result["best_genome"]
+
+
+def test_genomes_over_the_cost_budget_are_never_trained(drives, tmp_path):
+    cap = 12 * 36 * (9 * 3 * 64 + 9 * 64 * 64 + 3 * 64) + 64  # S64 at full size fits; wider or deeper may not
+    config = learn.make_config("agbc", data=[str(drives)], generations=2, seed=2, max_macs=cap, **{**TINY, "pop": 6})
+    result = learn.run(config, tmp_path / "capped").result
+    trained = [json.loads(x)["genome"] for x in (tmp_path / "capped" / "cache.jsonl").read_text().splitlines()]
+    assert result["over_budget"] > 0 and result["best_macs"] <= cap
+    assert trained and all(macs(parse(g), (12, 36)) <= cap for g in trained)
+    rows = RunDir(tmp_path / "capped").metrics()
+    assert all(r["best_genome"] and macs(parse(r["best_genome"]), (12, 36)) <= cap for r in rows)
+    # a cap nothing fits under stops with the setting named, after the search's rows are kept
+    with pytest.raises(learn.ConfigError, match="max_macs"):
+        learn.run(learn.make_config("agbc", data=[str(drives)], generations=1, max_macs=10, **TINY), tmp_path / "none")
+    assert RunDir(tmp_path / "none").metrics()[0]["over_budget"] == TINY["pop"]
 
 
 def test_pool_backend_gives_the_local_fitness(drives, tmp_path):

@@ -4,7 +4,9 @@
 # searched network and the random-search control over the same space with the same budget.
 # Sized for 2 cores (about 3 h 25 min, --dry-run): 5 laps of data at PilotNet's 66x200 input, 3
 # epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
-# proxy on 800 rows; seed 000 searched 20 x 20 for 35 GPU-days. On more compute raise
+# proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
+# the costliest network here, takes 0.93 G; the space's widest genomes 30 G, half an hour
+# each); seed 000 searched 20 x 20 for 35 GPU-days. On more compute raise max_macs,
 # laps, epochs, final_epochs, pop, generations and proxy_rows (10 laps, 6 epochs and
 # 10 x 10 on 2,000 rows is about 6 hours here: --dry-run says).
 name: seed000
@@ -22,10 +24,10 @@ learners:
   - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3, model: vgg}}
   - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human5}"], pop: 6,
                                                              generations: 4, proxy_epochs: 1, proxy_rows: 800,
-                                                             final_epochs: 3}}
+                                                             final_epochs: 3, max_macs: 1.0e+9}}
   - {name: agbc_random, method: agbc, title: "random search (same space, same budget)",
      set: {data: ["{recording:human5}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
-           proxy_rows: 800, final_epochs: 3}}
+           proxy_rows: 800, final_epochs: 3, max_macs: 1.0e+9}}
   # DenseNet-BC last: the longest job (a study cut off keeps the others)
   - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
                                                              epochs: 3, model: densenet_bc}}

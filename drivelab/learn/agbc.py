@@ -15,6 +15,10 @@
         checkpoint
     driver.pt  <- the best genome retrained with the full recipe (a bc run in final/)
 
+``max_macs`` bounds a genome's multiply-accumulates per image: a costlier genome is over
+budget - never trained, it loses every tournament - so a search fits the machine it runs
+on (seed 000 searched on GPUs with no bound; at 66x200 its widest genomes cost 30 G).
+
 ``search: random`` is the control (Li & Talwalkar 2019): every generation draws pop fresh
 random genomes from the same space, with the same budget, seeds and recipe.
 
@@ -38,7 +42,7 @@ import numpy as np
 import torch
 from pydantic import Field
 
-from ..models.agbc import CHANNELS, check, max_pools, parse
+from ..models.agbc import CHANNELS, check, macs, max_pools, parse
 from .base import ConfigError, LearnerConfig, Trained
 from .rundir import RunDir, SuiteNames
 
@@ -66,6 +70,8 @@ class Config(LearnerConfig):
     fitness: Literal["mae", "accuracy"] = "mae"
     tolerance: float = Field(0.1, gt=0, description="accuracy: |error| within this counts as right")
     final_epochs: int = Field(6, ge=1, description="the best genome's training with the full BC recipe")
+    max_macs: float | None = Field(None, gt=0, description="multiply-accumulates per image a genome may cost; a "
+                                   "costlier one is over budget: never trained, it loses every tournament")
     cache: str | None = Field(None, description="the fitness cache (JSON lines); default RUN_DIR/cache.jsonl")
     backend: Literal["local", "pool", "ray"] = "local"
     workers: int | None = Field(None, ge=1)
@@ -80,6 +86,7 @@ class Config(LearnerConfig):
         "generations": ("generations", Optional[int], "generations to search"),
         "proxy-epochs": ("proxy_epochs", Optional[int], "epochs of each genome's proxy training"),
         "fitness": ("fitness", Optional[str], "mae | accuracy (within --set tolerance=0.1)"),
+        "max-macs": ("max_macs", Optional[float], "multiply-accumulates per image a genome may cost (e.g. 1e9)"),
         "backend": ("backend", Optional[str], "local | pool | ray (one GPU per worker where there are GPUs)"),
         "workers": ("workers", Optional[int], "pool / ray workers"),
         "address": ("address", Optional[str], "ray: the cluster to join"),
@@ -274,13 +281,19 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     cache = FitnessCache(Path(config.cache) if config.cache else run_dir.path / "cache.jsonl")
     base_task = {"recipe": rec, "data": list(config.data), "jpeg_quality": jpeg, "cache_dir": cache_dir,
                  "train_rows": subset.tolist(), "val_rows": val_rows.tolist(), "device": config.device}
-    stats = {"hits": 0, "trained": 0}
+    stats = {"hits": 0, "trained": 0, "over_budget": 0}
+
+    def over_budget(name: str) -> bool:
+        return config.max_macs is not None and macs(parse(name), config.input_shape) > config.max_macs
 
     def evaluate(genomes: list[list[str]], status: str) -> list[tuple[str, float]]:
         names = ["-".join(g) for g in genomes]
-        keys = {n: cache_key(n, rec, fingerprint) for n in names}
-        todo = sorted({n for n in names if cache.get(keys[n]) is None}, key=names.index)
-        stats["hits"] += len(names) - len([n for n in names if n in todo])
+        over = {n for n in names if over_budget(n)}  # checked before the cache: the budget decides, not history
+        feasible = [n for n in names if n not in over]
+        stats["over_budget"] += len(names) - len(feasible)
+        keys = {n: cache_key(n, rec, fingerprint) for n in feasible}
+        todo = sorted({n for n in feasible if cache.get(keys[n]) is None}, key=names.index)
+        stats["hits"] += len(feasible) - len([n for n in feasible if n in todo])
         done = [0]
 
         def finished(i, entry):
@@ -293,7 +306,10 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         map_tasks(proxy_fitness, [{**base_task, "genome": n, "key": keys[n]} for n in todo], config.backend,
                   config.workers, config.address, config.threads, on_done=finished)
         stats["trained"] += len(todo)
-        return [(n, score(cache.get(keys[n]), config.fitness)) for n in names]
+        if over:
+            log(f"{status}: {len(names) - len(feasible)} of {len(names)} genomes over max_macs "
+                f"{config.max_macs:.3g}, not trained (e.g. {sorted(over)[0]})")
+        return [(n, float("-inf") if n in over else score(cache.get(keys[n]), config.fitness)) for n in names]
 
     if resume:
         ck = run_dir.load_checkpoint()
@@ -330,18 +346,25 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         generation += 1
         elapsed += time.perf_counter() - t0
         best_name, best = max(population, key=lambda kv: kv[1])
-        entry = cache.get(cache_key(best_name, rec, fingerprint))
+        entry = cache.get(cache_key(best_name, rec, fingerprint)) if np.isfinite(best) else None
         finite = [s for _, s in population if np.isfinite(s)]
-        row = {"generation": generation, "best_fitness": best, "mean_fitness": float(np.mean(finite)) if finite else None,
-               "best_mae": entry["mae"], "best_accuracy": entry["accuracy"], "best_parameters": entry["parameters"],
-               "best_genome": best_name, "failed": sum(not np.isfinite(s) for _, s in population),
+        over = sum(over_budget(n) for n, _ in population)
+        row = {"generation": generation, "best_fitness": best if entry else None,
+               "mean_fitness": float(np.mean(finite)) if finite else None,
+               "best_mae": entry and entry["mae"], "best_accuracy": entry and entry["accuracy"],
+               "best_parameters": entry and entry["parameters"], "best_genome": best_name if entry else None,
+               "failed": len(population) - len(finite) - over, "over_budget": over,
                "cache_hits": stats["hits"], "trained": stats["trained"], "elapsed_s": round(elapsed, 2)}
         run_dir.log(row)
         run_dir.save_checkpoint({"rng": rng.bit_generator.state, "population": population,
                                  "generation": generation, "elapsed": elapsed, "stats": dict(stats)})
-        log(f"{tag}: best {best_name} (MAE {entry['mae']:.4f}, accuracy {entry['accuracy']:.3f}), "
-            f"{stats['trained']} trained, {stats['hits']} from the cache")
-    best_name = max(population, key=lambda kv: kv[1])[0]
+        found = f"best {best_name} (MAE {entry['mae']:.4f}, accuracy {entry['accuracy']:.3f})" if entry else "no genome trained"
+        log(f"{tag}: {found}, {stats['trained']} trained, {stats['hits']} from the cache, "
+            f"{stats['over_budget']} over budget")
+    best_name, best = max(population, key=lambda kv: kv[1])
+    if not np.isfinite(best):
+        raise ConfigError(f"agbc: no genome of the last population trained (over max_macs {config.max_macs} or "
+                          f"failed: see {cache.path}); raise max_macs, pop or generations")
     plot_genome(best_name, run_dir.path / "architecture.png", title=f"AGBC best ({config.search}, seed {config.seed})")
     final = run_dir.path / "final"
     final_config = bc.Config(data=config.data, model="agbc", model_kwargs={"genome": best_name}, cameras=["center"],
@@ -361,7 +384,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     summary = {"search": config.search, "generations": generation, "best_genome": best_name,
                "best_proxy": {k: cache.get(cache_key(best_name, rec, fingerprint))[k]
                               for k in ("mae", "accuracy", "parameters")},
-               "trained": stats["trained"], "cache_hits": stats["hits"],
+               "trained": stats["trained"], "cache_hits": stats["hits"], "over_budget": stats["over_budget"],
+               "max_macs": config.max_macs, "best_macs": macs(parse(best_name), config.input_shape),
                "cache_hit_rate": round(stats["hits"] / max(stats["hits"] + stats["trained"], 1), 3),
                "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(elapsed, 2),
                "final": fitted.summary, "offline": fitted.summary["offline"], "parameters": fitted.summary["parameters"],

@@ -63,6 +63,21 @@ def channel_chain(units: list[str], channels: int = 3) -> list[tuple[int, int]]:
     return chain
 
 
+def macs(units: list[str], input_shape, channels: int = 3, outputs: int = 1) -> int:
+    """Multiply-accumulates per image of the decoded network: its convolutions and its head
+    (BatchNorm, ReLU and pooling cost little beside them)."""
+    h, w = (int(s) for s in input_shape)
+    total, c = 0, channels
+    for u in units:
+        if u.startswith("S"):
+            out = int(u[1:])
+            total += h * w * (9 * c * out + 9 * out * out + (c * out if c != out else 0))
+            c = out
+        else:  # a 2x2 pool floors odd sizes, as nn.MaxPool2d(2) does
+            h, w = h // 2, w // 2
+    return total + c * outputs
+
+
 class SkipUnit(nn.Module):
     def __init__(self, cin: int, cout: int):
         super().__init__()
