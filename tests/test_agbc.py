@@ -9,7 +9,7 @@ import torch
 from drivelab import learn
 from drivelab.learn import agbc
 from drivelab.learn.rundir import RunDir
-from drivelab.models import build_model
+from drivelab.models import build_model, count_macs
 from drivelab.models.agbc import GenomeCNN, channel_chain, check, macs, max_pools, parse
 
 SHAPES = [(66, 200), (33, 100), (8, 8), (200, 66), (3, 40)]
@@ -58,27 +58,10 @@ def test_random_genomes_decode_and_run_with_their_own_weights(shape):
     assert not torch.equal(convs[1], convs[2])
 
 
-def hooked_macs(net, shape) -> int:
-    """Multiply-accumulates counted by running the network (convolutions and linear layers)."""
-    total = []
-
-    def count(module, inputs, out):
-        per_output = module.in_features if isinstance(module, torch.nn.Linear) else (
-            module.in_channels // module.groups * module.kernel_size[0] * module.kernel_size[1])
-        total.append(out[0].numel() * per_output)
-
-    hooks = [m.register_forward_hook(count) for m in net.modules() if isinstance(m, (torch.nn.Conv2d, torch.nn.Linear))]
-    with torch.no_grad():
-        net.eval()(torch.zeros(1, 3, *shape))
-    for h in hooks:
-        h.remove()
-    return sum(total)
-
-
 @pytest.mark.parametrize("genome", ["S32", "S64-S64-Pmax-S128", "Pavg-S32-Pmax-S256-Pavg-S512-S32", "S512-Pmax-Pmax-S64"])
 @pytest.mark.parametrize("shape", [(66, 200), (33, 100), (13, 37)])
 def test_a_genomes_cost_is_what_its_network_computes(genome, shape):
-    assert macs(parse(genome), shape) == hooked_macs(GenomeCNN(genome, shape), shape)
+    assert macs(parse(genome), shape) == count_macs(GenomeCNN(genome, shape), torch.zeros(1, 3, *shape))
 
 
 @pytest.mark.parametrize("genome, message", [("S65", "unit 'S65'"), ("S64-Pfoo", "unit 'Pfoo'"),

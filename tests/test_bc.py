@@ -19,7 +19,7 @@ from drivelab.drivers.saved import load_driver
 from drivelab import learn
 from drivelab.learn import RunDir
 from drivelab.learn.bc import split_by_drive
-from drivelab.models import build_model, count_parameters
+from drivelab.models import build_model, count_macs, count_parameters
 from tests.conftest import cli
 
 RNG = np.random.default_rng(0)
@@ -153,6 +153,11 @@ def test_models_have_their_published_shapes():
     pilot = build_model({"name": "pilotnet"})
     assert 240_000 < count_parameters(pilot) < 260_000
     assert pilot.features(torch.zeros(1, 3, 66, 200)).shape == (1, 1152)
+    # five convolutions (24@31x98 5x5x3, 36@14x47 5x5x24, 48@5x22 5x5x36, 64@3x20 3x3x48, 64@1x18 3x3x64)
+    # and the dense 1152-100-50-10-1 head, per image; counting leaves the model in training mode
+    convs = 24 * 31 * 98 * 75 + 36 * 14 * 47 * 600 + 48 * 5 * 22 * 900 + 64 * 3 * 20 * 432 + 64 * 18 * 576
+    assert count_macs(pilot.train(), torch.zeros(2, 3, 66, 200)) == convs + 1152 * 100 + 100 * 50 + 50 * 10 + 10
+    assert pilot.training
     x = torch.zeros(2, 3, 66, 200)
     for spec in ({"name": "resnet", "depth": 20}, {"name": "vgg", "depth": 11}, {"name": "vgg", "depth": 16},
                  {"name": "densenet_bc", "depth": 40, "growth": 12}, {"name": "pilotnet", "outputs": 2}):

@@ -53,5 +53,27 @@ def count_parameters(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
 
 
-__all__ = ["GenomeCNN", "MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "FrozenResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters",
+def count_macs(model: nn.Module, *inputs: torch.Tensor) -> int:
+    """Multiply-accumulates of one forward pass per sample, counted on its convolutions and
+    linear layers while ``model`` runs on ``inputs`` (e.g. ``torch.zeros(1, 3, 66, 200)``)."""
+    counts: list[int] = []
+
+    def count(module, _inputs, out):
+        per_output = module.in_features if isinstance(module, nn.Linear) else (
+            module.in_channels // module.groups * module.kernel_size[0] * module.kernel_size[1])
+        counts.append(out[0].numel() * per_output)
+
+    hooks = [m.register_forward_hook(count) for m in model.modules() if isinstance(m, (nn.Conv2d, nn.Linear))]
+    was_training = model.training
+    try:
+        with torch.no_grad():
+            model.eval()(*inputs)
+    finally:
+        model.train(was_training)
+        for h in hooks:
+            h.remove()
+    return sum(counts)
+
+
+__all__ = ["GenomeCNN", "MLP", "AtariCNN", "PilotNet", "CNNMLP", "ResNet", "FrozenResNet", "VGG", "DenseNetBC", "MODELS", "build_model", "count_parameters", "count_macs",
            "resolve_device", "DEVICES"]
