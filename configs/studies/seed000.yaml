@@ -6,9 +6,11 @@
 # epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
 # the costliest network here, takes 0.93 G; the space's widest genomes 30 G, half an hour
-# each); seed 000 searched 20 x 20 for 35 GPU-days. On more compute raise max_macs,
-# laps, epochs, final_epochs, pop, generations and proxy_rows (10 laps, 6 epochs and
-# 10 x 10 on 2,000 rows is about 6 hours here: --dry-run says).
+# each), proxies trained two at a time (the pool backend, one core each: 1.47x the genomes
+# per hour of one at a time, benchmarks/bench_agbc.py); seed 000 searched 20 x 20 for 35
+# GPU-days. On more compute raise max_macs, laps, epochs, final_epochs, pop, generations
+# and proxy_rows (10 laps, 6 epochs and 10 x 10 on 2,000 rows is about 6 hours here:
+# --dry-run says).
 name: seed000
 description: Seed 000's baselines for AGBC, one recipe, evaluated closed loop.
 seeds: [0]
@@ -24,10 +26,11 @@ learners:
   - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3, model: vgg}}
   - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human5}"], pop: 6,
                                                              generations: 4, proxy_epochs: 1, proxy_rows: 800,
-                                                             final_epochs: 3, max_macs: 1.0e+9}}
+                                                             final_epochs: 3, max_macs: 1.0e+9,
+                                                             backend: pool, workers: 2}}
   - {name: agbc_random, method: agbc, title: "random search (same space, same budget)",
      set: {data: ["{recording:human5}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
-           proxy_rows: 800, final_epochs: 3, max_macs: 1.0e+9}}
+           proxy_rows: 800, final_epochs: 3, max_macs: 1.0e+9, backend: pool, workers: 2}}
   # DenseNet-BC last: the longest job (a study cut off keeps the others)
   - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
                                                              epochs: 3, model: densenet_bc}}
