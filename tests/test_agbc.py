@@ -126,6 +126,27 @@ def test_search_resume_and_cache(drives, tmp_path):
     assert load_driver(tmp_path / "whole").model.genome == whole.result["best_genome"]
 
 
+def test_a_search_cut_off_in_its_first_generation_starts_again_from_its_cache(drives, tmp_path, monkeypatch):
+    original, calls = agbc.FitnessCache.add, []
+
+    def crash_after_two(self, entry):  # the process dies after two genomes of generation 1 (before any checkpoint)
+        original(self, entry)
+        calls.append(entry["genome"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(agbc.FitnessCache, "add", crash_after_two)
+    config = learn.make_config("agbc", data=[str(drives)], generations=1, **TINY)
+    with pytest.raises(KeyboardInterrupt):
+        learn.run(config, tmp_path / "cut")
+    assert sorted(p.name for p in (tmp_path / "cut").iterdir()) == ["cache.jsonl"]  # the trained genomes are kept
+    monkeypatch.setattr(agbc.FitnessCache, "add", original)
+    again = learn.run(config, tmp_path / "cut").result  # a fresh start is allowed, and trains neither again
+    whole = learn.run(config, tmp_path / "whole").result
+    assert again["cache_hits"] == 2 and again["trained"] == whole["trained"] - 2
+    assert again["best_genome"] == whole["best_genome"]
+
+
 def test_random_search_and_a_failed_training(drives, tmp_path, monkeypatch):
     original = GenomeCNN.forward
 

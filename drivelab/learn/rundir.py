@@ -21,6 +21,7 @@ from ..files import atomic_write, check_writable_dir
 
 CHECKPOINT = "checkpoints/last.pkl"
 UNSTARTED = ("config.yaml", "metrics.jsonl", "checkpoints")  # what may be there before the first checkpoint
+KEPT_UNSTARTED = ("cache.jsonl",)  # AGBC's fitness cache: results in their own right, kept when a run starts afresh
 
 
 def _known_suites(names: list[str]) -> list[str]:
@@ -64,7 +65,8 @@ class RunDir:
         (config.yaml, metrics.jsonl): such a run never started and may be started again."""
         if not self.path.exists():
             return True
-        return not self.checkpoint_path.exists() and all(p.name in UNSTARTED for p in self.path.iterdir())
+        return not self.checkpoint_path.exists() and all(p.name in UNSTARTED + KEPT_UNSTARTED
+                                                         for p in self.path.iterdir())
 
     def check_fresh(self) -> None:
         """A fresh run needs a writable folder that holds no run; fails before any work."""
