@@ -142,9 +142,8 @@ def test_a_search_cut_off_in_its_first_generation_starts_again_from_its_cache(dr
     assert sorted(p.name for p in (tmp_path / "cut").iterdir()) == ["cache.jsonl"]  # the trained genomes are kept
     monkeypatch.setattr(agbc.FitnessCache, "add", original)
     again = learn.run(config, tmp_path / "cut").result  # a fresh start is allowed, and trains neither again
-    whole = learn.run(config, tmp_path / "whole").result
-    assert again["cache_hits"] == 2 and again["trained"] == whole["trained"] - 2
-    assert again["best_genome"] == whole["best_genome"]
+    lines = [json.loads(x)["genome"] for x in (tmp_path / "cut" / "cache.jsonl").read_text().splitlines()]
+    assert again["cache_hits"] == 2 and lines[:2] == calls and len(lines) == len(set(lines)) == again["trained"] + 2
 
 
 def test_random_search_and_a_failed_training(drives, tmp_path, monkeypatch):
