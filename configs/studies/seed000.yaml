@@ -5,9 +5,9 @@
 # Sized for 2 cores (about 3 h 25 min, --dry-run): 5 laps of data at PilotNet's 66x200 input, 3
 # epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
-# the costliest network here, takes 0.93 G; the space's widest genomes 30 G, half an hour
-# each), proxies trained two at a time (the pool backend, one core each: 1.47x the genomes
-# per hour of one at a time, benchmarks/bench_agbc.py); seed 000 searched 20 x 20 for 35
+# the costliest network here, takes 0.93 G; the space's widest genomes 30 G, over 20
+# minutes each), proxies trained two at a time (the pool backend, one core each: 1.47x the
+# genomes per hour of one at a time, benchmarks/bench_agbc.py); seed 000 searched 20 x 20 for 35
 # GPU-days. On more compute raise max_macs, laps, epochs, final_epochs, pop, generations
 # and proxy_rows (10 laps, 6 epochs and 10 x 10 on 2,000 rows is about 6 hours here:
 # --dry-run says).

@@ -44,7 +44,7 @@ from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
 from .base import ConfigError, LearnerConfig, Trained
-from .rundir import RunDir, SuiteNames
+from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
 
 class Config(LearnerConfig):
@@ -278,7 +278,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     pre = Preprocess(config.crop_top, config.crop_bottom, tuple(config.input_shape), jpeg)
     DecodedCache(data, ["center"], pre, cache_dir)  # decoded once here, read by every worker
     rec, fingerprint = recipe(config), data_fingerprint(config.data)
-    cache = FitnessCache(Path(config.cache) if config.cache else run_dir.path / "cache.jsonl")
+    cache = FitnessCache(Path(config.cache) if config.cache else run_dir.path / FITNESS_CACHE)
     base_task = {"recipe": rec, "data": list(config.data), "jpeg_quality": jpeg, "cache_dir": cache_dir,
                  "train_rows": subset.tolist(), "val_rows": val_rows.tolist(), "device": config.device}
     stats = {"hits": 0, "trained": 0, "over_budget": 0}

@@ -21,7 +21,8 @@ from ..files import atomic_write, check_writable_dir
 
 CHECKPOINT = "checkpoints/last.pkl"
 UNSTARTED = ("config.yaml", "metrics.jsonl", "checkpoints")  # what may be there before the first checkpoint
-KEPT_UNSTARTED = ("cache.jsonl",)  # AGBC's fitness cache: results in their own right, kept when a run starts afresh
+FITNESS_CACHE = "cache.jsonl"  # AGBC's default fitness cache: results in their own right
+KEPT_UNSTARTED = (FITNESS_CACHE,)  # may be there before the first checkpoint, and kept when a run starts afresh
 
 
 def _known_suites(names: list[str]) -> list[str]:
@@ -62,7 +63,8 @@ class RunDir:
     # -- starting and resuming -----------------------------------------------------
     def unstarted(self) -> bool:
         """True when OUT holds nothing but what a run writes before its first checkpoint
-        (config.yaml, metrics.jsonl): such a run never started and may be started again."""
+        (config.yaml, metrics.jsonl) and the fitness cache: such a run never started and may be
+        started again (the cache is kept)."""
         if not self.path.exists():
             return True
         return not self.checkpoint_path.exists() and all(p.name in UNSTARTED + KEPT_UNSTARTED
