@@ -115,3 +115,46 @@ def test_cuda_gives_the_cpu_numbers():
     drv = spec.driver(thetas[0]).to("cuda")
     obs = {"rays": np.full((3, 12), 0.2, np.float32), "proprio": np.zeros((3, 4), np.float32)}
     assert np.allclose(drv.act(obs), spec.driver(thetas[0]).act(obs), atol=1e-5)
+
+
+def test_driver_fingerprint_names_the_weights_not_the_file(tmp_path):
+    from drivelab.drivers.saved import driver_fingerprint, load_driver, save_driver
+
+    config = learn.make_config("es", preset="rays", budget_steps=1)
+    spec = config.policy.spec()
+    from drivelab.parallel.genome import FlatParams
+
+    theta = FlatParams(spec.model).initial(0)
+    drv = spec.driver(theta)
+    save_driver(drv, tmp_path / "a.pt")
+    save_driver(drv, tmp_path / "b.pt")
+    assert (tmp_path / "a.pt").read_bytes() != (tmp_path / "b.pt").read_bytes()  # torch.save's fresh ids
+    assert driver_fingerprint(load_driver(tmp_path / "a.pt")) == driver_fingerprint(drv)
+    other = spec.driver(theta * 1.001)
+    assert driver_fingerprint(other) != driver_fingerprint(drv)
+
+
+def test_a_run_cut_off_in_its_evaluation_resumes_without_driving_it_again(tmp_path, monkeypatch):
+    import drivelab.eval.evaluate as evaluation
+
+    config = learn.make_config("es", preset="rays", budget_steps=2_000, pop=8, episode_steps=100, val_steps=100,
+                               val_episodes=2, seed=1, eval_suites=["road/val"], eval_videos=True)
+    whole = learn.run(config, tmp_path / "run")
+    report = tmp_path / "run" / "eval" / "road_val"
+    assert json.loads((report / "results.json").read_text())["driver_fingerprint"]
+    # cut off after results.json, before result.json and one of the videos
+    (tmp_path / "run" / "result.json").unlink()
+    (report / "worst_episode.mp4").unlink()
+    calls = []
+    real = evaluation.evaluate
+    monkeypatch.setattr(evaluation, "evaluate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    resumed = learn.run(config, tmp_path / "run", resume=True)
+    assert calls == [] and (report / "worst_episode.mp4").is_file()
+    assert strip(resumed.result) == strip(whole.result)
+    # a report of another driver (or suite version, or seed) is driven again and rewritten
+    (tmp_path / "run" / "result.json").unlink()
+    data = json.loads((report / "results.json").read_text())
+    (report / "results.json").write_text(json.dumps({**data, "driver_fingerprint": "0" * 64}))
+    again = learn.run(config, tmp_path / "run", resume=True)
+    assert calls == [1] and strip(again.result) == strip(whole.result)
+    assert json.loads((report / "results.json").read_text())["driver_fingerprint"] == data["driver_fingerprint"]

@@ -8,6 +8,7 @@ driver file, a run directory holding ``driver.pt``, a Stable-Baselines3 ``model.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -32,17 +33,44 @@ def _kinds():
     return {"torch": TorchDriver, "sb3": SB3Driver, "neat": NEATDriver}
 
 
+def _contents(driver) -> tuple[str, dict, dict]:
+    """What a driver file holds for ``driver``: its kind, JSON-able config and state."""
+    if getattr(driver, "builtin_name", None):
+        return "builtin", {"name": driver.builtin_name, "action_mode": driver.action_mode}, {}
+    kind = next((k for k, cls in _kinds().items() if isinstance(driver, cls)), None)
+    if kind is None:
+        raise TypeError(f"cannot save a {type(driver).__name__}: not a driver kind drivelab knows")
+    config = driver.config()
+    json.dumps(config)  # the config must stay JSON-able
+    return kind, config, driver.state()
+
+
+def driver_fingerprint(driver) -> str:
+    """SHA-256 of a driver's kind, config and state: equal for equal drivers. (A driver
+    file's bytes are not: torch.save writes a fresh serialization id each time.)"""
+    kind, config, state = _contents(driver)
+    h = hashlib.sha256(json.dumps({"kind": kind, "config": config}, sort_keys=True).encode())
+
+    def add(key: str, value) -> None:
+        h.update(key.encode())
+        if isinstance(value, dict):
+            for k in sorted(value, key=str):
+                add(f"{key}/{k}", value[k])
+        elif isinstance(value, torch.Tensor):
+            t = value.detach().cpu().contiguous()
+            h.update(f"{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+        else:
+            h.update(repr(value).encode())
+
+    add("state", state)
+    return h.hexdigest()
+
+
 def save_driver(driver, path: str | Path) -> Path:
     """Write a driver file atomically (temp file, then rename)."""
     path = Path(path)
-    if getattr(driver, "builtin_name", None):
-        kind, config, state = "builtin", {"name": driver.builtin_name, "action_mode": driver.action_mode}, {}
-    else:
-        kind = next((k for k, cls in _kinds().items() if isinstance(driver, cls)), None)
-        if kind is None:
-            raise TypeError(f"cannot save a {type(driver).__name__}: not a driver kind drivelab knows")
-        config, state = driver.config(), driver.state()
-    json.dumps(config)  # the config must stay JSON-able
+    kind, config, state = _contents(driver)
     with atomic_path(path) as tmp:
         torch.save({"format": FORMAT, "version": VERSION, "kind": kind, "config": config, "state": state}, tmp)
     return path

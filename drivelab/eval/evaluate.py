@@ -29,10 +29,12 @@ class EvaluationResult:
     episodes: list[dict]
     summary: dict
     trajectories: list[dict] = field(default_factory=list, repr=False)  # x, y, |cte|, intervention points
+    driver_fingerprint: str | None = None  # drivers.saved.driver_fingerprint of the driver, when known
 
     def to_json(self) -> dict:
         return {
             "suite": self.suite.name, "suite_version": self.suite.version, "driver": self.driver,
+            **({"driver_fingerprint": self.driver_fingerprint} if self.driver_fingerprint else {}),
             "drivelab_version": drivelab.__version__, "seed": self.seed,
             "n_episodes": self.suite.n_episodes, "track_seeds": self.suite.track_seeds,
             "episodes": self.episodes, "summary": self.summary,

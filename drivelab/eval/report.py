@@ -37,8 +37,9 @@ def markdown_table(results: list[dict]) -> str:
 
 
 def write_report(result: EvaluationResult, out: str | Path, driver=None, videos: bool = True) -> dict[str, Path]:
-    """results.csv, results.json, table.md, a PNG per track and videos of the best and
-    worst episode (by Eval) into `out`. Returns what was written."""
+    """results.csv, table.md, a PNG per track, videos of the best and worst episode (by
+    Eval) and, last, results.json into `out`: a folder with results.json holds the whole
+    report. Returns what was written."""
     from ..sim.bank import TrackBank
     from .plots import plot_track
 
@@ -50,8 +51,7 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
     writer = csv.DictWriter(buf, fieldnames=list(result.episodes[0]))
     writer.writeheader()
     writer.writerows(result.episodes)
-    for name, text in (("results.csv", buf.getvalue()), ("results.json", json.dumps(data, indent=2) + "\n"),
-                       ("table.md", markdown_table([data]))):
+    for name, text in (("results.csv", buf.getvalue()), ("table.md", markdown_table([data]))):
         atomic_write(out / name, text)
         written[name] = out / name
     from ..envs.realism import get_profile, track_params
@@ -76,12 +76,24 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
         written[name] = plot_track(bank, bank.slot(style, seed, params), out / name, trajectory=xyc[:, :2],
                                    cte=xyc[:, 2], marks=marks, title=title)
     if videos and driver is not None:
-        from .video import write_video
+        written.update(write_videos(driver, result, out))
+    atomic_write(out / "results.json", json.dumps(data, indent=2) + "\n")
+    written["results.json"] = out / "results.json"
+    return written
 
-        evals = [r["eval"] if r["eval"] is not None else -1.0 for r in result.episodes]
-        for label, i in (("best", int(np.argmax(evals))), ("worst", int(np.argmin(evals)))):
-            frames = record_episode(driver, result, i)
-            written[f"{label}.mp4"] = write_video(frames, out / f"{label}_episode.mp4")
+
+def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool = False) -> dict[str, Path]:
+    """best_episode.mp4 and worst_episode.mp4 (by Eval) into `out`, re-driven by
+    `driver`; with ``missing_only`` those already there (as .mp4 or .gif) are kept."""
+    from .video import write_video
+
+    written = {}
+    evals = [r["eval"] if r["eval"] is not None else -1.0 for r in result.episodes]
+    for label, i in (("best", int(np.argmax(evals))), ("worst", int(np.argmin(evals)))):
+        path = out / f"{label}_episode.mp4"
+        if missing_only and (path.exists() or path.with_suffix(".gif").exists()):
+            continue
+        written[f"{label}.mp4"] = write_video(record_episode(driver, result, i), path)
     return written
 
 

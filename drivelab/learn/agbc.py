@@ -388,6 +388,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "max_macs": config.max_macs, "best_macs": macs(parse(best_name), config.input_shape),
                "cache_hit_rate": round(stats["hits"] / max(stats["hits"] + stats["trained"], 1), 3),
                "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(elapsed, 2),
+               "train_s": round(elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
                "final": fitted.summary, "offline": fitted.summary["offline"], "parameters": fitted.summary["parameters"],
                "budget": {"generations": config.generations, "pop": config.pop, "minutes": config.budget_minutes}}
     name = "AGBC" if config.search == "ga" else "random search"

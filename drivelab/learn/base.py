@@ -167,7 +167,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
                          progress=progress)
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
-              **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),
+              **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
               "drivelab_version": drivelab.__version__, "eval": evaluations}
     atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
     return RunResult(run_dir.path, result, trained.driver, config)
@@ -177,18 +177,29 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
            progress: Progress | None = None) -> dict[str, dict]:
     """Save ``driver.pt`` and evaluate it on each suite into ``eval/<suite>/``.
 
-    Returns, per suite, the evaluation entry of result.json: suite name and version,
-    episode count, seeds and the summary.
+    A suite whose report is already there for this driver (same fingerprint, suite
+    version and seed: a resumed run cut off after it) is not driven again; only
+    missing videos are made. Returns, per suite, the evaluation entry of result.json:
+    suite name and version, episode count, seeds and the summary.
     """
-    from ..drivers.saved import save_driver
-    from ..eval.evaluate import evaluate
-    from ..eval.report import write_report
+    from ..drivers.saved import driver_fingerprint, save_driver
+    from ..eval.evaluate import EvaluationResult, evaluate
+    from ..eval.report import write_report, write_videos
     from ..eval.suites import get_suite
 
     save_driver(driver, run_dir.path / "driver.pt")
+    fingerprint = driver_fingerprint(driver)
     out = {}
     for name in suites:
         suite = get_suite(name)
+        folder = run_dir.path / "eval" / name.replace("/", "_")
+        data = _reusable_report(folder / "results.json", suite, seed, fingerprint)
+        if data is not None:
+            if videos:
+                write_videos(driver, EvaluationResult(suite, data["driver"], seed, data["episodes"], data["summary"]),
+                             folder, missing_only=True)
+            out[name] = {k: data[k] for k in ("suite", "suite_version", "n_episodes", "seed", "track_seeds", "summary")}
+            continue
         cap = max(e.max_steps for e in suite.episodes)
         done = [0]
 
@@ -198,10 +209,23 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
                 progress(done[0], cap, f"evaluating on {name}")
 
         result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step)
-        write_report(result, run_dir.path / "eval" / name.replace("/", "_"), driver=driver, videos=videos)
+        result.driver_fingerprint = fingerprint
+        write_report(result, folder, driver=driver, videos=videos)
         data = result.to_json()
         out[name] = {k: data[k] for k in ("suite", "suite_version", "n_episodes", "seed", "track_seeds", "summary")}
     return out
+
+
+def _reusable_report(path: Path, suite, seed: int, fingerprint: str) -> dict | None:
+    """The results.json at ``path`` if it is this driver's evaluation on this suite version
+    with this seed, else None (then the suite is driven again and the report rewritten)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    same = (data.get("driver_fingerprint"), data.get("suite"), data.get("suite_version"), data.get("seed"),
+            data.get("n_episodes")) == (fingerprint, suite.name, suite.version, seed, suite.n_episodes)
+    return data if same and len(data.get("episodes", [])) == suite.n_episodes else None
 
 
 def make_config(method_name: str, preset: str | None = None, file: str | Path | None = None,

@@ -110,7 +110,7 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
         first = next(iter(e.results.values()))
         summary_rows.append([e.title, budget_text(first), str(len(sums)),
                              *[mean_std([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
-                             fmt(float(np.mean([r["wall_s"] for r in e.results.values()])), "{:.0f}")])
+                             fmt(float(np.mean([r.get("train_s", r["wall_s"]) for r in e.results.values()])), "{:.0f}")])
     from ..eval.suites import get_suite
 
     intervene = get_suite(suite).episodes[0].termination == "intervene"
@@ -134,7 +134,7 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
         for ty, y in mlhp:
             row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(*stats.poi_interval(x, y, reps=500, seed=seed)))
         poi.append(row)
-    return {"summary_header": ["learner", "budget", "seeds", *[label for _, label, _ in SUMMARY], "wall s"],
+    return {"summary_header": ["learner", "budget", "seeds", *[label for _, label, _ in SUMMARY], "train s"],
             "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
 
 
