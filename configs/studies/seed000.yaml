@@ -2,7 +2,7 @@
 # DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
 # offline (in each run's result.json) and closed loop on seed002-laps, against AGBC's
 # searched network and the random-search control over the same space with the same budget.
-# Sized for 2 cores (about 3 h 25 min, --dry-run): 5 laps of data at PilotNet's 66x200 input, 3
+# Sized for 2 cores (about 3 h 25 min by --dry-run, 3 h 35 min measured): 5 laps of data at PilotNet's 66x200 input, 3
 # epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
 # the costliest network here, takes 0.93 G; the space's widest genomes 30 G, over 20
