@@ -2,14 +2,14 @@
 # DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
 # offline (in each run's result.json) and closed loop on seed002-laps, against AGBC's
 # searched network and the random-search control over the same space with the same budget.
-# Sized for 2 cores (about 3 h 25 min by --dry-run, 3 h 35 min measured): 5 laps of data at PilotNet's 66x200 input, 3
-# epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
+# Sized for 2 cores (3 h 35 min measured; --dry-run says 3 h 20 min): 5 laps of data at
+# PilotNet's 66x200 input, 3 epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
 # the costliest network here, takes 0.93 G; the space's widest genomes 30 G, over 20
 # minutes each), proxies trained two at a time (the pool backend, one core each: 1.47x the
 # genomes per hour of one at a time, benchmarks/bench_agbc.py); seed 000 searched 20 x 20 for 35
 # GPU-days. On more compute raise max_macs, laps, epochs, final_epochs, pop, generations
-# and proxy_rows (10 laps, 6 epochs and 10 x 10 on 2,000 rows is about 6 hours here:
+# and proxy_rows (10 laps, 6 epochs and 10 x 10 on 2,000 rows is about 8 h 40 min here:
 # --dry-run says).
 name: seed000
 description: Seed 000's baselines for AGBC, one recipe, evaluated closed loop.

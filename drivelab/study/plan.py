@@ -248,10 +248,13 @@ STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn"
 CAMERA_STEPS_PER_S = {"es": 200, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 50}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
-INFERENCE_PER_TRAINING = 3  # images/s driving (forward only) per image/s training
-# training rate relative to PilotNet at 66x200 (ResNet-20: 24-29 images/s measured in the seed000 study)
-MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.06, "densenet_bc": 0.03,
-               "resnet50_frozen": 0.1, "agbc": 0.05}  # AGBC genomes: 36-147 s each in the seed000 study
+# images/s driving 25 cars (forward only) per image/s training: 2.0 (DenseNet-BC), 2.4 (ResNet-20)
+INFERENCE_PER_TRAINING = 2
+# training rate relative to PilotNet at 66x200, as measured in the seed000 study: ResNet-20 26.5
+# images/s, DenseNet-BC 4.3, AGBC's searched 0.32 G-MAC genome 61 (its search's genomes, two at
+# a time, about 28 s each)
+MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.06, "densenet_bc": 0.0095,
+               "resnet50_frozen": 0.1, "agbc": 0.135}
 STEPS_PER_LAP = 1_900  # a circuit lap at 8 m/s and 20 Hz
 START_S, VIDEOS_S = 5.0, 15.0  # a run's start-up; the first seed's videos per suite
 
@@ -318,6 +321,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
     if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders: its forward
         model = "agbc" if method == "agbc" else config.model  # pass is about a third of a training step
         rate = min(rate, INFERENCE_PER_TRAINING * _images_per_s(model, config.input_shape))
-    evals = sum(sum(e.max_steps for e in get_suite(s).episodes) for s in config.eval_suites) / rate
+    evals = sum(sum(min(e.max_steps, e.laps * STEPS_PER_LAP) if e.laps else e.max_steps  # a lap ends its episode
+                    for e in get_suite(s).episodes) for s in config.eval_suites) / rate
     videos = VIDEOS_S * len(config.eval_suites) if getattr(config, "eval_videos", False) else 0.0
     return START_S + train + evals + videos
