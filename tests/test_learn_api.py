@@ -119,11 +119,9 @@ def test_cuda_gives_the_cpu_numbers():
 
 def test_driver_fingerprint_names_the_weights_not_the_file(tmp_path):
     from drivelab.drivers.saved import driver_fingerprint, load_driver, save_driver
-
-    config = learn.make_config("es", preset="rays", budget_steps=1)
-    spec = config.policy.spec()
     from drivelab.parallel.genome import FlatParams
 
+    spec = learn.make_config("es", preset="rays", budget_steps=1).policy.spec()
     theta = FlatParams(spec.model).initial(0)
     drv = spec.driver(theta)
     save_driver(drv, tmp_path / "a.pt")

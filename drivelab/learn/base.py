@@ -198,20 +198,19 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
             if videos:
                 write_videos(driver, EvaluationResult(suite, data["driver"], seed, data["episodes"], data["summary"]),
                              folder, missing_only=True)
-            out[name] = {k: data[k] for k in ("suite", "suite_version", "n_episodes", "seed", "track_seeds", "summary")}
-            continue
-        cap = max(e.max_steps for e in suite.episodes)
-        done = [0]
+        else:
+            cap = max(e.max_steps for e in suite.episodes)
+            done = [0]
 
-        def step(k, name=name):
-            done[0] += k
-            if progress is not None:
-                progress(done[0], cap, f"evaluating on {name}")
+            def step(k, name=name):
+                done[0] += k
+                if progress is not None:
+                    progress(done[0], cap, f"evaluating on {name}")
 
-        result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step)
-        result.driver_fingerprint = fingerprint
-        write_report(result, folder, driver=driver, videos=videos)
-        data = result.to_json()
+            result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step)
+            result.driver_fingerprint = fingerprint
+            write_report(result, folder, driver=driver, videos=videos)
+            data = result.to_json()
         out[name] = {k: data[k] for k in ("suite", "suite_version", "n_episodes", "seed", "track_seeds", "summary")}
     return out
 
@@ -224,8 +223,8 @@ def _reusable_report(path: Path, suite, seed: int, fingerprint: str) -> dict | N
     except (OSError, ValueError):
         return None
     same = (data.get("driver_fingerprint"), data.get("suite"), data.get("suite_version"), data.get("seed"),
-            data.get("n_episodes")) == (fingerprint, suite.name, suite.version, seed, suite.n_episodes)
-    return data if same and len(data.get("episodes", [])) == suite.n_episodes else None
+            len(data.get("episodes", []))) == (fingerprint, suite.name, suite.version, seed, suite.n_episodes)
+    return data if same else None
 
 
 def make_config(method_name: str, preset: str | None = None, file: str | Path | None = None,

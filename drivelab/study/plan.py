@@ -319,7 +319,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
         train = min(train, 60 * config.budget_minutes)
     rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
     if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders: its forward
-        model = "agbc" if method == "agbc" else config.model  # pass is about a third of a training step
+        model = "agbc" if method == "agbc" else config.model  # pass is about half a training step
         rate = min(rate, INFERENCE_PER_TRAINING * _images_per_s(model, config.input_shape))
     evals = sum(sum(min(e.max_steps, e.laps * STEPS_PER_LAP) if e.laps else e.max_steps  # a lap ends its episode
                     for e in get_suite(s).episodes) for s in config.eval_suites) / rate

@@ -110,7 +110,8 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
         first = next(iter(e.results.values()))
         summary_rows.append([e.title, budget_text(first), str(len(sums)),
                              *[mean_std([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
-                             fmt(float(np.mean([r.get("train_s", r["wall_s"]) for r in e.results.values()])), "{:.0f}")])
+                             fmt(float(np.mean([r.get("train_s", r["wall_s"])  # AGBC results before train_s: wall
+                                                 for r in e.results.values()])), "{:.0f}")])
     from ..eval.suites import get_suite
 
     intervene = get_suite(suite).episodes[0].termination == "intervene"
