@@ -156,3 +156,21 @@ def test_a_run_cut_off_in_its_evaluation_resumes_without_driving_it_again(tmp_pa
     again = learn.run(config, tmp_path / "run", resume=True)
     assert calls == [1] and strip(again.result) == strip(whole.result)
     assert json.loads((report / "results.json").read_text())["driver_fingerprint"] == data["driver_fingerprint"]
+
+
+def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, monkeypatch):
+    # torch's sums depend on its thread count: a run that names one must train on it
+    # whatever an earlier evaluation left, and leave the caller's count as it was
+    from drivelab import sim
+
+    seen = []
+    method = learn.METHODS["es"]
+    real = method.train
+    monkeypatch.setattr(type(method), "train", lambda self, *a, **k: seen.append(
+        (torch.get_num_threads(), sim.fixed_num_threads())) or real(*a, **k))
+    before = torch.get_num_threads()
+    config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50, val_steps=50,
+                               val_episodes=1, eval_suites=[], threads=1)
+    learn.run(config, tmp_path / "run")
+    assert seen == [(1, 1)]
+    assert torch.get_num_threads() == before and sim.fixed_num_threads() is None

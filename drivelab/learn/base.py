@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 import drivelab
 
 from ..files import atomic_write
+from ..parallel.backends import threads_fixed
 from .rundir import RunDir, RunDirError, SuiteNames, read_config_file
 
 Progress = Callable[[float, float | None, str], None]  # (done, total or None, status)
@@ -151,7 +152,8 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
         run_dir.check_fresh()
     t0 = time.perf_counter()
     try:
-        trained = method.train(config, run_dir, resume=resume, progress=progress, log=log)
+        with threads_fixed(config.threads):
+            trained = method.train(config, run_dir, resume=resume, progress=progress, log=log)
     except BaseException:
         if not resume:
             run_dir.discard_unstarted()  # a run that never checkpointed leaves nothing behind

@@ -46,7 +46,7 @@ from ..drivers.policy import TorchDriver
 from ..drivers.preprocess import grey
 from ..envs.drive import DriveVectorEnv
 from ..models import build_model, resolve_device
-from ..sim import auto_threads, set_num_threads
+from ..sim import auto_threads
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Trained
 from .rundir import RunDirError
@@ -272,9 +272,6 @@ def double_dqn_targets(q: nn.Module, target: nn.Module, r, terminated, s2, gamma
 
 def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     device = resolve_device(config.device)
-    if config.threads:
-        torch.set_num_threads(config.threads)
-        set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     q = build_model(config.model_spec()).to(device)
     target = build_model(config.model_spec()).to(device)

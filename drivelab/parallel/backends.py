@@ -16,6 +16,7 @@ for any number of workers.
 from __future__ import annotations
 
 import multiprocessing as mp
+from contextlib import contextmanager
 import os
 
 import numpy as np
@@ -49,6 +50,22 @@ def set_threads(n: int | None) -> None:
     follow the idle cores (:func:`drivelab.sim.auto_threads`), checked per rollout."""
     sim.set_num_threads(None if n is None else min(n, sim.numba.config.NUMBA_NUM_THREADS))
     torch.set_num_threads(sim.auto_threads() if n is None else n)
+
+
+@contextmanager
+def threads_fixed(n: int | None):
+    """``set_threads(n)`` for a block, then the counts from before; None changes nothing.
+    A fixed count makes torch's sums independent of the machine's load."""
+    if n is None:
+        yield
+        return
+    before = torch.get_num_threads(), sim.fixed_num_threads()
+    set_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before[0])
+        sim.set_num_threads(before[1])
 
 
 class _Worker:

@@ -28,6 +28,11 @@ def set_num_threads(n: int | None) -> int | None:
     return n
 
 
+def fixed_num_threads() -> int | None:
+    """The count :func:`set_num_threads` fixed; None: automatic."""
+    return _state["explicit"]
+
+
 def _own_running() -> int:
     """Threads of this process running right now (its spinning kernel workers count)."""
     n = 0
