@@ -30,7 +30,8 @@ test: $(STAMP)
 		{ apt-get update -qq >/dev/null 2>&1; DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 		--no-install-recommends chromium >/dev/null; }) || \
 		echo "chromium not installed: the browser check of the study report will be skipped"
-	$(PY) -m pytest -q
+	# one worker per core: most of a test's time is one-threaded (start-up, pictures, small rollouts)
+	$(PY) -m pytest -q -n auto
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow

@@ -172,7 +172,8 @@ def test_models_have_their_published_shapes():
 
 def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_path):
     common = dict(data=[str(small_recording)], cameras=["center"], augment=False, balance="none", lr=1e-3,
-                  weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"), eval_suites=[])
+                  weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"), eval_suites=[],
+                  threads=1)
     result = learn.run(learn.make_config("bc", epochs=25, **common), tmp_path / "run")
     rows = RunDir(result.out).metrics()
     assert rows[-1]["train_loss"] < 0.35 * rows[0]["train_loss"], [r["train_loss"] for r in rows]

@@ -14,7 +14,8 @@ from drivelab.learn.rundir import RunDir, RunDirError
 
 from conftest import cli
 
-TINY = dict(iteration_length=30, cars=2, keep_best=False, eval_suites=[], every=1)
+TINY = dict(iteration_length=30, cars=2, keep_best=False, eval_suites=[], every=1,
+            threads=1)  # one torch thread: fine-tuning sums that do not depend on the load
 
 
 @pytest.fixture(scope="module")

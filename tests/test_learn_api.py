@@ -58,10 +58,10 @@ def test_bc_through_python_and_cli_is_the_same_run(tmp_path):
 
     rec = tmp_path / "rec"
     record(PurePursuit("continuous"), rec, style="circuit", laps=2, camera_shape=(80, 160), max_steps=40, seed=2)
-    kw = dict(data=[str(rec)], epochs=2, cameras=["center"], eval_suites=[])
+    kw = dict(data=[str(rec)], epochs=2, cameras=["center"], eval_suites=[], threads=1)  # sums not on the load
     api = learn.run(learn.make_config("bc", cache_dir=str(tmp_path / "c1"), **kw), tmp_path / "api")
     proc = cli("train", "bc", "--data", str(rec), "--epochs", "2", "--cameras", "center", "--eval-suite", "",
-               "--set", f"cache_dir={tmp_path / 'c2'}", "--out", str(tmp_path / "cli"), "--json")
+               "--threads", "1", "--set", f"cache_dir={tmp_path / 'c2'}", "--out", str(tmp_path / "cli"), "--json")
     assert run_files(tmp_path / "api") == run_files(tmp_path / "cli")
     assert strip(api.result) == strip(json.loads(proc.stdout))
 

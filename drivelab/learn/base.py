@@ -26,7 +26,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 import drivelab
 
 from ..files import atomic_write
-from ..parallel.backends import threads_fixed
 from .rundir import RunDir, RunDirError, SuiteNames, read_config_file
 
 Progress = Callable[[float, float | None, str], None]  # (done, total or None, status)
@@ -134,6 +133,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     evaluation suites and the compute settings). ``progress(done, total, status)`` and
     ``log(message)`` report as it goes.
     """
+    from ..parallel.backends import threads_fixed  # torch: imported once a run starts, not with the CLI
     from . import METHODS
 
     if config.method not in METHODS:
