@@ -8,7 +8,9 @@ can); without it the test is skipped and says why.
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -44,10 +46,11 @@ def open_page(path: Path, timeout: float = 60.0) -> dict:
     import websocket
 
     binary = find_chromium()
-    with tempfile.TemporaryDirectory() as profile:
+    # Chromium's helper processes may still write to the profile as it is removed
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen([binary, "--headless=new", "--no-sandbox", "--disable-gpu", "--mute-audio",
                                  "--remote-debugging-port=0", f"--user-data-dir={profile}", "about:blank"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:
             port_file = Path(profile) / "DevToolsActivePort"
             deadline = time.time() + timeout
@@ -90,5 +93,5 @@ def open_page(path: Path, timeout: float = 60.0) -> dict:
             ws.close()
             return {**json.loads(found["result"]["value"]), "errors": errors}
         finally:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)  # the browser and its helpers
             proc.wait()
