@@ -1,16 +1,23 @@
 import math
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+
+# Under pytest-xdist each worker (and the commands it starts) keeps its own numba cache:
+# two processes compiling two signatures of one kernel into a shared cache can write each
+# other's file under their own index entry. Set before anything imports numba.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "numba"
+                                                 / os.environ["PYTEST_XDIST_WORKER"]))
 
 
 @pytest.fixture(autouse=True, scope="session")
 def _own_raster_cache(tmp_path_factory):
     """The tests start from an empty on-disk raster cache of their own (subprocesses too)."""
-    import os
-
     os.environ["DRIVELAB_CACHE_DIR"] = str(tmp_path_factory.mktemp("raster_cache"))
     yield
 
