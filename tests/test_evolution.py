@@ -173,6 +173,8 @@ def test_cmaes_goes_diagonal_for_the_seed001_cnn():
 def test_centered_ranks_and_adam():
     r = ranks_centered(np.array([3.0, -np.inf, 10.0, 0.0]))
     assert np.allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])
+    assert np.allclose(ranks_centered(np.array([2.0, 1.0, 2.0, 2.0])), [1 / 6, -0.5, 1 / 6, 1 / 6])
+    assert not ranks_centered(np.full(8, 29.0)).any()  # identical episodes: no direction to step in
     adam = Adam(3, lr=0.1)
     step = adam.step(np.array([1.0, -2.0, 0.0], np.float32))
     assert np.allclose(step, [-0.1, 0.1, 0.0], atol=1e-6)  # the first Adam step is lr * sign

@@ -282,7 +282,11 @@ def _spent(config: EvolutionConfig, steps: int, elapsed: float) -> bool:
 
 
 def ranks_centered(x: np.ndarray) -> np.ndarray:
-    """Centered ranks in [-0.5, 0.5] (Salimans et al.); ties broken by position."""
+    """Centered ranks in [-0.5, 0.5] (Salimans et al.). Equal fitnesses share their mean
+    rank: a discrete policy that small noise leaves unchanged drives identical episodes,
+    and ranks broken by position would turn those ties into a step along the noise."""
     r = np.empty(len(x))
     r[np.argsort(x, kind="stable")] = np.arange(len(x))
+    _, group = np.unique(x, return_inverse=True)
+    r = (np.bincount(group, weights=r) / np.bincount(group))[group]
     return r / max(len(x) - 1, 1) - 0.5
