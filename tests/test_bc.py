@@ -170,6 +170,24 @@ def test_models_have_their_published_shapes():
         build_model({"name": "pilotnet", "input_shape": [48, 144]})
 
 
+def test_the_seed001_cnn_can_start_as_keras_builds_it():
+    spec = {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}
+    torch.manual_seed(0)
+    keras = build_model({**spec, "init": "keras"})
+    assert count_parameters(keras) == 1_263_791
+    for layer in [*keras.features, *keras.head]:
+        if hasattr(layer, "weight"):
+            layer = layer.requires_grad_(False)
+            fan_in, fan_out = layer.weight[0].numel(), layer.weight.shape[0] * layer.weight[0, 0].numel()
+            bound = (6.0 / (fan_in + fan_out)) ** 0.5  # Glorot uniform
+            assert float(layer.weight.abs().max()) <= bound and float(layer.weight.abs().max()) > 0.9 * bound
+            assert not layer.bias.any()
+    torch.manual_seed(0)
+    assert build_model(spec).head[2].bias.any()  # PyTorch's own initialisation by default
+    with pytest.raises(ValueError, match="init 'he'"):
+        build_model({**spec, "init": "he"})
+
+
 def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_path):
     common = dict(data=[str(small_recording)], cameras=["center"], augment=False, balance="none", lr=1e-3,
                   weight_decay=0.0, patience=50, val_fraction=0.5, cache_dir=str(tmp_path / "cache"), eval_suites=[],
