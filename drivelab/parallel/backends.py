@@ -16,8 +16,8 @@ for any number of workers.
 from __future__ import annotations
 
 import multiprocessing as mp
-from contextlib import contextmanager
 import os
+from contextlib import contextmanager
 
 import numpy as np
 import torch
