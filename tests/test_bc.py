@@ -177,10 +177,10 @@ def test_the_seed001_cnn_can_start_as_keras_builds_it():
     assert count_parameters(keras) == 1_263_791
     for layer in [*keras.features, *keras.head]:
         if hasattr(layer, "weight"):
-            layer = layer.requires_grad_(False)
-            fan_in, fan_out = layer.weight[0].numel(), layer.weight.shape[0] * layer.weight[0, 0].numel()
+            w = layer.weight.detach()
+            fan_in, fan_out = w[0].numel(), w.shape[0] * w[0, 0].numel()
             bound = (6.0 / (fan_in + fan_out)) ** 0.5  # Glorot uniform
-            assert float(layer.weight.abs().max()) <= bound and float(layer.weight.abs().max()) > 0.9 * bound
+            assert 0.9 * bound < float(w.abs().max()) <= bound
             assert not layer.bias.any()
     torch.manual_seed(0)
     assert build_model(spec).head[2].bias.any()  # PyTorch's own initialisation by default

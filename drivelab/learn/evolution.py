@@ -285,8 +285,7 @@ def ranks_centered(x: np.ndarray) -> np.ndarray:
     """Centered ranks in [-0.5, 0.5] (Salimans et al.). Equal fitnesses share their mean
     rank: a discrete policy that small noise leaves unchanged drives identical episodes,
     and ranks broken by position would turn those ties into a step along the noise."""
-    r = np.empty(len(x))
-    r[np.argsort(x, kind="stable")] = np.arange(len(x))
-    _, group = np.unique(x, return_inverse=True)
-    r = (np.bincount(group, weights=r) / np.bincount(group))[group]
+    _, group, counts = np.unique(x, return_inverse=True, return_counts=True)
+    first = np.cumsum(counts) - counts  # the rank of each value's first copy
+    r = first[group] + (counts[group] - 1) / 2.0
     return r / max(len(x) - 1, 1) - 0.5
