@@ -1,0 +1,78 @@
+"""Why ES stalls on the seed 001 CNN: the figures docs/results.md quotes.
+
+    python docs/seed001_diagnostics.py results/seed001
+
+1. Per ES run of the study: the generations in which all perturbed networks drove the same
+   training episode (``fitness_best == fitness_mean`` in metrics.jsonl), the best
+   validation score and the first generation past 200 (the drive-straight plateau).
+2. How much the CNN's action depends on the image: 400 camera frames of road/val roads
+   1000-1002 (driven with random steering bins 5-9, seed 0); for 16 random networks of each
+   initialisation (``torch``, ``keras``) the share of frames on the network's most frequent
+   action, and the action each trained ES driver picks on them.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import drivelab.envs  # noqa: F401 - registers the envs
+from drivelab.drivers.policy import frames_to_tensor
+from drivelab.drivers.saved import load_driver
+from drivelab.models import build_model
+
+SPEC = {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}
+
+
+def ties(root: Path) -> None:
+    print("| run | generations | all episodes equal | best validation | first past 200 |")
+    print("|---|---:|---:|---:|---:|")
+    for run in sorted((root / "runs").glob("es_*/seed=0")):
+        rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+        tied = sum(r["fitness_best"] == r["fitness_mean"] for r in rows)
+        past = next((r["generation"] for r in rows if r["val_best"] > 200), "never")
+        print(f"| {run.parent.name} | {len(rows)} | {tied} | {rows[-1]['val_best']:.1f} | {past} |")
+
+
+def frames() -> np.ndarray:
+    env = gym.make("drivelab/Road-v0", obs_mode="camera", camera_shape=(80, 80), action_mode="discrete",
+                   tracks=[1000, 1001, 1002])
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    out = []
+    for _ in range(400):
+        out.append(obs)
+        obs, _, terminated, truncated, _ = env.step(int(rng.integers(5, 10)))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return np.stack(out)
+
+
+def modal_share(actions: np.ndarray) -> float:
+    return float(np.bincount(actions).max() / len(actions))
+
+
+def spread(root: Path, images: np.ndarray) -> None:
+    x = frames_to_tensor(images)
+    for init in ("torch", "keras"):
+        shares = []
+        for seed in range(16):
+            torch.manual_seed(seed)
+            with torch.no_grad():
+                shares.append(modal_share(build_model({**SPEC, "init": init})(x).argmax(1).numpy()))
+        print(f"random networks, {init} initialisation: {np.mean(shares):.1%} of the frames on their modal action "
+              f"(mean of 16)")
+    for run in sorted((root / "runs").glob("es_*/seed=0")):
+        actions = np.asarray(load_driver(run, action_mode="discrete").act(images)).ravel()
+        print(f"{run.parent.name}: action {np.bincount(actions).argmax()} on {modal_share(actions):.1%} of the frames")
+
+
+if __name__ == "__main__":
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/seed001")
+    ties(root)
+    spread(root, frames())
