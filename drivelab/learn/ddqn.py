@@ -24,7 +24,8 @@ held, replay 10,000, batch 64, learning after 100 transitions, gamma 0.99, epsil
 1.0 -> 0.02 over 10,000 steps, Adam 1e-4, target synced every episode, MSE; ``rays`` -
 an MLP 16-64-64-15 on rays + proprio (inputs scaled by fixed, documented moments), 8
 cars, replay 100,000, one update per 16 steps, target synced every 1,000 steps, epsilon
-over 50,000 steps, Adam 3e-4, 1 M steps: a run of a few minutes.
+over 50,000 steps, Adam 3e-4, 3 M steps: a run of about 8 minutes on 2 cores (at 1 M
+steps its greedy validation return was still rising).
 
 Checkpoints (every ``checkpoint_every`` steps and at the end) hold the networks, the
 optimiser, the counters, the generators and the replay ring, so a resumed run continues
@@ -61,7 +62,7 @@ PRESETS = {
     "rays": {"model": {"name": "mlp", "sizes": [16, 64, 64, 15], "norm": RAYS_NORM}, "obs_mode": ["rays", "proprio"],
              "num_envs": 8, "lr": 3e-4, "buffer_size": 100_000, "learning_starts": 1_000, "eps_steps": 50_000,
              "target_sync": 1_000, "train_every": 2, "random_start": True, "eval_every": 25_000,
-             "checkpoint_every": 200_000, "eval_suites": ["road/test", "seed001"], "budget_steps": 1_000_000},
+             "checkpoint_every": 200_000, "eval_suites": ["road/test", "seed001"], "budget_steps": 3_000_000},
 }
 
 
