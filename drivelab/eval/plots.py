@@ -34,6 +34,9 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     lo, hi = track.points.min(axis=0) - 15.0, track.points.max(axis=0) + 15.0  # axes fit the track
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45, 1.6))
     fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=110)
+    # margins fixed in inches: tight_layout would lay the text out once more, nearly half the picture's cost
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, bottom=0.6 / h, top=1 - 0.45 / h)
     ax.imshow(tmap.image, extent=extent, interpolation="bilinear")
     lane = track.lane_centre_points()
     closed = (lambda a: np.vstack([a, a[:1]])) if track.closed else (lambda a: a)
@@ -58,15 +61,15 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
+    legend_at = "best"
     if trajectory is not None and len(trajectory) and float((hi - lo).max()) > 200.0:  # small tracks: no need
-        _zoom_inset(ax, bank, slot, track, trajectory, cte, marks)
+        legend_at = _zoom_inset(ax, bank, slot, track, trajectory, cte, marks)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     lanes = f"{track.lanes} lane{'s' if track.lanes > 1 else ''} of {track.lane_width:.1f} m"
     ax.set_title(title or f"{track.style} seed {track.seed}: {track.length:.0f} m, {lanes}"
                  + (", walls" if track.walls else ""))
-    ax.legend(loc="best", fontsize=7)
-    fig.tight_layout()
+    ax.legend(loc=legend_at, fontsize=7)
     if pixels_out is not None and trajectory is not None and len(trajectory):
         fig.canvas.draw()
         xy = ax.transData.transform(np.asarray(trajectory[:, :2], dtype=np.float64))
@@ -109,9 +112,11 @@ def _save(plt, fig, path: str | Path) -> Path:
     return path
 
 
-def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.0) -> None:
+def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.0) -> str:
     """A 50 m close-up where the drive was worst (largest |cte|, else its middle), so the
-    trajectory and the lane centre can be told apart; its square is marked on the map."""
+    trajectory and the lane centre can be told apart; its square is marked on the map.
+    The inset takes the corner with the least road, the legend (whose place this returns)
+    the corner of least road left: matplotlib's "best" would not avoid the inset."""
     from matplotlib.patches import Rectangle
 
     k = int(np.argmax(np.abs(cte))) if cte is not None and len(cte) == len(trajectory) else len(trajectory) // 2
@@ -120,8 +125,15 @@ def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     u = (track.points[:, 0] - x0) / (x1 - x0)
     v = (track.points[:, 1] - y0) / (y1 - y0)
-    corners = [(0.01, 0.01), (0.63, 0.01), (0.01, 0.63), (0.63, 0.63)]  # the emptiest corner holds it
-    fx, fy = min(corners, key=lambda c: int(((u >= c[0]) & (u <= c[0] + 0.36) & (v >= c[1]) & (v <= c[1] + 0.36)).sum()))
+    def road_in(x, y, w, h):  # track points in an axes-fraction box
+        return int(((u >= x) & (u <= x + w) & (v >= y) & (v <= y + h)).sum())
+
+    corners = {(0.01, 0.01): "lower left", (0.63, 0.01): "lower right", (0.01, 0.63): "upper left",
+               (0.63, 0.63): "upper right"}
+    fx, fy = min(corners, key=lambda c: road_in(*c, 0.36, 0.36))
+    # the legend, about 0.36 x 0.2 of the axes, sits in the corner of least road left
+    legend_corner = min((c for c in corners if c != (fx, fy)),
+                        key=lambda c: road_in(c[0], 0.8 if c[1] > 0.5 else 0.0, 0.36, 0.2))
     ins = ax.inset_axes([fx, fy, 0.36, 0.36])
     ins.imshow(zmap.image, extent=(cx - span / 2, cx + span / 2, cy - span / 2, cy + span / 2), interpolation="bilinear")
     lane = track.lane_centre_points()
@@ -136,6 +148,7 @@ def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.
     ins.text(0.03, 0.96, f"{span:.0f} m close-up" + (", largest |cte|" if cte is not None else ""), color="white",
              fontsize=7, va="top", transform=ins.transAxes)
     ax.add_patch(Rectangle((cx - span / 2, cy - span / 2), span, span, fill=False, ec="white", lw=1.0, zorder=7))
+    return corners[legend_corner]
 
 
 def plot_curves(rows: list[dict], x: tuple[str, str], panels: list[tuple[str, list[tuple[str, str]]]],
