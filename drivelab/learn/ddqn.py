@@ -309,6 +309,10 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
         opt.load_state_dict(ck["optimizer"])
+        for p, st in opt.state.items():  # Adam's moments in the params' layout: mixed layouts step 2x slower
+            for k, v in st.items():
+                if torch.is_tensor(v) and v.shape == p.shape:
+                    st[k] = torch.empty_like(p).copy_(v)
         replay.load(ck["replay"])
         rng.bit_generator.state = ck["rng"]
         step, updates, episodes, elapsed = ck["step"], ck["updates"], ck["episodes"], ck["elapsed"]
