@@ -241,8 +241,8 @@ def make_env(config: Config, n: int, tracks, episode_steps: int, random_start: b
 
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam fused into one kernel where torch has it for the device (CPU from torch 2.4): the
-    seed 001 CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run keeps the
-    implementation its checkpoint was made with (its param_groups say which)."""
+    seed 001 CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run steps with it
+    too, whichever Adam its checkpoint was made with (the same arithmetic, other rounding)."""
     params = list(params)
     try:
         return torch.optim.Adam(params, lr=lr, fused=True)
@@ -308,7 +308,10 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not ddqn")
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
+        fused = opt.defaults.get("fused")
         opt.load_state_dict(ck["optimizer"])
+        for group in opt.param_groups:  # the loaded groups name the Adam the checkpoint was made with
+            group["fused"] = fused
         for p, st in opt.state.items():  # Adam's moments in the params' layout: mixed layouts step 2x slower
             for k, v in st.items():
                 if torch.is_tensor(v) and v.shape == p.shape:
