@@ -4,7 +4,7 @@
 # suite and road/test. ES and GA run at the three noise levels of their sweep (`drivelab
 # train es --preset seed001 --sweep sigma`), as seed 001 trains each at three variances;
 # random search draws each network from its initialisation (no noise level), CMA-ES (not
-# in seed 001) runs at its preset's sigma. One seed: about 10 h 50 min on 2 cores
+# in seed 001) runs at its preset's sigma. One seed: about 12 h on 2 cores
 # (`--dry-run`); the cheap runs come first, so a study stopped part way has whole rows.
 name: seed001
 description: Seed 001's neuroevolution study against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.

@@ -245,9 +245,9 @@ STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn"
 # camera (seed001 CNN) neuroevolution: the 30k-step runs measured 98 (ES), 296 (GA), 221 (RS) and
 # 44 (CMA-ES) steps/s on one core each, validation, re-evaluation and checkpoints included (the
 # batched population alone runs at ~1,800); two cores taken as twice that, except ES, whose
-# 300k-step runs measured 590-770 on two (either reward). DDQN: a CNN update a step, 27.6 steps/s
-# measured on two (33.4 with fused Adam and channels_last), validation on top
-CAMERA_STEPS_PER_S = {"es": 600, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 30}
+# 300k-step runs measured 590-770 on two (either reward). DDQN: a CNN update a step; a fresh
+# 1,000-step run measured 33.4 steps/s on two, the study's 300k-step run 22-23 past 100k steps
+CAMERA_STEPS_PER_S = {"es": 600, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 25}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
 # images/s driving 25 cars (forward only) per image/s training: 2.0 (DenseNet-BC), 2.4 (ResNet-20)
