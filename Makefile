@@ -43,6 +43,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_bc.py
 	$(PY) benchmarks/bench_serve.py
 	$(PY) benchmarks/bench_ddqn.py
+	$(PY) benchmarks/bench_ddqn.py --workload camera --threads 2
 	$(PY) benchmarks/bench_neat.py
 	$(PY) benchmarks/bench_agbc.py
 	$(PY) benchmarks/bench_seed002_calibration.py
