@@ -9,7 +9,7 @@ import torch
 from drivelab import learn
 from drivelab.drivers.saved import load_driver
 from drivelab.learn import RunDir
-from drivelab.learn.ddqn import Replay, double_dqn_targets
+from drivelab.learn.ddqn import Replay, adam, double_dqn_targets, restore_adam
 from tests.conftest import cli
 
 TINY = dict(budget_steps=1_600, eval_every=800, val_episodes=2, val_steps=100, episode_steps=150,
@@ -41,6 +41,31 @@ def test_replay_stores_each_frame_once_and_never_samples_reset_steps():
     car1 = r < 0
     assert not np.any(s[car1, 0] % 5 == 0)  # steps that only reset car 1 never come out
     assert np.all(d[car1] == (s[car1, 0] % 5 == 4))
+
+
+def test_a_restored_adam_keeps_its_kernel_and_its_params_layout():
+    from drivelab.models.atari import AtariCNN
+
+    def grads(model):
+        model(torch.rand(2, 3, 80, 80)).sum().backward()
+
+    torch.manual_seed(0)
+    old = AtariCNN()  # a checkpoint made with plain Adam on channels-first weights
+    plain = torch.optim.Adam(old.parameters(), lr=1e-3)
+    grads(old)
+    plain.step()
+    net = AtariCNN().to(memory_format=torch.channels_last)
+    net.load_state_dict(old.state_dict())
+    opt = adam(net.parameters(), 1e-3)
+    restore_adam(opt, plain.state_dict())
+    assert opt.param_groups[0]["fused"] == opt.defaults["fused"]
+    for p in net.parameters():
+        st = opt.state[p]
+        assert st["exp_avg"].stride() == st["exp_avg_sq"].stride() == p.stride()
+        assert torch.equal(st["exp_avg"], plain.state[dict(zip(net.parameters(), old.parameters()))[p]]["exp_avg"])
+    grads(net)
+    opt.step()
+    assert int(opt.state[next(net.parameters())]["step"]) == 2
 
 
 def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path):

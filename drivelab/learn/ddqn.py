@@ -250,6 +250,20 @@ def adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr)
 
 
+def restore_adam(opt: torch.optim.Adam, saved: dict) -> None:
+    """Load a checkpoint's Adam state into ``opt`` (from ``adam``), keeping ``opt``'s kernel
+    and its params' memory layout: the loaded groups name the Adam the checkpoint was made
+    with, and moments in another layout than their params make every step 2.4x slower."""
+    fused = opt.defaults.get("fused")
+    opt.load_state_dict(saved)
+    for group in opt.param_groups:
+        group["fused"] = fused
+    for p, st in opt.state.items():
+        for k, v in st.items():
+            if torch.is_tensor(v) and v.shape == p.shape:
+                st[k] = torch.empty_like(p).copy_(v)
+
+
 def epsilon(config: Config, step: int) -> float:
     frac = min(1.0, step / config.eps_steps)
     return config.eps_start + frac * (config.eps_end - config.eps_start)
@@ -308,14 +322,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not ddqn")
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
-        fused = opt.defaults.get("fused")
-        opt.load_state_dict(ck["optimizer"])
-        for group in opt.param_groups:  # the loaded groups name the Adam the checkpoint was made with
-            group["fused"] = fused
-        for p, st in opt.state.items():  # Adam's moments in the params' layout: mixed layouts step 2x slower
-            for k, v in st.items():
-                if torch.is_tensor(v) and v.shape == p.shape:
-                    st[k] = torch.empty_like(p).copy_(v)
+        restore_adam(opt, ck["optimizer"])
         replay.load(ck["replay"])
         rng.bit_generator.state = ck["rng"]
         step, updates, episodes, elapsed = ck["step"], ck["updates"], ck["episodes"], ck["elapsed"]
