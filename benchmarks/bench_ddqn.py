@@ -16,8 +16,8 @@ ending beyond 1.75 m of cte or at 1,200 steps), Huber loss, gradient norm 10, ga
   target syncs every 1,000 steps (SB3 cannot sync per episode).
 
 SB3 runs on drivelab's own batched VecEnv (``DriveSB3VecEnv``), so the difference is the
-learner's loop, not the simulator. torch and numba use ``--threads`` each (default 1, the
-quiet-machine default of a 2-core box that runs two jobs). The ratio is environment steps
+learner's loop, not the simulator. torch and numba use ``--threads`` each (default 1; the
+camera figures in docs/results.md use 2). The ratio is environment steps
 per second, drivelab over SB3 (SB3's DQN is not double: its target needs one forward pass
 less per update; SB3 stores each frame twice, drivelab once).
 """
@@ -38,8 +38,9 @@ def ours(workload: str, steps: int, threads: int) -> float:
     from drivelab.learn.ddqn import train
     from drivelab.learn.rundir import RunDir
 
+    # the one validation at the budget's end is outside train_s; one episode keeps it short
     common = {"budget_steps": steps, "threads": threads, "loss": "huber", "eval_every": 10 * steps,
-              "checkpoint_every": 10 * steps, "target_sync": 1_000}
+              "checkpoint_every": 10 * steps, "target_sync": 1_000, "val_episodes": 1}
     if workload == "rays":
         cfg = learn.make_config("ddqn", preset="rays", obs_mode="rays", **common,
                                 model={"name": "mlp", "sizes": [12, 64, 64, 15], "norm": RAYS_NORM},

@@ -34,7 +34,7 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     lo, hi = track.points.min(axis=0) - 15.0, track.points.max(axis=0) + 15.0  # axes fit the track
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45, 1.6))
     fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=110)
-    # margins fixed in inches: tight_layout would lay the text out once more, nearly half the picture's cost
+    # margins fixed in inches: tight_layout would lay the text out once more, about a third of the cost
     w, h = fig.get_size_inches()
     fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, bottom=0.6 / h, top=1 - 0.45 / h)
     ax.imshow(tmap.image, extent=extent, interpolation="bilinear")
@@ -125,6 +125,7 @@ def _zoom_inset(ax, bank, slot, track, trajectory, cte, marks, span: float = 50.
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     u = (track.points[:, 0] - x0) / (x1 - x0)
     v = (track.points[:, 1] - y0) / (y1 - y0)
+
     def road_in(x, y, w, h):  # track points in an axes-fraction box
         return int(((u >= x) & (u <= x + w) & (v >= y) & (v <= y + h)).sum())
 
