@@ -226,3 +226,24 @@ def test_track_picture_draws_the_trajectory_where_the_car_went(tmp_path):
     assert differs.mean() > 0.9  # the coloured trajectory covers the map where the car drove
     # and away from the track the picture is plain map
     assert np.abs(img[img.shape[0] // 2, 5:40] - img[img.shape[0] // 2, 5]).max() < 5
+
+
+def test_track_picture_of_a_wide_road_keeps_the_drive_in_view(tmp_path):
+    # road 2007 is five times wider than tall: the legend and the close-up must not hide the drive
+    import imageio.v3 as iio
+    from matplotlib import colormaps
+
+    from drivelab.eval.plots import plot_track
+    from drivelab.sim.bank import TrackBank
+
+    bank = TrackBank(2)
+    slot = bank.slot("road", 2007)
+    drive = bank.track(slot).lane_centre_points()[:300]  # the first 150 m, from the start
+    pixels = []
+    path = plot_track(bank, slot, tmp_path / "wide.png", trajectory=drive, cte=np.full(len(drive), 0.2),
+                      pixels_out=pixels)
+    img = iio.imread(path)[..., :3].astype(int)
+    rows, cols = np.array(pixels).T
+    expected = np.array(colormaps["plasma"](0.2 / 0.5)[:3]) * 255  # |cte| 0.2 on the 0-0.5 colour bar
+    shown = np.abs(img[rows, cols] - expected).max(axis=1) < 40
+    assert shown.mean() > 0.9

@@ -27,10 +27,10 @@ learners:
   - {name: es_eq2_0.005, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.005", set: {reward: cte_delta, sigma: 0.005}}
   - {name: es_eq2_0.02, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
   - {name: es_eq2_0.05, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.05", set: {reward: cte_delta, sigma: 0.05}}
-  - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
-  - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
   - {name: cmaes_eq1, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1", set: {reward: cte, sigma: 0.005}}
   - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2", set: {reward: cte_delta, sigma: 0.005}}
+  - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
+  - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
 tables:
   - title: "Seed 001 Table 1: trained with Eq. 1, the seed001 suite (20 roads, 1,200 steps, ends beyond 1.75 m, Eq. 1)"
     suite: seed001

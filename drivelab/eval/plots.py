@@ -33,6 +33,11 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     extent = (tmap.x0, tmap.x0 + tmap.m * size, tmap.y1 - tmap.m * size, tmap.y1)
     lo, hi = track.points.min(axis=0) - 15.0, track.points.max(axis=0) + 15.0  # axes fit the track
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45, 1.6))
+    # a very wide (or tall) track: grow the short side to that aspect, so the map fills the
+    # figure and its corners keep room for the legend and the close-up
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    half = np.maximum(half, [half[1] / aspect, half[0] * aspect])
+    lo, hi = centre - half, centre + half
     fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=110)
     # margins fixed in inches: tight_layout would lay the text out once more, about a third of the cost
     w, h = fig.get_size_inches()
