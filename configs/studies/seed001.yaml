@@ -4,8 +4,9 @@
 # suite and road/test. ES and GA run at the three noise levels of their sweep (`drivelab
 # train es --preset seed001 --sweep sigma`), as seed 001 trains each at three variances;
 # random search draws each network from its initialisation (no noise level), CMA-ES (not
-# in seed 001) runs at its preset's sigma. One seed: about 12 h on 2 cores
-# (`--dry-run`); the cheap runs come first, so a study stopped part way has whole rows.
+# in seed 001) at ES's three (its step size plays the part of ES's noise). One seed: about
+# 16 h on 2 cores (`--dry-run`); the cheap runs come first, so a study stopped part way has
+# whole rows.
 name: seed001
 description: Seed 001's neuroevolution study against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.
 seeds: [0]
@@ -27,14 +28,18 @@ learners:
   - {name: es_eq2_0.005, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.005", set: {reward: cte_delta, sigma: 0.005}}
   - {name: es_eq2_0.02, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
   - {name: es_eq2_0.05, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.05", set: {reward: cte_delta, sigma: 0.05}}
-  - {name: cmaes_eq1, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1", set: {reward: cte, sigma: 0.005}}
-  - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2", set: {reward: cte_delta, sigma: 0.005}}
+  - {name: cmaes_eq1_0.005, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1, sigma 0.005", set: {reward: cte, sigma: 0.005}}
+  - {name: cmaes_eq1_0.02, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1, sigma 0.02", set: {reward: cte, sigma: 0.02}}
+  - {name: cmaes_eq1_0.05, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1, sigma 0.05", set: {reward: cte, sigma: 0.05}}
+  - {name: cmaes_eq2_0.005, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2, sigma 0.005", set: {reward: cte_delta, sigma: 0.005}}
+  - {name: cmaes_eq2_0.02, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
+  - {name: cmaes_eq2_0.05, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2, sigma 0.05", set: {reward: cte_delta, sigma: 0.05}}
   - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
   - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
 tables:
   - title: "Seed 001 Table 1: trained with Eq. 1, the seed001 suite (20 roads, 1,200 steps, ends beyond 1.75 m, Eq. 1)"
     suite: seed001
-    learners: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05, ddqn_eq1, cmaes_eq1]
+    learners: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05, ddqn_eq1, cmaes_eq1_0.005, cmaes_eq1_0.02, cmaes_eq1_0.05]
     columns:
       - {key: summary.mlhp_mean, label: Avg MLHP, format: "{:.1%}"}
       - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
@@ -44,7 +49,7 @@ tables:
       - {key: steps, label: steps, format: "{:,.0f}"}
   - title: "Seed 001 Table 2: trained with Eq. 2, the seed001 suite (the same roads, scored with Eq. 1)"
     suite: seed001
-    learners: [ga_eq2_0.002, ga_eq2_0.005, ga_eq2_0.01, rs_eq2, es_eq2_0.005, es_eq2_0.02, es_eq2_0.05, ddqn_eq2, cmaes_eq2]
+    learners: [ga_eq2_0.002, ga_eq2_0.005, ga_eq2_0.01, rs_eq2, es_eq2_0.005, es_eq2_0.02, es_eq2_0.05, ddqn_eq2, cmaes_eq2_0.005, cmaes_eq2_0.02, cmaes_eq2_0.05]
     columns:
       - {key: summary.mlhp_mean, label: Avg MLHP, format: "{:.1%}"}
       - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
