@@ -1,14 +1,14 @@
-"""Why ES stalls on the seed 001 CNN: the figures docs/results.md quotes.
+"""Why ES (and CMA-ES) stall on the seed 001 CNN: the figures docs/results.md quotes.
 
     python docs/seed001_diagnostics.py results/seed001
 
-1. Per ES run of the study: the generations in which all perturbed networks drove the same
+1. Per ES and CMA-ES run of the study: the generations in which all perturbed networks drove the same
    training episode (``fitness_best == fitness_mean`` in metrics.jsonl), the best
    validation score and the first generation past 200 (the drive-straight plateau).
 2. How much the CNN's action depends on the image: 400 camera frames of road/val roads
    1000-1002 (driven with random steering bins 5-9, seed 0); for 16 random networks of each
    initialisation (``torch``, ``keras``) the share of frames on the network's most frequent
-   action, and the action each trained ES driver picks on them.
+   action, and the action each trained ES and CMA-ES driver picks on them.
 """
 
 from __future__ import annotations
@@ -29,10 +29,15 @@ from drivelab.models import build_model
 SPEC = {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}
 
 
+def runs(root: Path) -> list[Path]:
+    return [run for pattern in ("es_*/seed=0", "cmaes_*/seed=0") for run in sorted((root / "runs").glob(pattern))
+            if (run / "result.json").exists()]  # finished runs only
+
+
 def ties(root: Path) -> None:
     print("| run | generations | all episodes equal | best validation | first past 200 |")
     print("|---|---:|---:|---:|---:|")
-    for run in sorted((root / "runs").glob("es_*/seed=0")):
+    for run in runs(root):
         rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
         tied = sum(r["fitness_best"] == r["fitness_mean"] for r in rows)
         past = next((r["generation"] for r in rows if r["val_best"] > 200), "never")
@@ -67,7 +72,7 @@ def spread(root: Path, images: np.ndarray) -> None:
                 shares.append(modal_share(build_model({**SPEC, "init": init})(x).argmax(1).numpy()))
         print(f"random networks, {init} initialisation: {np.mean(shares):.1%} of the frames on their modal action "
               f"(mean of 16)")
-    for run in sorted((root / "runs").glob("es_*/seed=0")):
+    for run in runs(root):
         actions = np.asarray(load_driver(run, action_mode="discrete").act(images)).ravel()
         print(f"{run.parent.name}: action {np.bincount(actions).argmax()} on {modal_share(actions):.1%} of the frames")
 

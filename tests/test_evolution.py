@@ -170,6 +170,14 @@ def test_cmaes_goes_diagonal_for_the_seed001_cnn():
     assert vectors.shape == (4, 1_263_791) and strategy.es.opts["CMA_diagonal"] is True
 
 
+def test_cmaes_logs_the_step_size_it_adapts(tmp_path):
+    rows = rows_of(run(fast_config("cmaes", budget=20_000), tmp_path / "cmaes"))
+    assert rows[0]["sigma"] > 0 and rows[0]["std_mean"] > 0
+    assert len({r["sigma"] for r in rows}) > 1  # adapted generation by generation, not the setting echoed
+    es_rows = rows_of(run(fast_config("es", budget=5_000), tmp_path / "es"))
+    assert "sigma" not in es_rows[0]  # ES's noise is fixed: the config says it
+
+
 def test_centered_ranks_and_adam():
     r = ranks_centered(np.array([3.0, -np.inf, 10.0, 0.0]))
     assert np.allclose(r, [1 / 6, -0.5, 0.5, -1 / 6])

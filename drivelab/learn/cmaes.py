@@ -78,6 +78,10 @@ class CMAES(Strategy):
     def solution(self):
         return Genome(base=0), np.asarray(self.es.mean, dtype=np.float32)[None], None
 
+    def metrics(self):
+        # the step size CMA-ES adapts, overall and as the mean of the coordinates' own
+        return {"sigma": float(self.es.sigma), "std_mean": float(np.mean(self.es.stds))}
+
     def state(self):
         return {"es": pickle.dumps(self.es)}
 

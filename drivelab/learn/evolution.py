@@ -160,6 +160,10 @@ class Strategy:
         """The current answer: genome, its vectors, and its val fitness if already known."""
         raise NotImplementedError
 
+    def metrics(self) -> dict:
+        """Extra per-generation values for metrics.jsonl (e.g. an adapted step size)."""
+        return {}
+
     def state(self) -> dict:
         raise NotImplementedError
 
@@ -232,7 +236,8 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                    "fitness_mean": float(finite.mean()) if len(finite) else None,
                    "fitness_median": float(np.median(finite)) if len(finite) else None,
                    "failed": int(result.failed.sum()), "val": val, "val_best": best_val,
-                   "steps_per_s": round(int(result.steps.sum()) / max(time.perf_counter() - t0, 1e-9), 1)}
+                   "steps_per_s": round(int(result.steps.sum()) / max(time.perf_counter() - t0, 1e-9), 1),
+                   **strategy.metrics()}
             run_dir.log(row)
             run_dir.save_checkpoint({"method": config.method, "generation": generation, "steps": evaluate.steps,
                                      "elapsed": elapsed, "best_val": best_val, "best_theta": best_theta,
