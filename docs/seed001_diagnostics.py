@@ -4,7 +4,8 @@
 
 1. Per ES and CMA-ES run of the study: the generations in which all perturbed networks drove the same
    training episode (``fitness_best == fitness_mean`` in metrics.jsonl), the best
-   validation score and the first generation past 200 (the drive-straight plateau).
+   validation score, the first generation past 200 (the drive-straight plateau) and, where
+   metrics.jsonl logs it (CMA-ES), the range of the adapted step size.
 2. How much the CNN's action depends on the image: 400 camera frames of road/val roads
    1000-1002 (driven with random steering bins 5-9, seed 0); for 16 random networks of each
    initialisation (``torch``, ``keras``) the share of frames on the network's most frequent
@@ -35,13 +36,15 @@ def runs(root: Path) -> list[Path]:
 
 
 def ties(root: Path) -> None:
-    print("| run | generations | all episodes equal | best validation | first past 200 |")
-    print("|---|---:|---:|---:|---:|")
+    print("| run | generations | all episodes equal | best validation | first past 200 | step size |")
+    print("|---|---:|---:|---:|---:|---:|")
     for run in runs(root):
         rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
         tied = sum(r["fitness_best"] == r["fitness_mean"] for r in rows)
         past = next((r["generation"] for r in rows if r["val_best"] > 200), "never")
-        print(f"| {run.parent.name} | {len(rows)} | {tied} | {rows[-1]['val_best']:.1f} | {past} |")
+        sigmas = [r["sigma"] for r in rows if "sigma" in r]
+        step = f"{min(sigmas):.3f}-{max(sigmas):.3f}" if sigmas else "-"
+        print(f"| {run.parent.name} | {len(rows)} | {tied} | {rows[-1]['val_best']:.1f} | {past} | {step} |")
 
 
 def frames() -> np.ndarray:
