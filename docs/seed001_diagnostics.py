@@ -76,6 +76,9 @@ def spread(root: Path, images: np.ndarray) -> None:
         print(f"random networks, {init} initialisation: {np.mean(shares):.1%} of the frames on their modal action "
               f"(mean of 16)")
     for run in runs(root):
+        if not (run / "driver.pt").exists():  # the repository keeps a run's numbers, not its network
+            print(f"{run.parent.name}: no driver.pt here (the study writes it: rerun this run to get its actions)")
+            continue
         actions = np.asarray(load_driver(run, action_mode="discrete").act(images)).ravel()
         print(f"{run.parent.name}: action {np.bincount(actions).argmax()} on {modal_share(actions):.1%} of the frames")
 
