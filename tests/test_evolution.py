@@ -1,7 +1,6 @@
 """ES, GA, random search and CMA-ES: learning, determinism, resume, presets and the CLI."""
 
 import json
-import pickle
 
 import numpy as np
 import pytest
@@ -145,7 +144,7 @@ def test_ga_carries_its_elite_unmodified(tmp_path):
     from drivelab.parallel import FlatParams
 
     result = run(fast_config("ga", budget=30_000), tmp_path / "ga")
-    checkpoint = pickle.loads((tmp_path / "ga" / "checkpoints" / "last.pkl").read_bytes())
+    checkpoint = RunDir(tmp_path / "ga").load_checkpoint()
     config = result.config
     ga = GA(config, FlatParams(config.policy.spec(checkpoint["norm"]).model))
     state = checkpoint["strategy"]

@@ -174,3 +174,20 @@ def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, mo
     learn.run(config, tmp_path / "run")
     assert seen == [(1, 1)]
     assert torch.get_num_threads() == before and sim.fixed_num_threads() is None
+
+
+def test_checkpoints_are_compressed_and_plain_pickles_still_load(tmp_path):
+    import pickle
+
+    frames = np.zeros((1000, 80, 80, 3), np.uint8)  # a replay ring of rendered frames: mostly flat colour
+    frames[:, 40:] = 90
+    run_dir = RunDir(tmp_path / "run")
+    run_dir.save_checkpoint({"step": 7, "frames": frames})
+    assert run_dir.checkpoint_path.stat().st_size < frames.nbytes / 20
+    ck = run_dir.load_checkpoint()
+    assert ck["step"] == 7 and np.array_equal(ck["frames"], frames)
+    run_dir.checkpoint_path.write_bytes(pickle.dumps({"step": 3}))  # as older runs wrote it
+    assert run_dir.load_checkpoint() == {"step": 3}
+    run_dir.checkpoint_path.write_bytes(b"\x78" + b"torn")  # a file cut short or overwritten
+    with pytest.raises(learn.RunDirError, match=r"last\.pkl: unreadable checkpoint"):
+        run_dir.load_checkpoint()

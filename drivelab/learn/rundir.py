@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import pickle
 import shutil
+import zlib
 from pathlib import Path
 from typing import Annotated
 
@@ -20,6 +21,7 @@ from pydantic import AfterValidator
 from ..files import atomic_write, check_writable_dir
 
 CHECKPOINT = "checkpoints/last.pkl"
+ZLIB_HEADER = b"\x78"  # a pickle starts with 0x80, zlib data (any level, 32 K window) with 0x78
 UNSTARTED = ("config.yaml", "metrics.jsonl", "checkpoints")  # what may be there before the first checkpoint
 FITNESS_CACHE = "cache.jsonl"  # AGBC's default fitness cache: results in their own right
 KEPT_UNSTARTED = (FITNESS_CACHE,)  # may be there before the first checkpoint, and kept when a run starts afresh
@@ -140,11 +142,13 @@ class RunDir:
         return self.path / CHECKPOINT
 
     def save_checkpoint(self, state: dict) -> None:
-        atomic_write(self.checkpoint_path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+        # zlib at level 1: a DDQN replay of 10,000 rendered frames shrinks about 40x for ~1 s
+        atomic_write(self.checkpoint_path, zlib.compress(pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL), 1))
 
     def load_checkpoint(self) -> dict:
+        """The checkpoint's state: zlib-compressed, or a plain pickle (as older runs wrote it)."""
         try:
-            with self.checkpoint_path.open("rb") as f:
-                return pickle.load(f)
-        except (OSError, pickle.UnpicklingError, EOFError) as exc:
+            data = self.checkpoint_path.read_bytes()
+            return pickle.loads(zlib.decompress(data) if data[:1] == ZLIB_HEADER else data)
+        except (OSError, pickle.UnpicklingError, EOFError, zlib.error) as exc:
             raise RunDirError(f"{self.checkpoint_path}: unreadable checkpoint ({exc})") from None
