@@ -75,6 +75,7 @@ def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path)
     assert strip(RunDir(tmp_path / "a").metrics()) == strip(RunDir(tmp_path / "b").metrics())
     assert a.result["steps"] == 1_600 and a.result["eval"]["road/val"]["n_episodes"] == 20
     assert {"driver.pt", "learning_curve.png", "result.json", "config.yaml"} <= {p.name for p in (tmp_path / "a").iterdir()}
+    assert (tmp_path / "a" / "checkpoints" / "last.pkl").read_bytes()[:1] == b"\x78"  # compressed: the replay shrinks
     drv = load_driver(tmp_path / "a")
     assert drv.action_mode == "discrete" and drv.obs_mode == ["rays", "proprio"]
     # resume with more budget: continues from the checkpoint (replay ring included)

@@ -2,6 +2,7 @@
 directory, the same run through Python as through the CLI, and torch on a device."""
 
 import json
+import pickle
 import subprocess
 import sys
 
@@ -176,18 +177,16 @@ def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, mo
     assert torch.get_num_threads() == before and sim.fixed_num_threads() is None
 
 
-def test_checkpoints_are_compressed_and_plain_pickles_still_load(tmp_path):
-    import pickle
-
+def test_checkpoints_are_compressed_where_asked_and_both_kinds_load(tmp_path):
     frames = np.zeros((1000, 80, 80, 3), np.uint8)  # a replay ring of rendered frames: mostly flat colour
     frames[:, 40:] = 90
     run_dir = RunDir(tmp_path / "run")
-    run_dir.save_checkpoint({"step": 7, "frames": frames})
+    run_dir.save_checkpoint({"step": 7, "frames": frames}, compress=True)
     assert run_dir.checkpoint_path.stat().st_size < frames.nbytes / 20
     ck = run_dir.load_checkpoint()
     assert ck["step"] == 7 and np.array_equal(ck["frames"], frames)
-    run_dir.checkpoint_path.write_bytes(pickle.dumps({"step": 3}))  # as older runs wrote it
-    assert run_dir.load_checkpoint() == {"step": 3}
+    run_dir.save_checkpoint({"step": 3})  # the other learners' states barely shrink: a plain pickle
+    assert pickle.loads(run_dir.checkpoint_path.read_bytes()) == run_dir.load_checkpoint() == {"step": 3}
     run_dir.checkpoint_path.write_bytes(b"\x78" + b"torn")  # a file cut short or overwritten
     with pytest.raises(learn.RunDirError, match=r"last\.pkl: unreadable checkpoint"):
         run_dir.load_checkpoint()

@@ -341,7 +341,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         run_dir.save_checkpoint({"method": "ddqn", "q": q.state_dict(), "target": target.state_dict(),
                                  "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
                                  "step": step, "updates": updates, "episodes": episodes, "elapsed": elapsed,
-                                 "best_val": best_val, "best_state": best_state, "last_eval": last_eval})
+                                 "best_val": best_val, "best_state": best_state, "last_eval": last_eval},
+                                compress=True)  # the frames in the replay shrink ~40x
 
     def spent() -> bool:
         return ((config.budget_steps is not None and step >= config.budget_steps)

@@ -141,12 +141,15 @@ class RunDir:
     def checkpoint_path(self) -> Path:
         return self.path / CHECKPOINT
 
-    def save_checkpoint(self, state: dict) -> None:
-        # zlib at level 1: a DDQN replay of 10,000 rendered frames shrinks about 40x for ~1 s
-        atomic_write(self.checkpoint_path, zlib.compress(pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL), 1))
+    def save_checkpoint(self, state: dict, compress: bool = False) -> None:
+        """``compress``: zlib at level 1, for states that shrink (DDQN's replay of rendered frames:
+        192 MB to 5 MB in about a second); weights barely do, and CMA-ES's 1.6 GB at seed001 would
+        take 50 s a generation, so the others write a plain pickle."""
+        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        atomic_write(self.checkpoint_path, zlib.compress(data, 1) if compress else data)
 
     def load_checkpoint(self) -> dict:
-        """The checkpoint's state: zlib-compressed, or a plain pickle (as older runs wrote it)."""
+        """The checkpoint's state, from a compressed or a plain pickle."""
         try:
             data = self.checkpoint_path.read_bytes()
             return pickle.loads(zlib.decompress(data) if data[:1] == ZLIB_HEADER else data)
