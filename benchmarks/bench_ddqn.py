@@ -39,8 +39,8 @@ def ours(workload: str, steps: int, threads: int) -> float:
     from drivelab.learn.rundir import RunDir
 
     # the one validation at the budget's end is outside train_s; one episode keeps it short
-    common = {"budget_steps": steps, "threads": threads, "loss": "huber", "eval_every": 10 * steps,
-              "checkpoint_every": 10 * steps, "target_sync": 1_000, "val_episodes": 1}
+    common = {"budget_steps": steps, "threads": threads, "loss": "huber", "selection": {"every": 10 * steps, "episodes": 1},
+              "checkpoint_every": 10 * steps, "target_sync": 1_000}
     if workload == "rays":
         cfg = learn.make_config("ddqn", preset="rays", obs_mode="rays", **common,
                                 model={"name": "mlp", "sizes": [12, 64, 64, 15], "norm": RAYS_NORM},

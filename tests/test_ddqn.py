@@ -12,8 +12,8 @@ from drivelab.learn import RunDir
 from drivelab.learn.ddqn import Replay, adam, double_dqn_targets, restore_adam
 from tests.conftest import cli
 
-TINY = dict(budget_steps=1_600, eval_every=800, val_episodes=2, val_steps=100, episode_steps=150,
-            learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["road/val"], seed=5)
+TINY = dict(budget_steps=1_600, selection={"every": 800, "episodes": 2, "steps": 100}, episode_steps=150,
+            learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["seed001"], seed=5)
 
 
 def test_double_dqn_target_uses_the_online_argmax_and_the_target_value():
@@ -73,7 +73,7 @@ def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path)
     b = learn.run(learn.make_config("ddqn", preset="rays", **TINY), tmp_path / "b")
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
     assert strip(RunDir(tmp_path / "a").metrics()) == strip(RunDir(tmp_path / "b").metrics())
-    assert a.result["steps"] == 1_600 and a.result["eval"]["road/val"]["n_episodes"] == 20
+    assert a.result["steps"] == 1_600 and a.result["eval"]["seed001"]["n_episodes"] == 20
     assert {"driver.pt", "learning_curve.png", "result.json", "config.yaml"} <= {p.name for p in (tmp_path / "a").iterdir()}
     assert (tmp_path / "a" / "checkpoints" / "last.pkl").read_bytes()[:1] == b"\x78"  # compressed: the replay shrinks
     drv = load_driver(tmp_path / "a")
@@ -89,8 +89,8 @@ def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path)
 def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_path):
     cfg = learn.make_config("ddqn", preset="seed001", camera_shape=[40, 40],
                             model={"name": "atari_cnn", "input_shape": [40, 40], "outputs": 15}, frame_stack=4,
-                            grey=True, budget_steps=240, learning_starts=50, eval_every=240, val_episodes=1,
-                            val_steps=30, checkpoint_every=240, eval_suites=[], num_envs=4)
+                            grey=True, budget_steps=240, learning_starts=50, selection={"every": 240, "episodes": 1, "steps": 30},
+                            checkpoint_every=240, eval_suites=[], num_envs=4)
     res = learn.run(cfg, tmp_path / "cam")
     drv = load_driver(tmp_path / "cam")
     assert drv.grey and drv.memory == (4, 1) and drv.model_spec["channels"] == 4
@@ -100,8 +100,8 @@ def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_p
 
 
 def test_ddqn_cli_and_bad_settings(tmp_path):
-    proc = cli("train", "ddqn", "--preset", "rays", "--budget-steps", "800", "--set", "eval_every=800",
-               "--set", "learning_starts=100", "--set", "val_episodes=1", "--set", "val_steps=50",
+    proc = cli("train", "ddqn", "--preset", "rays", "--budget-steps", "800", "--set", "selection.every=800",
+               "--set", "learning_starts=100", "--set", "selection.episodes=1", "--set", "selection.steps=50",
                "--eval-suite", "", "--out", str(tmp_path / "run"), "--json")
     assert json.loads(proc.stdout)["steps"] == 800
     bad = cli("train", "ddqn", "--preset", "rays", "--budget-steps", "800", "--target-sync", "sometimes",

@@ -12,7 +12,7 @@ from drivelab.learn.es import Adam
 from drivelab.learn.evolution import ranks_centered
 from tests.conftest import cli
 
-FAST = dict(pop=16, episode_steps=300, val_steps=300, val_episodes=2, eval_suites=[])
+FAST = dict(pop=16, episode_steps=300, selection={"steps": 300, "episodes": 2}, eval_suites=[])
 
 
 def fast_config(method, budget=60_000, **kw):
@@ -42,8 +42,8 @@ def test_each_method_improves_on_its_first_generation(method, tmp_path):
 
 
 def test_same_seed_same_run_other_seed_other_run(tmp_path):
-    a = run(fast_config("ga", budget=30_000, eval_suites=["road/val"]), tmp_path / "a")
-    b = run(fast_config("ga", budget=30_000, eval_suites=["road/val"]), tmp_path / "b")
+    a = run(fast_config("ga", budget=30_000, eval_suites=["seed001"]), tmp_path / "a")
+    b = run(fast_config("ga", budget=30_000, eval_suites=["seed001"]), tmp_path / "b")
     c = run(fast_config("ga", budget=30_000, seed=1), tmp_path / "c")
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
     assert strip(rows_of(a)) == strip(rows_of(b))
@@ -72,7 +72,7 @@ def test_resume_ends_like_the_uninterrupted_run(method, tmp_path):
     ("es", {"es": {"lr": 0.5}}, "es.lr"), ("ga", {"ga": {"truncation": 4}}, "ga.truncation"),
     ("rs", {"pop": 8}, "pop"), ("cmaes", {"sigma": 0.3}, "sigma"), ("es", {"reward": "cte_delta"}, "reward")])
 def test_resume_refuses_a_changed_setting_by_name(method, change, named, tmp_path):
-    quick = dict(pop=12, episode_steps=150, val_steps=150)
+    quick = dict(pop=12, episode_steps=150, selection={"steps": 150})
     run(fast_config(method, budget=4_000, **quick), tmp_path / "run")
     with pytest.raises(ConfigError, match=f"{named} was .* now"):
         run(fast_config(method, budget=8_000, **{**quick, **change}), tmp_path / "run", resume=True)
@@ -83,12 +83,12 @@ def test_resume_refuses_a_changed_setting_by_name(method, change, named, tmp_pat
 
 def test_run_directory_layout_and_refusals(tmp_path):
     out = tmp_path / "run"
-    result = run(fast_config("rs", budget=10_000, eval_suites=["road/val"]), out)
+    result = run(fast_config("rs", budget=10_000, eval_suites=["seed001"]), out)
     for name in ("config.yaml", "metrics.jsonl", "checkpoints/last.pkl", "driver.pt", "learning_curve.png",
-                 "result.json", "eval/road_val/results.json"):
+                 "result.json", "eval/seed001/results.json"):
         assert (out / name).is_file(), name
     assert json.loads((out / "result.json").read_text()) == result.result
-    entry = result.result["eval"]["road/val"]
+    entry = result.result["eval"]["seed001"]
     assert entry["suite_version"] == 1 and entry["n_episodes"] == 20 and len(entry["track_seeds"]) == 20
     saved = RunDir(out).read_config()
     assert saved["method"] == "rs" and "norm" not in saved["policy"]["model"]  # config.yaml holds the settings
@@ -190,13 +190,13 @@ def test_centered_ranks_and_adam():
 def test_cli_trains_saves_and_evaluates(tmp_path):
     out = tmp_path / "es"
     proc = cli("train", "es", "--preset", "rays", "--budget-steps", "20000", "--pop", "16", "--out", str(out),
-               "--eval-suite", "road/val,seed001", "--json")
+               "--eval-suite", "seed001,circuit/val", "--json")
     data = json.loads(proc.stdout)
-    assert data["method"] == "es" and data["steps"] >= 20_000 and set(data["eval"]) == {"road/val", "seed001"}
+    assert data["method"] == "es" and data["steps"] >= 20_000 and set(data["eval"]) == {"seed001", "circuit/val"}
     assert data["eval"]["seed001"]["summary"]["mlhp_mean"] is not None
     assert json.loads((out / "result.json").read_text()) == data  # --json prints exactly result.json
     assert (out / "learning_curve.png").stat().st_size > 0
-    assert (out / "eval" / "road_val" / "results.json").is_file()
+    assert (out / "eval" / "seed001" / "results.json").is_file()
     drv = load_driver(out)  # the saved driver rebuilds its network, input norm included
     obs = {"rays": np.full((2, 12), 0.1, np.float32), "proprio": np.zeros((2, 4), np.float32)}
     assert drv.act(obs).shape == (2, 1)
@@ -228,7 +228,7 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
 
 def test_cli_sweep_runs_one_directory_per_sigma(tmp_path):
     proc = cli("train", "rs", "--preset", "rays", "--sweep", "sigma=0,0.5", "--budget-steps", "4000", "--pop", "8",
-               "--eval-suite", "road/val", "--out", str(tmp_path / "sweep"), "--json")
+               "--eval-suite", "seed001", "--out", str(tmp_path / "sweep"), "--json")
     runs = json.loads(proc.stdout)["sweep"]
     assert [r["sigma"] for r in runs] == [0.0, 0.5]
     for name in ("sigma=0", "sigma=0.5"):

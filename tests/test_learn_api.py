@@ -41,16 +41,52 @@ def test_the_registry_is_the_one_list_of_methods():
 
 @pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
 def test_python_api_and_cli_write_the_same_run(method, tmp_path):
-    settings = dict(budget_steps=4_000, pop=12, episode_steps=100, val_steps=100, val_episodes=2, seed=3)
-    api = learn.run(learn.make_config(method, preset="rays", eval_suites=["road/val"], **settings), tmp_path / "api")
+    settings = dict(budget_steps=4_000, pop=12, episode_steps=100, selection={"steps": 100, "episodes": 2}, seed=3)
+    api = learn.run(learn.make_config(method, preset="rays", eval_suites=["seed001"], **settings), tmp_path / "api")
     proc = cli("train", method, "--preset", "rays", "--out", str(tmp_path / "cli"), "--budget-steps", "4000",
-               "--pop", "12", "--seed", "3", "--set", "episode_steps=100", "--set", "val_steps=100",
-               "--set", "val_episodes=2", "--eval-suite", "road/val", "--json")
+               "--pop", "12", "--seed", "3", "--set", "episode_steps=100", "--set", "selection.steps=100",
+               "--set", "selection.episodes=2", "--eval-suite", "seed001", "--json")
     printed = json.loads(proc.stdout)
     assert run_files(tmp_path / "api") == run_files(tmp_path / "cli")
     assert strip(api.result) == strip(printed)
     assert strip(RunDir(tmp_path / "api").metrics()) == strip(RunDir(tmp_path / "cli").metrics())
     assert (tmp_path / "api" / "config.yaml").read_text() == (tmp_path / "cli" / "config.yaml").read_text()
+    # the three sets, disjoint: trained on road/train, selected on the first 2 val roads, reported on road/test
+    assert printed["tracks"] == {"train": {"road": [[0, 999]]}, "selection": {"road": [[1000, 1001]]},
+                                 "report": {"seed001": {"road": [[2000, 2019]]}}}
+    assert printed["selection"] == "2 episode(s) of 100 steps on road/val, reward cte, each generation"
+
+
+@pytest.mark.parametrize("method", ["es", "ddqn", "bc"])
+def test_a_run_reported_on_tracks_it_learned_on_is_refused_before_any_work(method, tmp_path):
+    from drivelab.data.record import record
+    from drivelab.drivers import PurePursuit
+    from drivelab.learn.splits import OverlapError
+
+    if method == "bc":  # a recording made on a validation circuit, reported on circuit/val
+        record(PurePursuit(), tmp_path / "rec", style="circuit", tracks=[1003], max_steps=20, camera_shape=(66, 200))
+        settings, flags = {"data": [str(tmp_path / "rec")]}, ["--data", str(tmp_path / "rec")]
+        suite, message = "circuit/val", "circuit tracks the run uses for train: seeds 1003 (1 of 20)"
+    else:  # selected on the first 4 val roads, reported on all 20
+        settings, flags = {"preset": "rays", "budget_steps": 400}, ["--preset", "rays", "--budget-steps", "400"]
+        suite, message = "road/val", "road tracks the run uses for selection: seeds 1000, 1001, 1002, 1003 (4 of 20)"
+    with pytest.raises(OverlapError) as refused:
+        learn.run(learn.make_config(method, **settings, eval_suites=[suite]), tmp_path / "run")
+    assert message in str(refused.value)
+    assert not (tmp_path / "run").exists()  # refused before anything was written
+    proc = cli("train", method, "--out", str(tmp_path / "cli"), "--eval-suite", suite, *flags, check=False)
+    assert proc.returncode == 2 and message in proc.stderr and not (tmp_path / "cli").exists()
+
+
+def test_a_run_selects_with_its_training_reward_unless_told(tmp_path):
+    from drivelab.learn.evolution import val_task
+
+    eq2 = learn.make_config("es", preset="seed001", reward="cte_delta")
+    assert val_task(eq2).reward == "cte_delta" and val_task(eq2).track_seeds == (1000, 1001)
+    told = learn.make_config("es", preset="seed001", reward="cte_delta", selection={"reward": "cte", "episodes": 4})
+    assert val_task(told).reward == "cte" and val_task(told).track_seeds == (1000, 1001, 1002, 1003)
+    with pytest.raises(learn.ConfigError, match="unknown reward 'cte2'"):
+        learn.make_config("ddqn", selection={"reward": "cte2"})
 
 
 def test_bc_through_python_and_cli_is_the_same_run(tmp_path):
@@ -136,10 +172,10 @@ def test_driver_fingerprint_names_the_weights_not_the_file(tmp_path):
 def test_a_run_cut_off_in_its_evaluation_resumes_without_driving_it_again(tmp_path, monkeypatch):
     import drivelab.eval.evaluate as evaluation
 
-    config = learn.make_config("es", preset="rays", budget_steps=2_000, pop=8, episode_steps=100, val_steps=100,
-                               val_episodes=2, seed=1, eval_suites=["road/val"], eval_videos=True)
+    config = learn.make_config("es", preset="rays", budget_steps=2_000, pop=8, episode_steps=100, selection={"steps": 100, "episodes": 2},
+                               seed=1, eval_suites=["seed001"], eval_videos=True)
     whole = learn.run(config, tmp_path / "run")
-    report = tmp_path / "run" / "eval" / "road_val"
+    report = tmp_path / "run" / "eval" / "seed001"
     assert json.loads((report / "results.json").read_text())["driver_fingerprint"]
     # cut off after results.json, before result.json and one of the videos
     (tmp_path / "run" / "result.json").unlink()
@@ -170,8 +206,8 @@ def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, mo
     monkeypatch.setattr(type(method), "train", lambda self, *a, **k: seen.append(
         (torch.get_num_threads(), sim.fixed_num_threads())) or real(*a, **k))
     before = torch.get_num_threads()
-    config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50, val_steps=50,
-                               val_episodes=1, eval_suites=[], threads=1)
+    config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50, selection={"steps": 50, "episodes": 1},
+                               eval_suites=[], threads=1)
     learn.run(config, tmp_path / "run")
     assert seen == [(1, 1)]
     assert torch.get_num_threads() == before and sim.fixed_num_threads() is None

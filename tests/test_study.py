@@ -21,7 +21,9 @@ from chromium import find_chromium, open_page
 from conftest import cli
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100, "val_steps": 100, "val_episodes": 2}
+# selection on training circuits: the report suite (seed002-val) holds the first validation circuits
+TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100,
+           "selection": {"steps": 100, "episodes": 2, "tracks": "circuit/train"}}
 
 
 def tiny_study(tmp_path, **extra) -> Path:
@@ -61,9 +63,65 @@ def test_probability_of_improvement_counts_pairs_per_task():
         stats.probability_of_improvement(x, np.ones((1, 3)))
 
 
+def test_a_cell_shows_its_runs_below_three_and_mean_std_from_three():
+    assert stats.runs_text([0.911], "{:.1%}") == "91.1% (n = 1)"
+    assert stats.runs_text([0.5, None, 0.25], "{:.2f}") == "0.50, 0.25 (n = 2)"
+    assert stats.runs_text([1.0, 2.0, 4.0], "{:.2f}") == f"2.33 +- {np.std([1, 2, 4], ddof=1):.2f}"  # sample std
+
+
+def test_verdicts_need_three_runs_a_side_and_an_interval_clear_of_zero():
+    assert stats.verdict([5.0], [1.0])["verdict"] == "not resolved at n = 1 vs 1"
+    assert stats.verdict([5.0], [1.0])["low"] is None  # no interval from one run
+    assert stats.verdict([5, 6, 7], [1, 2, 3])["verdict"] == "supported"
+    assert stats.verdict([1, 2, 3], [5, 6, 7])["verdict"] == "contradicted"
+    assert stats.verdict([1, 2, 3], [5, 6, 7], higher_is_better=False)["verdict"] == "supported"  # e.g. MAE
+    assert stats.verdict([1, 5, 9], [4, 5, 6])["verdict"] == "not resolved at n = 3 vs 3"
+    x, y = [0.9, 0.7, 0.8, 0.95], [0.6, 0.65, 0.7]
+    v = stats.verdict(x, y, seed=3)
+    rng = np.random.default_rng(3)  # the interval, computed directly
+    boot = (np.asarray(x)[rng.integers(0, 4, size=(2000, 4))].mean(1) - np.asarray(y)[rng.integers(0, 3, size=(2000, 3))].mean(1))
+    assert (v["diff"], v["low"], v["high"]) == pytest.approx((np.mean(x) - np.mean(y), *np.quantile(boot, [0.025, 0.975])))
+
+
+def _entries(runs: dict[str, int], suite: str = "seed001") -> list:
+    """Learners with ``runs[name]`` runs of 20 episodes each on ``suite``."""
+    from drivelab.study.report import Entry
+
+    rng = np.random.default_rng(0)
+    out = []
+    for name, n in runs.items():
+        e = Entry(name, "es", name)
+        for seed in range(n):
+            eps = [{"mlhp": float(m), "distance": float(d)} for m, d in zip(rng.uniform(0.5, 1, 20), rng.uniform(100, 400, 20))]
+            e.episodes.setdefault(suite, {})[seed] = eps
+            e.results[seed] = {"steps": 10, "wall_s": 1.0, "eval": {suite: {"summary": {
+                "mlhp_mean": float(np.mean([x["mlhp"] for x in eps])), "distance_mean": 1.0}}}}
+        out.append(e)
+    return out
+
+
+def test_no_interval_from_fewer_than_three_runs_and_three_runs_give_the_direct_one():
+    from drivelab.study.report import suite_tables
+
+    tables = suite_tables(_entries({"one": 1, "two": 2, "three": 3, "four": 4}), "seed001", seed=7)
+    mlhp = tables["intervals"]["mlhp"]
+    assert [r[0] for r in mlhp["rows"]] == ["three", "four"]
+    assert [(t, len(v)) for t, v in mlhp["few"]] == [("one", 1), ("two", 2)]
+    assert tables["poi_header"] == ["", "three", "four"] and len(tables["poi"]) == 2
+    summary = {r[0]: r for r in tables["summary"]}
+    assert summary["one"][3].endswith("(n = 1)") and "+-" in summary["three"][3]
+    # the three-run cell's IQM interval, computed directly: runs drawn within each episode
+    scores = next(e for e in _entries({"one": 1, "two": 2, "three": 3}) if e.name == "three").scores("seed001", "mlhp")
+    rng = np.random.default_rng(7)
+    picks = rng.integers(0, 3, size=(2000, 3, 20))
+    boot = [stats.iqm(scores[picks[k], np.arange(20)]) for k in range(2000)]
+    row = mlhp["rows"][0]
+    assert row[1:4] == pytest.approx((stats.iqm(scores), *np.quantile(boot, [0.025, 0.975])))
+
+
 # -- the plan --------------------------------------------------------------------------
 def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
-    path = tiny_study(tmp_path, recordings={"demo": {"laps": 2}}, learners=[
+    path = tiny_study(tmp_path, recordings={"demo": {"laps": 2}}, suites=["seed002-laps"], learners=[
         {"name": "dagger", "method": "dagger", "set": {"init": "{run:bc}"}},
         {"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}])
     jobs = study.plan(study.read_study(path), tmp_path / "out")
@@ -71,7 +129,7 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     assert keys.index("recording/demo") < keys.index("run/bc/seed=0") < keys.index("run/dagger/seed=0")
     dagger = next(j for j in jobs if j.key == "run/dagger/seed=1")
     assert dagger.settings["init"] == str(tmp_path / "out" / "runs" / "bc" / "seed=1")
-    assert dagger.settings["eval_suites"] == ["seed002-val"] and dagger.needs == ["run/bc/seed=1"]
+    assert dagger.settings["eval_suites"] == ["seed002-laps"] and dagger.needs == ["run/bc/seed=1"]
     es_job = study.plan(study.read_study(tiny_study(tmp_path)), tmp_path / "o2")[0]
     assert es_job.settings["budget_steps"] == 4000 and es_job.settings["eval_videos"] is True
 
@@ -84,6 +142,12 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
      "two learners are named 'a'"),
     ({"suites": ["no/such"]}, "unknown suite"),
     ({"tables": [{"title": "T", "learners": ["zz"], "columns": [{"key": "steps"}]}]}, "no learner named 'zz'"),
+    ({"claims": [{"text": "C", "key": "steps", "better": ["es"], "worse": ["zz"]}]}, "no learner named 'zz'"),
+    # reported on tracks a run selects on (the study's selection: the first 3 validation circuits)
+    ({"selection": {"tracks": "circuit/val", "episodes": 3}}, "drives circuit tracks the run uses for selection: seeds "
+                                                              "1000, 1001, 1002"),
+    ({"learners": [{"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}],
+      "recordings": {"demo": {"tracks": "circuit/val"}}}, "tracks the run uses for train: seeds 1000"),
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays", "set": {"pop": -1}}]}, "pop"),
 ])
 def test_bad_study_files_are_named(tmp_path, change, message):
@@ -101,7 +165,9 @@ PAPER_TABLE = {"title": "A paper's table", "suite": "seed002-val", "learners": [
 
 
 def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
-    path, out = tiny_study(tmp_path, tables=[PAPER_TABLE]), tmp_path / "study"
+    claim = {"text": "ES above random search", "suite": "seed002-val", "key": "summary.mlhp_mean",
+             "better": ["es"], "worse": ["rs"], "format": "{:.1%}"}
+    path, out = tiny_study(tmp_path, tables=[PAPER_TABLE], claims=[claim]), tmp_path / "study"
     plan = json.loads(cli("study", str(path), "--out", str(out), "--dry-run", "--json").stdout)
     assert [j["key"] for j in plan["jobs"]] == ["run/rs/seed=0", "run/rs/seed=1", "run/es/seed=0", "run/es/seed=1"]
     assert plan["estimate_s"] > 0
@@ -122,14 +188,18 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     report = json.loads(done.stdout)
     assert Path(report["report"]).is_file() and Path(report["markdown"]).is_file()
     md = Path(report["markdown"]).read_text()
-    assert "| rs (rays) |" in md and "| es (rays) |" in md and "IQM of MLHP" in md
+    assert "| rs (rays) |" in md and "| es (rays) |" in md and "IQM and mean of MLHP" in md
     # the same numbers as the runs' own results
     means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
              ["eval"]["seed002-val"]["summary"]["mlhp_mean"] for s in (0, 1)]
-    assert f"{np.mean(means):.1%} +- {np.std(means):.1%}" in md
+    runs = f"{means[0]:.1%}, {means[1]:.1%} (n = 2)"  # two runs: their values, no spread, no interval
+    assert runs in md and not re.search(r"\[[-\d.]+%?, [-\d.]+%?\]", md)
+    assert "n = 2: no interval" in md and "Probability that" not in md
     paper = md.split("## A paper's table")[1].split("##")[0]
     assert paper.index("es (rays)") < paper.index("rs (rays)")  # the table's row order
-    assert f"| rs (rays) | {np.mean(means):.1%} +- {np.std(means):.1%} |" in paper
+    assert f"| rs (rays) | {runs} |" in paper
+    claims = md.split("## Claims")[1].split("##")[0]
+    assert "| es (rays) vs rs (rays) |" in claims and "not resolved at n = 2 vs 2" in claims
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
     assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline
@@ -170,7 +240,7 @@ def test_paper_tables_count_the_runs_that_have_a_value(tmp_path):
                    Entry("es", "es", "ES", results=es_results)]
         return {r[0]: r[1] for r in paper_tables(s, entries)[0]["rows"]}
 
-    assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "4.0 +- 1.0", "ES": "4.0 (1 of 2)"}
+    assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "3.0, 5.0 (n = 2)", "ES": "4.0 (n = 1 of 2)"}
     assert rows({0: {}, 1: {}})["ES"] == "- (0 of 2)"  # no run has it (never lapped): still counted
 
 

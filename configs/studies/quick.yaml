@@ -11,6 +11,10 @@ description: >
 seeds: [0, 1]
 suites: [circuit/val]
 budget: {steps: 150000}
+# The report suite uses all 20 validation circuits, which drivelab never lets a run select
+# on; so here every learner that selects does it on the first 4 training circuits (a test
+# suite would be disjoint too, but its 3-lap episodes would triple the demo's time).
+selection: {tracks: circuit/train}
 videos: true
 recordings:
   expert:   # what the imitation learners learn from: 4 laps of the programmed expert, 10 Hz

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 import drivelab
 
@@ -33,6 +33,44 @@ Progress = Callable[[float, float | None, str], None]  # (done, total or None, s
 
 class ConfigError(ValueError):
     """A config that does not validate, or a resumed run that changes a fixed setting."""
+
+
+class Selection(BaseModel):
+    """How a run picks the network it hands back: the same rule for every method that selects.
+
+    The candidate (ES's mean, the GA's elite candidates, CMA-ES's mean, random search's
+    draw, DDQN's greedy Q-network) drives fixed episodes - the first ``episodes`` tracks of
+    ``tracks``, each from its start - for at most ``steps`` steps, scored by ``reward``; the
+    candidate with the best mean score is kept. The tracks are never ones a reported suite
+    drives (``learn.run`` refuses an overlap). A study's ``selection:`` sets this for all
+    its learners.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    tracks: str | None = Field(None, description="track set of the selection episodes (default: <style>/val)")
+    episodes: int = Field(4, ge=1, le=20, description="selection episodes: the set's first tracks")
+    steps: int = Field(1200, ge=1, description="steps per selection episode")
+    every: int | None = Field(None, ge=1, description="environment steps between selections (default: the "
+                                                      "method's own: each generation; DDQN 20,000)")
+    reward: str | None = Field(None, description="reward the episodes are scored with (default: the run's "
+                                                 "training reward)")
+
+    @field_validator("reward")
+    @classmethod
+    def _known_reward(cls, v):
+        from ..envs.rewards import REWARDS
+
+        if v is not None and v not in REWARDS:
+            raise ValueError(f"unknown reward {v!r}; expected one of {', '.join(REWARDS)}")
+        return v
+
+    def reward_of(self, config) -> str:
+        return self.reward or config.reward
+
+    def track_seeds(self, style: str) -> list[int]:
+        from ..sim.tracks import track_set
+
+        return track_set(style, self.tracks or f"{style}/val")[:self.episodes]
 
 
 class LearnerConfig(BaseModel):
@@ -141,6 +179,9 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     method = METHODS[config.method]
     progress = progress or (lambda done, total, status: None)
     log = log or (lambda message: None)
+    from .splits import check_disjoint, run_sets
+
+    check_disjoint(config, str(out))  # before any work: reported tracks are never learned or selected on
     run_dir = RunDir(out)
     if resume:
         run_dir.check_resumable()
@@ -170,9 +211,21 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
               **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
-              "drivelab_version": drivelab.__version__, "eval": evaluations}
+              "drivelab_version": drivelab.__version__, "selection": selection_text(config),
+              "tracks": run_sets(config), "eval": evaluations}
     atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
     return RunResult(run_dir.path, result, trained.driver, config)
+
+
+def selection_text(config) -> str | None:
+    """The run's selection rule in words, for result.json and the study report."""
+    sel = getattr(config, "selection", None)
+    if sel is None:
+        return None
+    style = getattr(config, "style", "road")
+    every = f"every {sel.every:,} steps" if sel.every else "each generation" if hasattr(config, "pop") else "default cadence"
+    return (f"{sel.episodes} episode(s) of {sel.steps} steps on {sel.tracks or style + '/val'}, "
+            f"reward {sel.reward_of(config)}, {every}")
 
 
 def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,

@@ -10,7 +10,7 @@ The loop, top to bottom as CleanRL's ``dqn_atari.py``:
             y = r + gamma * (1 - terminated) * Q_target(s', a*)     # the target net scores
             minimise mse (or huber) of Q_online(s, a) - y with Adam
         sync the target net every episode of car 0, or every target_sync steps
-        every eval_every steps: greedy validation on fixed val episodes; keep the best
+        every selection.every steps: greedy selection episodes (val tracks); keep the best
 
 The replay ring stores each car's observations once: frame t is transition t's state
 and transition t-1's next state, in uint8 for cameras. A car's step that only reset it
@@ -48,8 +48,7 @@ from ..drivers.preprocess import grey
 from ..envs.drive import DriveVectorEnv
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
-from ..sim.tracks import track_set
-from .base import ConfigError, LearnerConfig, Trained
+from .base import ConfigError, LearnerConfig, Selection, Trained
 from .rundir import RunDirError
 
 # fixed input scaling for the rays preset: 12 rays in [0, 1], then speed (m/s), steering
@@ -61,7 +60,7 @@ PRESETS = {
                 "eval_suites": ["seed001", "road/test"], "budget_steps": 300_000},
     "rays": {"model": {"name": "mlp", "sizes": [16, 64, 64, 15], "norm": RAYS_NORM}, "obs_mode": ["rays", "proprio"],
              "num_envs": 8, "lr": 3e-4, "buffer_size": 100_000, "learning_starts": 1_000, "eps_steps": 50_000,
-             "target_sync": 1_000, "train_every": 2, "random_start": True, "eval_every": 25_000,
+             "target_sync": 1_000, "train_every": 2, "random_start": True, "selection": {"every": 25_000},
              "checkpoint_every": 200_000, "eval_suites": ["road/test", "seed001"], "budget_steps": 3_000_000},
 }
 
@@ -98,9 +97,8 @@ class Config(LearnerConfig):
     grad_clip: float | None = Field(10.0, description="max gradient norm (None: no clipping)")
     # budget, validation, checkpoints
     budget_steps: int | None = Field(None, ge=1)
-    eval_every: int = Field(20_000, ge=1, description="environment steps between greedy validations")
-    val_episodes: int = Field(4, ge=1, le=20)
-    val_steps: int = Field(1200, ge=1)
+    selection: Selection = Field(Selection(), description="greedy selection episodes (learn.base.Selection); "
+                                                          "every 20,000 steps unless it says")
     checkpoint_every: int = Field(20_000, ge=1)
 
     FLAGS: ClassVar[dict] = {
@@ -269,10 +267,15 @@ def epsilon(config: Config, step: int) -> float:
     return config.eps_start + frac * (config.eps_end - config.eps_start)
 
 
+SELECT_EVERY = 20_000  # environment steps between selections when config.selection does not say
+
+
 def greedy_validation(config: Config, q: nn.Module, device) -> float:
-    """Mean Eq. 1 return of the greedy policy on fixed val episodes (first val tracks, their start)."""
-    tracks = track_set(config.style, f"{config.style}/val")[:config.val_episodes]
-    env = make_env(config, len(tracks), list(tracks), config.val_steps, False, "cte")
+    """Mean return of the greedy policy on the selection episodes (``config.selection``:
+    fixed tracks from their start, the selection reward - by default the training one)."""
+    sel = config.selection
+    tracks = sel.track_seeds(config.style)
+    env = make_env(config, len(tracks), list(tracks), sel.steps, False, sel.reward_of(config))
     frames = Frames(config)
     obs, _ = env.reset(seed=0, options={"track_seed": list(tracks)})
     x = frames.reset(obs)
@@ -399,7 +402,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         elapsed += now - t_last
         t_last = now
         # validate, log, checkpoint (their time is not training time)
-        if step - last_eval >= config.eval_every or spent():
+        if step - last_eval >= (config.selection.every or SELECT_EVERY) or spent():
             val = greedy_validation(config, q, device)
             if val > best_val:
                 best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}
@@ -428,7 +431,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes}, "best_val": best_val}
     return Trained(config, driver, summary, ("steps", "environment steps"),
                    [("return per episode (training reward)", [("return_recent", "last 20 episodes")]),
-                    ("greedy validation return (Eq. 1, val tracks)", [("val", "current"), ("val_best", "best (kept)")])],
+                    (f"greedy selection return ({config.selection.reward_of(config)}, "
+                     f"{config.selection.tracks or config.style + '/val'})", [("val", "current"), ("val_best", "best (kept)")])],
                    f"ddqn on preset {config.preset} (seed {config.seed})")
 
 

@@ -27,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from ..sim.tracks import track_set
-from .base import ConfigError, LearnerConfig, Trained
+from .base import ConfigError, LearnerConfig, Selection, Trained
 from .presets import PRESETS
 from .rundir import RunDirError
 
@@ -64,8 +64,7 @@ class EvolutionConfig(LearnerConfig):
     episode_steps: int = Field(600, ge=1)
     cte_limit: float | None = 1.75
     random_start: bool = False
-    val_episodes: int = Field(4, ge=1, le=20, description="fixed validation episodes (val tracks)")
-    val_steps: int = Field(1200, ge=1)
+    selection: Selection = Field(Selection(), description="how the kept network is chosen (learn.base.Selection)")
     # population
     pop: int = Field(32, ge=2)
     sigma: float = Field(0.02, ge=0.0, description="mutation / sampling noise")
@@ -180,16 +179,18 @@ def train_task(config: EvolutionConfig, generation: int) -> RolloutTask:
 
 
 def val_task(config: EvolutionConfig) -> RolloutTask:
-    """Fixed validation episodes: the first val tracks, from their start, Eq. 1 reward."""
-    tracks = tuple(track_set(config.style, f"{config.style}/val")[:config.val_episodes])
-    return RolloutTask(config.style, tracks, tuple(range(len(tracks))), config.val_steps, "cte",
+    """The selection episodes (``config.selection``): fixed tracks from their start, scored
+    with the selection reward (by default the training reward)."""
+    sel = config.selection
+    tracks = tuple(sel.track_seeds(config.style))
+    return RolloutTask(config.style, tracks, tuple(range(len(tracks))), sel.steps, sel.reward_of(config),
                        config.cte_limit, False)
 
 
 # -- the loop -------------------------------------------------------------------------
 def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trained:
     """Evolve until the budget is spent; checkpoint every generation; resume where it stopped."""
-    generation, steps, elapsed = 0, 0, 0.0
+    generation, steps, elapsed, last_selection = 0, 0, 0.0, 0
     best_val, best_theta = -np.inf, None
     if resume:
         ck = run_dir.load_checkpoint()
@@ -210,6 +211,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
         strategy.load_state(ck["strategy"])
         generation, steps, elapsed = ck["generation"], ck["steps"], ck["elapsed"]
         best_val, best_theta = ck["best_val"], ck["best_theta"]
+        last_selection = ck.get("last_selection", 0)
         run_dir.truncate_metrics(lambda r: r["generation"] <= generation)
     evaluate = Evaluate(make_evaluator(config.backend, spec, chunk=config.chunk, workers=config.workers,
                                        threads=config.threads, address=config.address, device=config.device), steps)
@@ -224,11 +226,16 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                     "(non-finite weights or outputs); fitness -inf")
             strategy.tell(generation, genomes, result, evaluate, vtask)
             genome, sol_vectors, val = strategy.solution()
-            theta = flat.materialize(genome, sol_vectors)
-            if val is None:
-                val = float(evaluate([genome], sol_vectors, vtask).fitness[0])
-            if val > best_val:
-                best_val, best_theta = val, theta.copy()
+            every = config.selection.every  # None: select every generation
+            due = every is None or evaluate.steps - last_selection >= every or _spent(config, evaluate.steps, elapsed)
+            if due:
+                if val is None:
+                    val = float(evaluate([genome], sol_vectors, vtask).fitness[0])
+                last_selection = evaluate.steps
+                if val > best_val:
+                    best_val, best_theta = val, flat.materialize(genome, sol_vectors).copy()
+            else:
+                val = None
             elapsed += time.perf_counter() - t0
             finite = result.fitness[np.isfinite(result.fitness)]
             row = {"generation": generation, "steps": evaluate.steps, "elapsed_s": round(elapsed, 3),
@@ -241,10 +248,11 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
             run_dir.log(row)
             run_dir.save_checkpoint({"method": config.method, "generation": generation, "steps": evaluate.steps,
                                      "elapsed": elapsed, "best_val": best_val, "best_theta": best_theta,
+                                     "last_selection": last_selection,
                                      "norm": norm, "strategy": strategy.state()})
             progress(evaluate.steps, config.budget_steps,
                      f"gen {generation}  best {_num(row['fitness_best'])}  mean {_num(row['fitness_mean'])}  "
-                     f"val {val:.1f}  {row['steps_per_s']:,.0f} steps/s")
+                     f"val {_num(val)}  {row['steps_per_s']:,.0f} steps/s")
     finally:
         evaluate.evaluator.close()
     if best_theta is None:
@@ -255,8 +263,9 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     return Trained(config, spec.driver(best_theta).to(config.device), summary, ("steps", "environment steps"),
                    [("training return per episode", [("fitness_best", "best individual"),
                                                      ("fitness_mean", "population mean")]),
-                    ("validation return (Eq. 1, val tracks)", [("val", "current solution"),
-                                                               ("val_best", "best so far (kept)")])],
+                    (f"selection return ({config.selection.reward_of(config)}, "
+                     f"{config.selection.tracks or config.style + '/val'})", [("val", "current solution"),
+                                                                           ("val_best", "best so far (kept)")])],
                    f"{config.method} on preset {config.preset} (seed {config.seed})")
 
 

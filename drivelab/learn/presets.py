@@ -34,7 +34,7 @@ PRESETS: dict[str, dict] = {
     "seed001": {
         "policy": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15},
                    "obs_mode": "camera", "action_mode": "discrete", "camera_shape": [80, 80]},
-        "style": "road", "episodes": 1, "episode_steps": 600, "val_episodes": 2, "val_steps": 600,
+        "style": "road", "episodes": 1, "episode_steps": 600, "selection": {"episodes": 2, "steps": 600},
         "cte_limit": 1.75, "random_start": False, "chunk": 8, "budget_steps": 100_000,  # chunk: fastest end to end (bench_population)
         "eval_suites": ["seed001", "road/test"],
         "methods": {  # only what differs from each method's Config defaults
@@ -49,7 +49,7 @@ PRESETS: dict[str, dict] = {
     "rays": {
         "policy": {"model": {"name": "mlp", "sizes": [16, 32, 1]}, "normalize": True, "obs_mode": ["rays", "proprio"],
                    "action_mode": "steer"},
-        "style": "road", "episodes": 2, "episode_steps": 600, "val_episodes": 4, "val_steps": 1200,
+        "style": "road", "episodes": 2, "episode_steps": 600,
         "cte_limit": 1.75, "random_start": True, "chunk": 16, "budget_steps": 2_000_000,
         "eval_suites": ["road/test", "seed001"], "pop": 48, "sigma": 0.1,
         "methods": {

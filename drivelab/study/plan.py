@@ -6,6 +6,7 @@ A study file (``configs/studies/*.yaml``)::
     seeds: [0, 1]                 # every learner is trained once per seed
     suites: [circuit/val]         # every result is evaluated on the same suites
     budget: {steps: 300000}       # steps -> each method's budget_steps; minutes -> budget_minutes
+    selection: {episodes: 4, steps: 1200}   # how every learner that selects picks its network
     videos: true                  # the first seed's best and worst episode per suite
     recordings:                   # data the imitation learners need, recorded once
       expert: {driver: expert, style: circuit, laps: 4, camera_shape: [80, 160], every: 2}
@@ -14,6 +15,8 @@ A study file (``configs/studies/*.yaml``)::
       - {name: bc, method: bc, set: {data: ["{recording:expert}"], epochs: 3}}
       - {name: dagger, method: dagger, set: {init: "{run:bc}"}}   # the same seed's bc run
 
+``selection:`` (drivelab.learn.base.Selection) is merged into every learner whose method
+selects a network that way; a learner's own ``set: {selection: ...}`` wins over it.
 ``{recording:NAME}`` is the recording's folder, ``{run:NAME}`` the run folder of learner
 NAME with the same seed; either makes the job wait for it. Methods whose budget is not
 in environment steps (bc: epochs, dagger: iterations, neat: generations) keep their own,
@@ -28,7 +31,9 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from ..learn.base import ConfigError
+from ..learn.base import ConfigError, Selection
+from ..learn.splits import check_disjoint
+from ..sim.tracks import track_set
 from ..learn.rundir import SuiteNames, read_config_file
 
 REF = re.compile(r"\{(recording|run):([A-Za-z0-9_.-]+)\}")
@@ -96,6 +101,21 @@ class Table(BaseModel):
     note: str = ""
 
 
+class Claim(BaseModel):
+    """An ordering a paper claims: each learner of ``better`` above each of ``worse`` on
+    ``key`` (a column key: ``summary.KEY`` on ``suite``, or a path into result.json). The
+    report gives every pair a verdict (drivelab.study.stats.verdict)."""
+
+    model_config = ConfigDict(extra="forbid")
+    text: str
+    suite: str | None = None
+    key: str
+    higher_is_better: bool = True
+    better: list[str] = Field(min_length=1)
+    worse: list[str] = Field(min_length=1)
+    format: str = "{:.2f}"
+
+
 class StudyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str
@@ -103,10 +123,12 @@ class StudyConfig(BaseModel):
     seeds: list[int] = Field([0], min_length=1)
     suites: SuiteNames
     budget: Budget = Budget()
+    selection: Selection | None = Field(None, description="the selection rule of every learner that selects")
     videos: bool = True
     recordings: dict[str, Recording] = {}
     learners: list[Learner] = Field(min_length=1)
     tables: list[Table] = []
+    claims: list[Claim] = []
 
 
 def read_study(path: str | Path) -> StudyConfig:
@@ -126,6 +148,13 @@ def read_study(path: str | Path) -> StudyConfig:
             raise ConfigError(f"{path}: tables[{k}] ({table.title}): no learner named {unknown[0]!r}")
         if table.suite is not None and table.suite not in study.suites:
             raise ConfigError(f"{path}: tables[{k}] ({table.title}): suite {table.suite!r} is not among the "
+                              f"study's suites ({', '.join(study.suites)})")
+    for k, claim in enumerate(study.claims):
+        unknown = [n for n in claim.better + claim.worse if n not in names]
+        if unknown:
+            raise ConfigError(f"{path}: claims[{k}] ({claim.text}): no learner named {unknown[0]!r}")
+        if claim.suite is not None and claim.suite not in study.suites:
+            raise ConfigError(f"{path}: claims[{k}] ({claim.text}): suite {claim.suite!r} is not among the "
                               f"study's suites ({', '.join(study.suites)})")
     return study
 
@@ -192,6 +221,8 @@ def plan(study: StudyConfig, out: str | Path) -> list[Job]:
     jobs = [Job(f"recording/{name}", "recording", recording_dir(out, name), rec.model_dump(),
                 estimate_s=estimate_recording(rec)) for name, rec in study.recordings.items()]
     names = {learner.name for learner in study.learners}
+    planned = {str(recording_dir(out, name)): {rec.style: set(track_set(rec.style, rec.tracks or f"{rec.style}/train"))}
+               for name, rec in study.recordings.items()}  # the tracks a recording may be made on
     for order, lr in enumerate(study.learners):
         for seed in lr.seeds or study.seeds:
             needs: list[str] = []
@@ -204,8 +235,12 @@ def plan(study: StudyConfig, out: str | Path) -> list[Job]:
                 settings["budget_steps"] = study.budget.steps
             if study.budget.minutes is not None and "budget_minutes" not in lr.set:
                 settings["budget_minutes"] = study.budget.minutes
+            if study.selection is not None and "selection" in fields:
+                own = settings.get("selection") or {}
+                settings["selection"] = {**study.selection.model_dump(exclude_unset=True), **own}
             try:  # a config error is found before anything runs (paths may not exist yet)
                 config = learn.make_config(lr.method, lr.preset, **settings)
+                check_disjoint(config, f"run {lr.name} seed {seed}", planned)
             except ConfigError as exc:
                 raise ConfigError(f"{where}: {exc}") from None
             jobs.append(Job(f"run/{lr.name}/seed={seed}", "run", run_dir(out, lr.name, seed), settings, needs,

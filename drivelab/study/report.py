@@ -1,11 +1,13 @@
 """The study's report: ``report.html`` (self-contained: images inline, videos beside it
 in ``report_files/``) and ``report.md`` with the same tables.
 
-Per suite: every learner's mean +- std over seeds, the IQM of per-episode scores with its
-95 % stratified-bootstrap interval, an interval plot per metric, and the probability that
-one learner beats another. Then each learner's learning curve (its first seed), the
-tracks with the driven trajectories and the videos of the best and worst episode, and the
-machine, versions, budgets and seeds the numbers came from.
+Per suite: every learner's runs (mean +- std over seeds from 3 runs, the values and
+"n = 1" / "n = 2" below that), and for learners with at least 3 runs the IQM and mean of
+per-episode scores with 95 % stratified-bootstrap intervals, an interval plot per metric
+and the probability that one learner beats another. Then the paper's claimed orderings
+with their verdicts (``claims:`` in the study file), each learner's learning curve (its
+first seed), the tracks with the driven trajectories and the videos of the best and worst
+episode, and the machine, versions, budgets and seeds the numbers came from.
 """
 
 from __future__ import annotations
@@ -95,13 +97,6 @@ def fmt(value, spec: str) -> str:
     return "-" if value is None or (isinstance(value, float) and np.isnan(value)) else spec.format(value)
 
 
-def mean_std(values, spec: str) -> str:
-    xs = [v for v in values if v is not None]
-    if not xs:
-        return "-"
-    return fmt(float(np.mean(xs)), spec) + (f" +- {fmt(float(np.std(xs)), spec)}" if len(xs) > 1 else "")
-
-
 def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
     """The rows of one suite's tables: summaries, IQM intervals and probabilities of improvement."""
     summary_rows = []
@@ -109,7 +104,7 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
         sums = [r["eval"][suite]["summary"] for r in e.results.values() if suite in r.get("eval", {})]
         first = next(iter(e.results.values()))
         summary_rows.append([e.title, budget_text(first), str(len(sums)),
-                             *[mean_std([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
+                             *[stats.runs_text([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
                              fmt(float(np.mean([r.get("train_s", r["wall_s"])  # AGBC results before train_s: wall
                                                  for r in e.results.values()])), "{:.0f}")])
     from ..eval.suites import get_suite
@@ -119,21 +114,27 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
     for key, label, higher, spec in METRICS:
         if key == "interventions" and not intervene:
             continue  # a suite that ends episodes instead never intervenes
-        rows = []
+        rows, few = [], []
         for e in entries:
             s = e.scores(suite, key)
-            if s is not None:
-                point, lo, hi = stats.interval(s, seed=seed)
-                rows.append((e.title, point, lo, hi))
-        if rows:
-            intervals[key] = {"label": label, "higher": higher, "spec": spec, "rows": rows}
+            if s is None:
+                continue
+            if len(s) < stats.MIN_RUNS:  # no interval from 1 or 2 runs: their IQMs and the count
+                few.append((e.title, [stats.iqm(r) for r in s]))
+                continue
+            point, lo, hi = stats.interval(s, seed=seed, reps=stats.REPS)
+            mean, mlo, mhi = stats.interval(s, statistic=np.mean, seed=seed, reps=stats.REPS)
+            rows.append((e.title, point, lo, hi, mean, mlo, mhi, len(s)))
+        if rows or few:
+            intervals[key] = {"label": label, "higher": higher, "spec": spec, "rows": rows, "few": few}
     poi = []
     mlhp = [(e.title, e.scores(suite, "mlhp")) for e in entries]
-    mlhp = [(t, s) for t, s in mlhp if s is not None]
+    mlhp = [(t, s) for t, s in mlhp if s is not None and len(s) >= stats.MIN_RUNS]
     for tx, x in mlhp:
         row = [tx]
         for ty, y in mlhp:
-            row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(*stats.poi_interval(x, y, reps=500, seed=seed)))
+            row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(
+                *stats.poi_interval(x, y, reps=stats.REPS, seed=seed)))
         poi.append(row)
     return {"summary_header": ["learner", "budget", "seeds", *[label for _, label, _ in SUMMARY], "train s"],
             "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
@@ -173,9 +174,11 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
             for c in t.columns:
                 values = [lookup(r, c.key, t.suite) for r in e.results.values()]
                 have = [v for v in values if v is not None]
-                cell = mean_std(have, c.format)
-                if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)"
-                    cell += f" ({len(have)} of {len(values)})"
+                cell = stats.runs_text(have, c.format)
+                if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)", "4.0 (n = 1 of 2)"
+                    few = f"(n = {len(have)})"
+                    cell = (cell.replace(few, f"(n = {len(have)} of {len(values)})") if cell.endswith(few)
+                            else cell + f" ({len(have)} of {len(values)})")
                 cells.append(cell)
             rows.append([e.title] + cells + [str(len(e.results))])
         out.append({"title": t.title, "note": t.note, "rows": rows,
@@ -183,10 +186,33 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
     return out
 
 
+def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[dict]:
+    """Each claimed ordering, pair by pair: the difference of the arms' means over runs, its
+    95 % bootstrap interval (from 3 runs per arm) and the verdict."""
+    by_name = {e.name: e for e in entries}
+    titles = {lr.name: lr.title or lr.name for lr in study.learners}
+    out = []
+    for c in study.claims:
+        rows = []
+        for a in c.better:
+            for b in c.worse:
+                xs = [lookup(r, c.key, c.suite) for r in by_name[a].results.values()] if a in by_name else []
+                ys = [lookup(r, c.key, c.suite) for r in by_name[b].results.values()] if b in by_name else []
+                v = stats.verdict(xs, ys, c.higher_is_better, seed=seed)
+                diff = fmt(v["diff"], c.format)
+                ci = "-" if v["low"] is None else f"[{fmt(v['low'], c.format)}, {fmt(v['high'], c.format)}]"
+                rows.append([f"{titles[a]} vs {titles[b]}", stats.runs_text(xs, c.format), stats.runs_text(ys, c.format), diff,
+                             ci, v["verdict"]])
+                v.update(better=a, worse=b)
+        out.append({"text": c.text, "key": c.key, "suite": c.suite, "rows": rows,
+                    "header": ["pair", "first", "second", "difference", "95 % CI", "verdict"]})
+    return out
+
+
 def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
     from ..eval.plots import _pyplot, _save
 
-    metrics = tables["intervals"]
+    metrics = {k: m for k, m in tables["intervals"].items() if m["rows"]}
     if not metrics:
         return None
     plt = _pyplot()
@@ -194,7 +220,7 @@ def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
         len(m["rows"]) for m in metrics.values())), squeeze=False)
     for ax, (key, m) in zip(axes[0], metrics.items()):
         names = [r[0] for r in m["rows"]][::-1]
-        pts = np.array([r[1:] for r in m["rows"]][::-1])
+        pts = np.array([r[1:4] for r in m["rows"]][::-1])
         y = np.arange(len(names))
         ax.barh(y, pts[:, 2] - pts[:, 1], left=pts[:, 1], height=0.6, color="#9ecae1", label="95% CI")
         ax.plot(pts[:, 0], y, "|", color="#08519c", markersize=16, markeredgewidth=2.5, label="IQM")
@@ -259,7 +285,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
                          "curve": _inline(curve) if curve.is_file() else None, "views": views,
                          "budget": budget_text(e.results[first]), "seeds": sorted(e.results)})
     context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
-               "paper_tables": paper_tables(study, entries),
+               "paper_tables": paper_tables(study, entries), "claims": claim_tables(study, entries, seed),
                "missing": [j.key for j in jobs if j.kind == "run" and not j.done]}
     env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
     html = env.get_template("report.html").render(**context)
@@ -282,16 +308,29 @@ def markdown(context: dict) -> str:
              f"GPU: {m['gpu']}; {m['generated']}.", ""]
     for t in context["paper_tables"]:
         lines += [f"## {t['title']}", "", *_md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
+    if context["claims"]:
+        lines += ["## Claims", "", f"Each ordering a paper claims, pair by pair: the difference of the two learners' means "
+                  f"over runs and its 95 % percentile-bootstrap interval ({stats.REPS:,} resamples, runs drawn within "
+                  f"each learner). Supported: the interval excludes 0 in the claimed direction; contradicted: the other "
+                  f"way; with fewer than {stats.MIN_RUNS} runs a side, no interval and not resolved.", ""]
+        for c in context["claims"]:
+            where = f" on {c['suite']}" if c["suite"] else ""
+            lines += [f"**{c['text']}** (`{c['key']}`{where})", "", *_md_table(c["header"], c["rows"]), ""]
     for s in context["suites"]:
         t = s["tables"]
         lines += [f"## {s['name']}", "", *_md_table(t["summary_header"], t["summary"]), ""]
         for key, iv in t["intervals"].items():
-            lines += [f"IQM of {iv['label']} over seeds x episodes, 95 % stratified-bootstrap interval:", ""]
-            lines += _md_table(["learner", "IQM", "95 % CI"],
-                               [[r[0], fmt(r[1], iv["spec"]), f"[{fmt(r[2], iv['spec'])}, {fmt(r[3], iv['spec'])}]"]
-                                for r in iv["rows"]]) + [""]
+            lines += [f"IQM and mean of {iv['label']} over seeds x episodes, 95 % stratified-bootstrap intervals "
+                      f"(learners with at least {stats.MIN_RUNS} runs):", ""]
+            sp = iv["spec"]
+            lines += _md_table(["learner", "runs", "IQM", "95 % CI", "mean", "95 % CI"],
+                               [[r[0], str(r[7]), fmt(r[1], sp), f"[{fmt(r[2], sp)}, {fmt(r[3], sp)}]",
+                                 fmt(r[4], sp), f"[{fmt(r[5], sp)}, {fmt(r[6], sp)}]"] for r in iv["rows"]]
+                               + [[title, str(len(v)), ", ".join(fmt(x, sp) for x in v), f"n = {len(v)}: no interval",
+                                   "", ""] for title, v in iv["few"]]) + [""]
         if t["poi"]:
-            lines += ["Probability that the row's learner has the higher MLHP than the column's (95 % CI):", "",
+            lines += ["Probability that the row's learner has the higher MLHP than the column's (95 % CI; learners "
+                      f"with at least {stats.MIN_RUNS} runs):", "",
                       *_md_table(t["poi_header"], t["poi"]), ""]
         if s["plot_file"]:
             lines += [f"![intervals on {s['name']}]({s['plot_file']})", ""]

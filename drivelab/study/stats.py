@@ -12,12 +12,22 @@ evaluation episode of a suite (each episode is its own track and start, so a "ta
 - probability of improvement P(X > Y): per task, the fraction of (run of X, run of Y)
   pairs where X scores higher (ties count a half), averaged over tasks.
 
+What few runs can say (``MIN_RUNS``): from fewer than 3 training seeds no interval and no
+probability of improvement is computed - a bootstrap over one run has zero width, and one
+over two runs knows two values. Those cells show the runs' values and their count. From 3
+runs on: the mean +- the sample std (ddof 1), IQM and mean with 95 % percentile-bootstrap
+intervals, and, for an ordering a paper claims, the interval of the difference between the
+two arms' means (runs resampled within each arm) and its verdict (``verdict``).
+
 Everything takes a seed: the same scores and seed give the same intervals.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+MIN_RUNS = 3  # training seeds per arm below which no interval is computed
+REPS = 2000  # bootstrap resamples (at least)
 
 
 def iqm(scores) -> float:
@@ -72,3 +82,46 @@ def poi_interval(x, y, reps: int = 2000, seed: int = 0, level: float = 0.95) -> 
         boot[k] = probability_of_improvement(xs, ys)
     a = (1.0 - level) / 2
     return probability_of_improvement(x, y), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
+
+
+def runs_text(values, spec: str) -> str:
+    """One table cell from per-run values: ``mean +- std`` (ddof 1) from 3 runs, else the
+    values themselves and ``n = 1`` / ``n = 2`` (no spread is claimed from so few)."""
+    xs = [float(v) for v in values if v is not None]
+    if not xs:
+        return "-"
+    if len(xs) < MIN_RUNS:
+        return ", ".join(spec.format(x) for x in xs) + f" (n = {len(xs)})"
+    return f"{spec.format(float(np.mean(xs)))} +- {spec.format(float(np.std(xs, ddof=1)))}"
+
+
+def difference_interval(x, y, reps: int = REPS, seed: int = 0, level: float = 0.95) -> tuple[float, float, float]:
+    """mean(x) - mean(y) over runs, with a percentile-bootstrap interval: each arm's runs
+    drawn with replacement, independently."""
+    x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
+    rng = np.random.default_rng(seed)
+    boot = (x[rng.integers(0, len(x), size=(reps, len(x)))].mean(axis=1)
+            - y[rng.integers(0, len(y), size=(reps, len(y)))].mean(axis=1))
+    a = (1.0 - level) / 2
+    return float(x.mean() - y.mean()), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
+
+
+def verdict(x, y, higher_is_better: bool = True, reps: int = REPS, seed: int = 0) -> dict:
+    """Does the claim "arm x is better than arm y" hold on these per-run values?
+
+    ``supported``: the 95 % interval of mean(x) - mean(y) excludes 0 in the claimed
+    direction; ``contradicted``: it excludes 0 the other way; ``not resolved at n = ...``
+    otherwise, and always (with no interval) when an arm has fewer than MIN_RUNS runs."""
+    x = [float(v) for v in x if v is not None]
+    y = [float(v) for v in y if v is not None]
+    out = {"n": [len(x), len(y)], "diff": None, "low": None, "high": None}
+    if not x or not y:
+        return {**out, "verdict": f"not resolved at n = {len(x)} vs {len(y)}"}
+    out["diff"] = float(np.mean(x) - np.mean(y))
+    if min(len(x), len(y)) < MIN_RUNS:
+        return {**out, "verdict": f"not resolved at n = {len(x)} vs {len(y)}"}
+    d, lo, hi = difference_interval(x, y, reps, seed)
+    sign = 1.0 if higher_is_better else -1.0
+    lo_s, hi_s = sorted((sign * lo, sign * hi))
+    word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(x)} vs {len(y)}"
+    return {**out, "low": lo, "high": hi, "verdict": word}
