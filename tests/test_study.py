@@ -109,7 +109,7 @@ def test_no_interval_from_fewer_than_three_runs_and_three_runs_give_the_direct_o
     assert [(t, len(v)) for t, v in mlhp["few"]] == [("one", 1), ("two", 2)]
     assert tables["poi_header"] == ["", "three", "four"] and len(tables["poi"]) == 2
     summary = {r[0]: r for r in tables["summary"]}
-    assert summary["one"][3].endswith("(n = 1)") and "+-" in summary["three"][3]
+    assert summary["one"][2] == "n = 1" and "+-" not in summary["one"][3] and "+-" in summary["three"][3]
     # the three-run cell's IQM interval, computed directly: runs drawn within each episode
     scores = next(e for e in _entries({"one": 1, "two": 2, "three": 3}) if e.name == "three").scores("seed001", "mlhp")
     rng = np.random.default_rng(7)
@@ -192,12 +192,12 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     # the same numbers as the runs' own results
     means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
              ["eval"]["seed002-val"]["summary"]["mlhp_mean"] for s in (0, 1)]
-    runs = f"{means[0]:.1%}, {means[1]:.1%} (n = 2)"  # two runs: their values, no spread, no interval
+    runs = f"{means[0]:.1%}, {means[1]:.1%}"  # two runs: their values, no spread, no interval
     assert runs in md and not re.search(r"\[[-\d.]+%?, [-\d.]+%?\]", md)
     assert "n = 2: no interval" in md and "Probability that" not in md
     paper = md.split("## A paper's table")[1].split("##")[0]
     assert paper.index("es (rays)") < paper.index("rs (rays)")  # the table's row order
-    assert f"| rs (rays) | {runs} |" in paper
+    assert f"| rs (rays) | {runs} |" in paper and "| n = 2 |" in paper
     claims = md.split("## Claims")[1].split("##")[0]
     assert "| es (rays) vs rs (rays) |" in claims and "not resolved at n = 2 vs 2" in claims
     html = Path(report["report"]).read_text()
@@ -240,7 +240,7 @@ def test_paper_tables_count_the_runs_that_have_a_value(tmp_path):
                    Entry("es", "es", "ES", results=es_results)]
         return {r[0]: r[1] for r in paper_tables(s, entries)[0]["rows"]}
 
-    assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "3.0, 5.0 (n = 2)", "ES": "4.0 (n = 1 of 2)"}
+    assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "3.0, 5.0", "ES": "4.0 (1 of 2)"}
     assert rows({0: {}, 1: {}})["ES"] == "- (0 of 2)"  # no run has it (never lapped): still counted
 
 

@@ -42,3 +42,17 @@ tables:
       - {key: offline.acc_0.1, label: "acc within 0.1", format: "{:.1%}"}
       - {key: parameters, label: parameters, format: "{:,.0f}"}
       - {key: summary.interventions_per_lap, label: interventions / lap}
+# The orderings the AGBC paper claims; the report gives each pair a verdict from 3 runs a side.
+claims:
+  - text: "AGBC's searched network has a lower offline MAE than every hand-designed network and random search"
+    key: offline.mae
+    higher_is_better: false
+    format: "{:.3f}"
+    better: [agbc]
+    worse: [pilotnet, resnet, vgg, densenet_bc, agbc_random]
+  - text: "AGBC's searched network needs fewer interventions per lap than every hand-designed network and random search"
+    suite: seed002-laps
+    key: summary.interventions_per_lap
+    higher_is_better: false
+    better: [agbc]
+    worse: [pilotnet, resnet, vgg, densenet_bc, agbc_random]

@@ -63,3 +63,24 @@ tables:
       - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
       - {key: summary.interventions_per_km, label: interventions / km}
       - {key: summary.finished_fraction, label: finished, format: "{:.0%}"}
+# The orderings the neuroevolution study claims; the report gives each pair a verdict
+# (supported / contradicted / not resolved at n = ...), from 3 runs per learner on.
+claims:
+  - text: "Trained with Eq. 1, neuroevolution drives nearer the lane centre than Double DQN (Avg MLHP)"
+    suite: seed001
+    key: summary.mlhp_mean
+    format: "{:.1%}"
+    better: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05]
+    worse: [ddqn_eq1]
+  - text: "Trained with Eq. 1, neuroevolution scores a higher Avg Eval than Double DQN"
+    suite: seed001
+    key: summary.eval_mean
+    format: "{:.1f}"
+    better: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05]
+    worse: [ddqn_eq1]
+  - text: "Trained with Eq. 2, Double DQN scores a higher Avg Eval than neuroevolution"
+    suite: seed001
+    key: summary.eval_mean
+    format: "{:.1f}"
+    better: [ddqn_eq2]
+    worse: [ga_eq2_0.002, ga_eq2_0.005, ga_eq2_0.01, rs_eq2, es_eq2_0.005, es_eq2_0.02, es_eq2_0.05]

@@ -20,3 +20,18 @@ tables:
       - {key: first_train_lap_generation, label: generations to a training lap, format: "{:.1f}"}
       - {key: summary.mlhp_mean, label: seed003 MLHP, format: "{:.1%}"}
       - {key: summary.laps_mean, label: laps (final best)}
+# The NEAT driving paper's claim that purging the weak beats no purging, measured on what
+# every run has (a run that never laps has no "generations to a lap"): the laps its final
+# best genome drives on the held-out seed003 tracks.
+claims:
+  - text: "Purging the weak laps more held-out tracks than no purging (final best genome)"
+    suite: seed003
+    key: summary.laps_mean
+    better: [purge]
+    worse: [nopurge]
+  - text: "Purging the weak reaches a higher seed003 MLHP than no purging"
+    suite: seed003
+    key: summary.mlhp_mean
+    format: "{:.1%}"
+    better: [purge]
+    worse: [nopurge]

@@ -211,10 +211,29 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
               **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
-              "drivelab_version": drivelab.__version__, "selection": selection_text(config),
+              "drivelab_version": drivelab.__version__, "source": source_commit(), "selection": selection_text(config),
               "tracks": run_sets(config), "eval": evaluations}
     atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
     return RunResult(run_dir.path, result, trained.driver, config)
+
+
+def source_commit() -> str | None:
+    """The git commit of the drivelab source that ran (``+dirty`` when the package or its
+    configs differ from it), or None outside a git checkout (an installed wheel)."""
+    import subprocess
+
+    root = Path(drivelab.__file__).resolve().parent.parent
+    if not (root / "pyproject.toml").is_file():  # an installed package, not a source checkout
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "drivelab", "configs"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
 def selection_text(config) -> str | None:

@@ -103,8 +103,8 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
     for e in entries:
         sums = [r["eval"][suite]["summary"] for r in e.results.values() if suite in r.get("eval", {})]
         first = next(iter(e.results.values()))
-        summary_rows.append([e.title, budget_text(first), str(len(sums)),
-                             *[stats.runs_text([s.get(k) for s in sums], spec) for k, _, spec in SUMMARY],
+        summary_rows.append([e.title, budget_text(first), f"n = {len(sums)}",
+                             *[stats.runs_text([s.get(k) for s in sums], spec, count=False) for k, _, spec in SUMMARY],
                              fmt(float(np.mean([r.get("train_s", r["wall_s"])  # AGBC results before train_s: wall
                                                  for r in e.results.values()])), "{:.0f}")])
     from ..eval.suites import get_suite
@@ -136,7 +136,7 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
             row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(
                 *stats.poi_interval(x, y, reps=stats.REPS, seed=seed)))
         poi.append(row)
-    return {"summary_header": ["learner", "budget", "seeds", *[label for _, label, _ in SUMMARY], "train s"],
+    return {"summary_header": ["learner", "budget", "runs", *[label for _, label, _ in SUMMARY], "train s"],
             "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
 
 
@@ -174,15 +174,13 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
             for c in t.columns:
                 values = [lookup(r, c.key, t.suite) for r in e.results.values()]
                 have = [v for v in values if v is not None]
-                cell = stats.runs_text(have, c.format)
-                if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)", "4.0 (n = 1 of 2)"
-                    few = f"(n = {len(have)})"
-                    cell = (cell.replace(few, f"(n = {len(have)} of {len(values)})") if cell.endswith(few)
-                            else cell + f" ({len(have)} of {len(values)})")
+                cell = stats.runs_text(have, c.format, count=False)
+                if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)"
+                    cell += f" ({len(have)} of {len(values)})"
                 cells.append(cell)
-            rows.append([e.title] + cells + [str(len(e.results))])
+            rows.append([e.title] + cells + [f"n = {len(e.results)}"])
         out.append({"title": t.title, "note": t.note, "rows": rows,
-                    "header": ["learner"] + [c.label or c.key for c in t.columns] + ["seeds"]})
+                    "header": ["learner"] + [c.label or c.key for c in t.columns] + ["runs"]})
     return out
 
 

@@ -84,14 +84,15 @@ def poi_interval(x, y, reps: int = 2000, seed: int = 0, level: float = 0.95) -> 
     return probability_of_improvement(x, y), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
 
 
-def runs_text(values, spec: str) -> str:
+def runs_text(values, spec: str, count: bool = True) -> str:
     """One table cell from per-run values: ``mean +- std`` (ddof 1) from 3 runs, else the
-    values themselves and ``n = 1`` / ``n = 2`` (no spread is claimed from so few)."""
+    values themselves and ``(n = 1)`` / ``(n = 2)`` (no spread is claimed from so few);
+    ``count=False`` leaves the count to the table's own runs column."""
     xs = [float(v) for v in values if v is not None]
     if not xs:
         return "-"
     if len(xs) < MIN_RUNS:
-        return ", ".join(spec.format(x) for x in xs) + f" (n = {len(xs)})"
+        return ", ".join(spec.format(x) for x in xs) + (f" (n = {len(xs)})" if count else "")
     return f"{spec.format(float(np.mean(xs)))} +- {spec.format(float(np.std(xs, ddof=1)))}"
 
 
