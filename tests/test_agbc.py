@@ -115,6 +115,14 @@ def test_search_resume_and_cache(drives, tmp_path):
     assert len(lines) == whole.result["trained"] and len({json.loads(x)["genome"] for x in lines}) == len(lines)
     assert (tmp_path / "whole" / "architecture.png").stat().st_size > 0
     assert whole.driver.model_spec["name"] == "agbc" and whole.driver.model_spec["genome"] == whole.result["best_genome"]
+    # the search and the final epoch are chosen on different drives (3 laps: one each, and one more to train)
+    search, final = whole.result["drives"]["search"], whole.result["drives"]["final_selection"]
+    assert len(search) == len(final) == 1 and not set(search) & set(final)
+    assert whole.result["offline"] is None and whole.result["selection_offline"]["mae"] is not None  # no test drive
+    from drivelab.learn.agbc import final_selection_drives
+
+    with pytest.raises(ValueError, match="AGBC needs at least 3 drives"):
+        final_selection_drives(np.array([0, 0, 1, 1]), np.array([0, 1]), 0.2, 0)
     # a second search with the same cache, recipe and data trains nothing it has seen
     again = learn.run(learn.make_config("agbc", data=[str(drives)], generations=2,
                                         cache=str(tmp_path / "whole" / "cache.jsonl"), **TINY), tmp_path / "again")

@@ -216,10 +216,15 @@ def test_bad_data_leaves_nothing_and_the_run_can_start_again(small_recording, tm
 
 def test_cli_trains_a_driver_that_drives_in_eval(small_recording, tmp_path):
     out = tmp_path / "bc"
+    test = tmp_path / "test_drive"  # the reported offline metrics: a drive on a track nothing else uses
+    record(PurePursuit("continuous"), test, style="circuit", tracks=[2003], camera_shape=(80, 160), max_steps=25)
     proc = cli("train", "bc", "--data", str(small_recording), "--out", str(out), "--epochs", "2",
-               "--eval-suite", "circuit/val", "--json")
+               "--test-data", str(test), "--eval-suite", "circuit/val", "--json")
     data = json.loads(proc.stdout)
-    assert data["epochs"] == 2 and data["offline"]["mae"] is not None and "circuit/val" in data["eval"]
+    assert data["epochs"] == 2 and data["offline"]["rows"] == 25 and "circuit/val" in data["eval"]
+    assert data["selection_offline"]["mae"] is not None  # the held-out drives that chose the epoch, named as such
+    assert data["tracks"]["report"]["test_data"] == {"circuit": [[2003, 2003]]}
+    assert json.loads((out / "offline.json").read_text()) == {"test": data["offline"], "selection": data["selection_offline"]}
     assert json.loads((out / "result.json").read_text()) == data
     for name in ("driver.pt", "config.yaml", "metrics.jsonl", "learning_curve.png", "offline.json"):
         assert (out / name).is_file(), name

@@ -78,6 +78,19 @@ def test_a_run_reported_on_tracks_it_learned_on_is_refused_before_any_work(metho
     assert proc.returncode == 2 and message in proc.stderr and not (tmp_path / "cli").exists()
 
 
+def test_a_test_drive_on_a_training_track_is_refused(tmp_path):
+    from drivelab.data.record import record
+    from drivelab.drivers import PurePursuit
+    from drivelab.learn.splits import OverlapError
+
+    for name in ("train", "test"):
+        record(PurePursuit(), tmp_path / name, style="circuit", tracks=[5], max_steps=10, camera_shape=(66, 200))
+    config = learn.make_config("bc", data=[str(tmp_path / "train")], test_data=[str(tmp_path / "test")],
+                               eval_suites=[])
+    with pytest.raises(OverlapError, match=r"test_data drives circuit tracks the run uses for train: seeds 5 "):
+        learn.run(config, tmp_path / "run")
+
+
 def test_a_run_selects_with_its_training_reward_unless_told(tmp_path):
     from drivelab.learn.evolution import val_task
 

@@ -195,6 +195,7 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     runs = f"{means[0]:.1%}, {means[1]:.1%}"  # two runs: their values, no spread, no interval
     assert runs in md and not re.search(r"\[[-\d.]+%?, [-\d.]+%?\]", md)
     assert "n = 2: no interval" in md and "Probability that" not in md
+    assert "Selection: every learner: 2 episode(s) of 100 steps on circuit/train, reward cte, each generation." in md
     paper = md.split("## A paper's table")[1].split("##")[0]
     assert paper.index("es (rays)") < paper.index("rs (rays)")  # the table's row order
     assert f"| rs (rays) | {runs} |" in paper and "| n = 2 |" in paper

@@ -13,7 +13,9 @@
         population  <- the best pop of parents and offspring (elitist environmental
                        selection, as the paper; CNN-GA's reference code draws a roulette)
         checkpoint
-    driver.pt  <- the best genome retrained with the full recipe (a bc run in final/)
+    driver.pt  <- the best genome retrained with the full recipe (a bc run in final/), its
+                  epoch picked on other held-out drives than the search's; the reported
+                  offline metrics come from test_data, drives on tracks nothing else used
 
 ``max_macs`` bounds a genome's multiply-accumulates per image: a costlier genome is over
 budget - never trained, it loses every tournament - so a search fits the machine it runs
@@ -62,7 +64,10 @@ class Config(LearnerConfig):
     input_shape: list[int] = [66, 200]
     crop_top: int = 70
     crop_bottom: int = 25
-    val_fraction: float = Field(0.2, gt=0, lt=1)
+    val_fraction: float = Field(0.2, gt=0, lt=1, description="drives that score the search; as many others pick "
+                                                              "the final training's epoch")
+    test_data: list[str] = Field([], description="recordings on tracks never trained or selected on: the reported "
+                                                 "offline metrics")
     proxy_epochs: int = Field(2, ge=1, description="epochs of a genome's proxy training")
     proxy_rows: int = Field(3000, ge=1, description="training rows a proxy training sees (a fixed subset)")
     proxy_lr: float = Field(1e-3, gt=0)
@@ -81,6 +86,7 @@ class Config(LearnerConfig):
     RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("generations", "cache")
     FLAGS: ClassVar[dict] = {
         "data": ("data", Optional[list[str]], "recordings to learn from (repeat for several)"),
+        "test-data": ("test_data", Optional[list[str]], "recordings the reported offline metrics come from"),
         "search": ("search", Optional[str], "ga (AGBC) | random (the control)"),
         "pop": ("pop", Optional[int], "genomes per generation"),
         "generations": ("generations", Optional[int], "generations to search"),
@@ -261,6 +267,19 @@ def score(entry: dict, fitness: str) -> float:
     return -entry["mae"] if fitness == "mae" else entry["accuracy"]
 
 
+def final_selection_drives(drives: np.ndarray, search_rows: np.ndarray, fraction: float, seed: int) -> list[int]:
+    """The drives that pick the final training's epoch: none of those that scored the search
+    (so the architecture and the epoch are chosen on different drives), about ``fraction``
+    of all drives, drawn by the seed."""
+    searched = set(np.unique(drives[search_rows]).tolist())
+    rest = [d for d in np.unique(drives).tolist() if d not in searched]
+    if len(rest) < 2:
+        raise ValueError(f"AGBC needs at least 3 drives (recordings or episodes): one scores the search, one picks the "
+                         f"final epoch, one or more train; the data has {len(rest) + len(searched)}")
+    n = min(len(rest) - 1, max(1, int(round(fraction * len(np.unique(drives))))))
+    return sorted(int(d) for d in np.random.default_rng([seed, 13]).permutation(rest)[:n])
+
+
 # -- the search ---------------------------------------------------------------------
 def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Trained:
     from ..data import read_datasets
@@ -272,6 +291,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
 
     data = read_datasets(config.data)
     train_rows, val_rows = bc.split_by_drive(data.drives, config.val_fraction, config.seed)
+    final_drives = final_selection_drives(data.drives, val_rows, config.val_fraction, config.seed)
     subset = np.sort(np.random.default_rng([config.seed, 12]).permutation(train_rows)[:config.proxy_rows])
     jpeg = bc._jpeg_quality(config.data)
     cache_dir = str(Path(config.data[0]) / ".drivelab_cache")
@@ -369,8 +389,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     final = run_dir.path / "final"
     final_config = bc.Config(data=config.data, model="agbc", model_kwargs={"genome": best_name}, cameras=["center"],
                              input_shape=config.input_shape, crop_top=config.crop_top, crop_bottom=config.crop_bottom,
-                             epochs=config.final_epochs, val_fraction=config.val_fraction, seed=config.seed,
-                             device=config.device, threads=config.threads, eval_suites=[])
+                             epochs=config.final_epochs, val_drives=final_drives, test_data=config.test_data,
+                             seed=config.seed, device=config.device, threads=config.threads, eval_suites=[])
     final_dir = RunDir(final)
     if (final / "config.yaml").is_file() and final_dir.read_config().get("model_kwargs", {}).get("genome") != best_name:
         shutil.rmtree(final)  # trained for the best of fewer generations: the search went on since
@@ -389,7 +409,9 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "cache_hit_rate": round(stats["hits"] / max(stats["hits"] + stats["trained"], 1), 3),
                "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(elapsed, 2),
                "train_s": round(elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
-               "final": fitted.summary, "offline": fitted.summary["offline"], "parameters": fitted.summary["parameters"],
+               "final": fitted.summary, "offline": fitted.summary["offline"],
+               "selection_offline": fitted.summary["selection_offline"], "parameters": fitted.summary["parameters"],
+               "drives": {"search": sorted(int(d) for d in np.unique(data.drives[val_rows])), "final_selection": final_drives},
                "budget": {"generations": config.generations, "pop": config.pop, "minutes": config.budget_minutes}}
     name = "AGBC" if config.search == "ga" else "random search"
     return Trained(config, fitted.driver, summary, ("generation", "generation"),

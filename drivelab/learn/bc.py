@@ -1,13 +1,15 @@
 """Behavior cloning from camera images (seed 000 §4.2, seed 002 §3.1-3.4).
 
     log      <- recordings (Udacity layout or Donkey tubs), combined
-    train/val <- split by drive (whole recordings/episodes), never by frame
+    train/val <- split by drive (whole recordings/episodes), never by frame; val selects the epoch
+    test     <- test_data: drives on tracks nothing else used, the reported offline metrics
     train    <- recovery sampling, then balancing (seed 000 flattening / seed 002 upsampling)
     images   <- decoded once into a uint8 memmap cache (crop + resize done there)
     for each epoch:
         shuffle; augment (flip, brightness, shift, shadow, horizon); side cameras +- 0.2
         minimise MAE (or MSE) with Adam 3e-4 (or SGD + momentum), L2 5e-4
-        validation loss and offline metrics; checkpoint; keep the best; stop early
+        validation loss and metrics; checkpoint; keep the best; stop early
+    offline  <- the kept epoch on the test drives (selection_offline: the same on val, which chose it)
     driver.pt <- the best epoch's weights with the preprocessing (and JPEG quality)
     eval/     <- the closed-loop evaluation on circuit/val
 
@@ -65,6 +67,10 @@ class Config(LearnerConfig):
     epochs: int = Field(10, ge=1, description="the budget: epochs to train (a resumed run may raise it)")
     batch_size: int = Field(128, ge=1)
     val_fraction: float = Field(0.2, gt=0, lt=1)
+    val_drives: list[int] | None = Field(None, description="drive ids of the selection split (default: val_fraction "
+                                                           "of the drives, drawn by the seed)")
+    test_data: list[str] = Field([], description="recordings on tracks never trained or selected on: the reported "
+                                                 "offline metrics (without it only the selection split's are given)")
     patience: int = Field(3, ge=1, description="epochs without a better validation loss before stopping")
     seed: int = 0
     skip_bad: bool = False
@@ -73,6 +79,8 @@ class Config(LearnerConfig):
 
     FLAGS: ClassVar[dict] = {
         "data": ("data", Optional[list[str]], "recordings (Udacity layout or Donkey tubs); repeat for several"),
+        "test-data": ("test_data", Optional[list[str]], "recordings the reported offline metrics come from "
+                                                        "(other tracks than --data's); repeat for several"),
         "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet50_frozen | resnet | vgg | densenet_bc | agbc"),
         "backbone-weights": ("backbone_weights", Optional[str],
                              "resnet50_frozen: a torchvision ResNet-50 state dict to freeze (see pretrain-backbone)"),
@@ -201,7 +209,14 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     if "center" not in cameras:
         raise ValueError(f"the data has no center camera images (it has: {', '.join(data.cameras)})")
     pre = config.preprocess(_jpeg_quality(config.data))
-    train_rows, val_rows = split_by_drive(data.drives, config.val_fraction, config.seed)
+    if config.val_drives is not None:
+        held = np.isin(data.drives, config.val_drives)
+        if not held.any() or held.all():
+            raise ValueError(f"val_drives {config.val_drives}: the data's drives are {sorted(set(data.drives.tolist()))}; "
+                             "name some of them, not all")
+        train_rows, val_rows = np.flatnonzero(~held), np.flatnonzero(held)
+    else:
+        train_rows, val_rows = split_by_drive(data.drives, config.val_fraction, config.seed)
     rng = np.random.default_rng([config.seed, 1])
     if config.recovery_drop:
         keep = drop_before_recovery(data.recovery, data.drives, config.recovery_drop)
@@ -271,8 +286,10 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         raise RunDirError(f"{run_dir.path}: no epoch finished")
     model.load_state_dict(best_state)
     pred, true = _predict(model, val_ds, device)
-    offline = steering_metrics(pred[:, 0], true[:, 0])
-    atomic_write(run_dir.path / "offline.json", json.dumps(offline, indent=2) + "\n")
+    selection_offline = steering_metrics(pred[:, 0], true[:, 0])  # the data that chose the epoch
+    offline = test_metrics(model, config, pre, inputs, device) if config.test_data else None
+    atomic_write(run_dir.path / "offline.json", json.dumps({"test": offline, "selection": selection_offline},
+                                                           indent=2) + "\n")
     throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
     driver_spec = {k: v for k, v in spec.items() if k != "backbone_weights"}  # the weights are in the state
     driver = TorchDriver(driver_spec, "camera", "continuous" if throttle == "model" else "steer", state_dict=best_state,
@@ -282,12 +299,24 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     rows = run_dir.metrics()
     summary = {"model": config.model, "epochs": len(rows), "train_s": round(elapsed, 2), "decode_s": round(decode_s, 2),
                "cache_built": cache.built, "parameters": count_parameters(model), "n_train": len(train_ds),
-               "n_val": len(val_ds), "best_val_loss": best, "offline": offline,
+               "n_val": len(val_ds), "best_val_loss": best, "offline": offline, "selection_offline": selection_offline,
                "budget": {"epochs": config.epochs, "minutes": config.budget_minutes}}
     return Trained(config, driver, summary, ("epoch", "epoch"),
                    [(f"loss ({config.loss.upper()})", [("train_loss", "train"), ("val_loss", "validation")]),
                     ("validation steering error", [("val_mae", "MAE"), ("val_balanced_mae", "balanced MAE")])],
                    f"{config.model} behavior cloning (seed {config.seed})")
+
+
+def test_metrics(model, config: Config, pre: Preprocess, inputs: str, device) -> dict:
+    """Offline steering metrics of ``model`` on ``config.test_data`` (centre camera, every row)."""
+    data = read_datasets(config.test_data, skip_bad=config.skip_bad)
+    if "center" not in data.cameras:
+        raise ValueError(f"test_data {config.test_data[0]}: no center camera images")
+    cache = DecodedCache(data, ["center"], pre, str(Path(config.test_data[0]) / ".drivelab_cache"))
+    ds = DrivingDataset(data, pre, ["center"], cache, targets=config.targets, memory=tuple(config.memory),
+                        rows=np.arange(len(data.steering)), inputs=inputs)
+    pred, true = _predict(model, ds, device)
+    return {**steering_metrics(pred[:, 0], true[:, 0]), "rows": len(ds)}
 
 
 def _cpu(state: dict) -> dict:

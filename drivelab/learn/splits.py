@@ -117,19 +117,31 @@ def from_json(data: dict) -> Sets:
 def run_sets(config, recordings: dict[str, Sets] | None = None) -> dict:
     """What result.json lists under ``tracks``: train, selection and each reported suite."""
     learned = learning_sets(config, recordings)
-    return {"train": as_json(learned["train"]), "selection": as_json(learned["selection"]),
-            "report": {name: as_json(suite_tracks(name)) for name in config.eval_suites}}
+    report = {name: as_json(suite_tracks(name)) for name in config.eval_suites}
+    if getattr(config, "test_data", None):
+        report["test_data"] = as_json(test_recordings(config, recordings))
+    return {"train": as_json(learned["train"]), "selection": as_json(learned["selection"]), "report": report}
+
+
+def test_recordings(config, recordings: dict[str, Sets] | None = None) -> Sets:
+    """The tracks of a config's ``test_data`` (the reported offline metrics)."""
+    recordings = recordings or {}
+    return _merge(*[recordings.get(str(d)) or recording_tracks(d) for d in getattr(config, "test_data", None) or []])
 
 
 def check_disjoint(config, where: str = "config", recordings: dict[str, Sets] | None = None) -> None:
-    """Refuse reported suites that drive training or selection tracks, naming the seeds."""
+    """Refuse reported suites (and test recordings) that drive training or selection tracks,
+    naming the seeds."""
     learned = learning_sets(config, recordings)
-    for name in config.eval_suites:
-        for style, seeds in suite_tracks(name).items():
+    reported = [(f"eval suite {name!r}", suite_tracks(name)) for name in config.eval_suites]
+    if getattr(config, "test_data", None):
+        reported.append(("test_data", test_recordings(config, recordings)))
+    for name, tracks in reported:
+        for style, seeds in tracks.items():
             for role in ("train", "selection"):
                 common = seeds & learned[role].get(style, set())
                 if common:
                     shown = ", ".join(map(str, sorted(common)[:8])) + (" ..." if len(common) > 8 else "")
                     raise OverlapError(
-                        f"{where}: eval suite {name!r} drives {style} tracks the run uses for {role}: seeds {shown} "
+                        f"{where}: {name} drives {style} tracks the run uses for {role}: seeds {shown} "
                         f"({len(common)} of {len(seeds)}). Report on tracks the run never trained or selected on")

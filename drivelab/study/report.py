@@ -229,6 +229,21 @@ def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
     return _save(plt, fig, path)
 
 
+def selection_statement(study: StudyConfig, entries: list[Entry]) -> str:
+    """How the study's learners chose their networks, said once: the rule the runs record
+    (result.json's ``selection``), learner by learner where they differ."""
+    rules: dict[str, list[str]] = {}
+    for e in entries:
+        for r in e.results.values():
+            rule = r.get("selection") or ("the method's own (" + e.method + ")" if "selection" in r else
+                                          "not recorded (a run from before the selection protocol)")
+            if e.title not in rules.setdefault(rule, []):
+                rules[rule].append(e.title)
+    if len(rules) == 1:
+        return f"every learner: {next(iter(rules))}"
+    return "; ".join(f"{rule}: {', '.join(titles)}" for rule, titles in rules.items())
+
+
 def machine() -> dict:
     import torch
 
@@ -283,6 +298,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
                          "curve": _inline(curve) if curve.is_file() else None, "views": views,
                          "budget": budget_text(e.results[first]), "seeds": sorted(e.results)})
     context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
+               "selection": selection_statement(study, entries),
                "paper_tables": paper_tables(study, entries), "claims": claim_tables(study, entries, seed),
                "missing": [j.key for j in jobs if j.kind == "run" and not j.done]}
     env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
@@ -303,7 +319,7 @@ def markdown(context: dict) -> str:
              (f"{study.budget.steps:,} environment steps" if study.budget.steps else "each method's own") +
              (f", at most {study.budget.minutes} minutes a run" if study.budget.minutes else "") +
              f". drivelab {m['drivelab']}, Python {m['python']}, torch {m['torch']}, {m['cpus']} CPUs, "
-             f"GPU: {m['gpu']}; {m['generated']}.", ""]
+             f"GPU: {m['gpu']}; {m['generated']}.", "", f"Selection: {context['selection']}.", ""]
     for t in context["paper_tables"]:
         lines += [f"## {t['title']}", "", *_md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
     if context["claims"]:
