@@ -8,6 +8,11 @@ round trip included) and the seed 001 CNN at 80x80 (15 steering bins). For each,
 ``drivelab serve`` process on 127.0.0.1, then 1 and 4 clients (threads, each its own
 REQ socket) sending random frames. The floor is the same driver's ``act`` on one frame
 in this process, with no transport: the ratio says what the server and ZeroMQ cost.
+
+Then the server's memory under churn: ``--memory-clients`` (10,000) short-lived clients,
+each a new REQ socket (a new ZeroMQ identity, no car name: the worst case) sending one
+frame, against the PilotNet server; its resident memory after the first 200 clients (the
+per-car states already at their cap) and after all of them, and their ratio (flat: <= 1.10).
 """
 
 from __future__ import annotations
@@ -83,9 +88,58 @@ def clients(address: str, shape, n_clients: int, n: int) -> tuple[float, list[fl
     return n_clients * n / (time.perf_counter() - t0), lat
 
 
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError("no VmRSS")
+
+
+def churn(address: str, shape, n: int) -> None:
+    import zmq
+
+    from drivelab.serve.protocol import predict_request
+
+    ctx = zmq.Context.instance()
+    parts = predict_request(np.zeros((*shape, 3), np.uint8), {"speed": 1.0})
+    for _ in range(n):
+        s = ctx.socket(zmq.REQ)
+        s.setsockopt(zmq.LINGER, 0)
+        s.connect(address)
+        s.send_multipart(parts)
+        assert s.poll(30000) and json.loads(s.recv())["ok"]
+        s.close()
+
+
+def memory_under_churn(path: Path, shape, n: int) -> dict:
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "drivelab.cli", "serve", str(path), "--bind",
+                             f"tcp://127.0.0.1:{port}", "--threads", "1"], stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stderr:
+            if "serving on" in line:
+                break
+        address = f"tcp://127.0.0.1:{port}"
+        churn(address, shape, 200)
+        before = rss_mb(proc.pid)
+        t0 = time.perf_counter()
+        churn(address, shape, n)
+        after = rss_mb(proc.pid)
+        row = {"clients": n, "rss_mb_after_200": before, "rss_mb_after_all": after, "ratio": after / before,
+               "clients_per_s": n / (time.perf_counter() - t0)}
+        print(f"memory: {n:,} short-lived clients: server RSS {before:.0f} MB after 200, {after:.0f} MB after all "
+              f"(ratio {after / before:.3f}; {row['clients_per_s']:.0f} clients/s)", flush=True)
+        return row
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=60)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=int, default=300, help="per client")
+    ap.add_argument("--memory-clients", type=int, default=10_000, help="short-lived clients of the memory row "
+                                                                         "(0: skip it)")
     ap.add_argument("--json-out", default=None)
     args = ap.parse_args()
     import torch
@@ -116,6 +170,10 @@ def main() -> None:
             finally:
                 proc.terminate()
                 proc.communicate(timeout=60)
+        if args.memory_clients:
+            first = next(drivers())
+            rows.append({"driver": first[0], "memory": memory_under_churn(save_driver(first[1], Path(tmp) / "m.pt"),
+                                                                           first[1].camera_shape, args.memory_clients)})
     print("torch threads: 1 in the server and here; server and clients share the machine's cores")
     if args.json_out:
         Path(args.json_out).write_text(json.dumps(rows, indent=2) + "\n")

@@ -109,6 +109,8 @@ def test_bad_requests_get_errors_that_name_the_problem_and_serving_goes_on(serve
         "three frames": ([header, data, b"x"], "2 frames"),
         "bad state": ([json.dumps({**h, "state": {"speed": "fast"}}).encode(), data], "state.speed"),
         "unknown type": ([json.dumps({"type": "reboot"}).encode()], "unknown request type"),
+        "nested 2,000 deep": ([b"[" * 2000 + b"]" * 2000, data], "nests too deeply"),  # 4 KB that once stopped it
+        "bad car name": ([json.dumps({**h, "car": ""}).encode(), data], "car ''"),
     }
     for name, (parts, message) in bad.items():
         out = raw_request(server.address, parts)
@@ -119,6 +121,29 @@ def test_bad_requests_get_errors_that_name_the_problem_and_serving_goes_on(serve
     assert info["driver"]["camera_shape"] == list(SHAPE) and "shared" in info["modes"]
     log = server.stop()
     assert log.count("bad request") == len(bad) and f"{len(bad) + 2} requests ({len(bad)} bad)" in log
+
+
+def test_car_states_are_bounded_and_a_named_car_keeps_its_state_across_connections(driver_file):
+    from drivelab.serve.server import Predictor
+
+    now = [0.0]
+    pred = Predictor(load_driver(driver_file), max_clients=3, idle_s=10.0, clock=lambda: now[0])
+    frame = predict_request(np.zeros((*SHAPE, 3), np.uint8), {"speed": 2.0})
+    named = predict_request(np.zeros((*SHAPE, 3), np.uint8), {"speed": 2.0}, car="rc-1")
+    for k in range(50):  # fifty short-lived clients: at most three states at any time
+        assert json.loads(pred.handle(f"id{k}".encode(), frame)[0])["ok"]
+        assert len(pred.clients) <= 3
+    assert pred.cars_seen == 50 and pred.evicted == 47
+    pred.handle(b"first socket", named)
+    state = pred.clients[("car", "rc-1")]
+    integral = state["speed"].integral
+    pred.handle(b"a retry's new socket", named)  # Lazy Pirate reconnects: same car, same state
+    assert pred.clients[("car", "rc-1")] is state and state["speed"].integral != integral and state["frames"] == 2
+    now[0] += 11.0  # idle beyond idle_s: dropped at the next request
+    pred.handle(b"someone else", frame)
+    assert ("car", "rc-1") not in pred.clients and len(pred.clients) == 1
+    with pytest.raises(ValueError, match="max_clients"):
+        Predictor(load_driver(driver_file), max_clients=0)
 
 
 def test_control_modes(server):

@@ -23,7 +23,10 @@ def serve(driver: str = typer.Argument(..., help=DRIVER_HELP),
           share: float = typer.Option(0.5, help="shared mode: the model's part of steering and throttle"),
           record: Optional[Path] = typer.Option(None, help="record every frame and the car's state here"),
           threads: Optional[int] = typer.Option(None, min=1, help="torch threads (default: torch's own)"),
-          device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto")):
+          device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
+          max_clients: int = typer.Option(64, min=1, help="cars whose driver state is kept (the least recently "
+                                                          "used is dropped beyond it)"),
+          idle_s: float = typer.Option(300.0, min=0.001, help="seconds after which an idle car's state is dropped")):
     """Serve a driver to cars over ZeroMQ (seed 002's predictor): frames in, commands out."""
     from ..drivers.saved import load_driver
     from ..serve.server import Predictor, serve as run
@@ -34,7 +37,7 @@ def serve(driver: str = typer.Argument(..., help=DRIVER_HELP),
         torch.set_num_threads(threads)
     try:
         predictor = Predictor(load_driver(driver, device=device), target_speed=target_speed, share=share,
-                              record=record)
+                              record=record, max_clients=max_clients, idle_s=idle_s)
         run(predictor, bind, log=err.print)
     except ValueError as exc:
         fail(str(exc))

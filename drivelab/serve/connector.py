@@ -15,6 +15,7 @@ whatever the server answers, with the same metrics as :func:`drivelab.eval.drive
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 
@@ -27,11 +28,13 @@ class ServerUnavailable(RuntimeError):
 
 class Connector:
     def __init__(self, address: str = "tcp://127.0.0.1:5555", timeout_ms: int = 1000, retries: int = 3,
-                 mode: str = "model_drives"):
+                 mode: str = "model_drives", car: str | None = None):
         import zmq
 
         self.zmq = zmq
         self.address, self.timeout_ms, self.retries, self.mode = address, int(timeout_ms), int(retries), mode
+        # a name for the car, so the server keeps its state when a retry opens a new socket
+        self.car = car or f"car-{os.getpid()}-{id(self):x}"
         self.ctx = zmq.Context()
         self.sock = None
         self.reconnects = self.failures = 0
@@ -60,7 +63,7 @@ class Connector:
         return self.request([json.dumps({"type": "info"}).encode()])
 
     def predict(self, frame: np.ndarray, state: dict | None = None, mode: str | None = None) -> dict:
-        return self.request(predict_request(frame, state, mode or self.mode))
+        return self.request(predict_request(frame, state, mode or self.mode, car=self.car))
 
     # -- a Donkey Car part ----------------------------------------------------------
     def run(self, image, speed: float = 0.0, steering: float = 0.0, throttle: float = 0.0):

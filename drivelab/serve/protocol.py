@@ -4,8 +4,13 @@ A **predict** request is two frames: a JSON header and the raw frame bytes::
 
     {"type": "predict", "dtype": "uint8", "shape": [120, 160, 3],
      "state": {"steering": 0.0, "throttle": 0.3, "gear": 1, "speed": 2.1, "timestamp": 12.35},
-     "mode": "model_drives"}
+     "mode": "model_drives", "car": "donkey-1"}
     <H * W * 3 bytes, row-major, RGB>
+
+``car`` (optional, 1-64 printable characters) names the car: the server keeps the
+driver's per-car state (frame memory, speed-controller integral) under that name, so a
+client that reconnects - a new socket, a new ZeroMQ identity - keeps it. Without it the
+state belongs to the connection.
 
 ``state`` is the car's: its speed (m/s) and the commands it is executing now, which in
 the modes with an expert are the expert's (a human with a controller). The reply is
@@ -40,11 +45,12 @@ class ProtocolError(ValueError):
     """A request the server cannot answer; the message names the part at fault."""
 
 
-def predict_request(frame: np.ndarray, state: dict | None = None, mode: str = "model_drives") -> list[bytes]:
+def predict_request(frame: np.ndarray, state: dict | None = None, mode: str = "model_drives",
+                    car: str | None = None) -> list[bytes]:
     """The two frames of a predict request for an (H, W, 3) uint8 frame."""
     frame = np.ascontiguousarray(frame)
     header = {"type": "predict", "dtype": str(frame.dtype), "shape": list(frame.shape),
-              "state": {**STATE_FIELDS, **(state or {})}, "mode": mode}
+              "state": {**STATE_FIELDS, **(state or {})}, "mode": mode, **({"car": car} if car else {})}
     return [json.dumps(header).encode(), frame.tobytes()]
 
 
@@ -54,10 +60,15 @@ def parse_request(parts: list[bytes]) -> tuple[dict, np.ndarray | None]:
         raise ProtocolError("empty message: expected a JSON header frame")
     try:
         header = json.loads(parts[0].decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except RecursionError:
+        raise ProtocolError("header frame nests too deeply to parse (a JSON header is one flat object)") from None
+    except (UnicodeDecodeError, ValueError) as exc:
         raise ProtocolError(f"header frame is not JSON: {exc}") from None
     if not isinstance(header, dict):
         raise ProtocolError(f"header must be a JSON object, got {type(header).__name__}")
+    car = header.get("car")
+    if car is not None and not (isinstance(car, str) and 0 < len(car) <= 64 and car.isprintable()):
+        raise ProtocolError(f"car {car!r:.80}: expected a name of 1-64 printable characters")
     kind = header.get("type", "predict")
     if kind == "info":
         return header, None

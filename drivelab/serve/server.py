@@ -3,9 +3,12 @@
 ``Predictor`` turns one request into one command: it hands the frame to the driver
 exactly as the simulator would (so the driver's own preprocessing runs: JPEG round
 trip at the recorded quality, crop, resize, frame memory), applies the control mode and
-times the model. Each client (a ZeroMQ identity) gets its own copy of the driver's
-per-run state (frame memory, previous action, speed-controller integral), so several
-cars can share one server.
+times the model. Each car gets its own copy of the driver's per-run state (frame memory,
+previous action, speed-controller integral), so several cars can share one server: a car
+is the name a request gives (``car``), else the client's ZeroMQ identity. The states are
+bounded: one idle for ``idle_s`` seconds is dropped, and beyond ``max_clients`` the one
+used longest ago makes room, so short-lived or reconnecting clients cannot grow the
+server without end.
 
 ``serve`` is the loop: a ROUTER socket (a client that dies mid-request cannot wedge
 it, unlike REP), polled with a timeout so SIGINT and SIGTERM stop it cleanly; a bad
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import signal
+from collections import OrderedDict
 import threading
 import time
 from pathlib import Path
@@ -32,16 +36,23 @@ from .protocol import MODES, ProtocolError, SpeedController, error_reply, parse_
 class Predictor:
     """One driver answering requests from any number of clients."""
 
-    def __init__(self, driver, target_speed: float = 8.0, share: float = 0.5, record: str | Path | None = None):
+    def __init__(self, driver, target_speed: float = 8.0, share: float = 0.5, record: str | Path | None = None,
+                 max_clients: int = 64, idle_s: float = 300.0, clock=time.monotonic):
         require_camera_driver(driver, "the predictor")
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"share must be in [0, 1], got {share}")
+        if not (isinstance(max_clients, int) and max_clients >= 1):
+            raise ValueError(f"max_clients must be a whole number >= 1, got {max_clients!r}")
+        if not (np.isfinite(idle_s) and idle_s > 0):
+            raise ValueError(f"idle_s must be a positive number of seconds, got {idle_s!r}")
+        self.max_clients, self.idle_s, self.clock = max_clients, float(idle_s), clock
         self.template = driver
         self.camera_shape = tuple(int(s) for s in driver.camera_shape)
         self.action_mode = driver.action_mode
         self.target_speed = float(target_speed)
         self.share = float(share)
-        self.clients: dict[bytes, dict] = {}
+        self.clients: OrderedDict[tuple, dict] = OrderedDict()  # car -> its state, least recently used first
+        self.cars_seen = self.evicted = 0
         self.writer = None
         if record is not None:
             from ..data.udacity import UdacityWriter
@@ -56,15 +67,31 @@ class Predictor:
                            "throttle": "model" if self.action_mode == "continuous" else "controller",
                            "model": cfg.get("model", {}).get("name") if isinstance(cfg.get("model"), dict) else None},
                 "modes": list(MODES), "target_speed": self.target_speed, "share": self.share,
+                "max_clients": self.max_clients, "idle_s": self.idle_s,
                 "recording": self.writer is not None}
 
-    def _client(self, who: bytes) -> dict:
-        if who not in self.clients:
-            driver = copy.deepcopy(self.template) if self.clients else self.template
+    def _client(self, who: bytes, car: str | None = None) -> dict:
+        key = ("car", car) if car else ("connection", who)
+        now = self.clock()
+        while self.clients:  # drop the states idle too long (the oldest first)
+            oldest = next(iter(self.clients))
+            if now - self.clients[oldest]["seen"] <= self.idle_s:
+                break
+            del self.clients[oldest]
+            self.evicted += 1
+        if key in self.clients:
+            self.clients.move_to_end(key)
+        else:
+            if len(self.clients) >= self.max_clients:
+                self.clients.popitem(last=False)
+                self.evicted += 1
+            driver = copy.deepcopy(self.template)  # the template stays fresh for the next car
             driver.reset(1)
-            self.clients[who] = {"driver": driver, "speed": SpeedController(self.target_speed),
-                                 "episode": len(self.clients), "frames": 0}
-        return self.clients[who]
+            self.clients[key] = {"driver": driver, "speed": SpeedController(self.target_speed),
+                                 "episode": self.cars_seen, "frames": 0}
+            self.cars_seen += 1
+        self.clients[key]["seen"] = now
+        return self.clients[key]
 
     def handle(self, who: bytes, parts: list[bytes]) -> tuple[bytes, str | None]:
         """(reply, None) for a good request, (error reply, the problem) for a bad one; never
@@ -77,13 +104,17 @@ class Predictor:
             if tuple(frame.shape[:2]) != self.camera_shape:
                 raise ProtocolError(f"frame of {frame.shape[0]}x{frame.shape[1]}, the driver sees "
                                     f"{self.camera_shape[0]}x{self.camera_shape[1]} frames")
-            return reply(**self.predict(who, frame, header["state"], header["mode"])), None
+            return reply(**self.predict(who, frame, header["state"], header["mode"], header.get("car"))), None
         except ProtocolError as exc:
             self.errors += 1
             return error_reply(str(exc)), str(exc)
+        except Exception as exc:  # noqa: BLE001 - whatever a request does, the server answers and goes on
+            self.errors += 1
+            problem = f"the request could not be answered: {type(exc).__name__}: {exc}"
+            return error_reply(problem), problem
 
-    def predict(self, who: bytes, frame: np.ndarray, state: dict, mode: str) -> dict:
-        c = self._client(who)
+    def predict(self, who: bytes, frame: np.ndarray, state: dict, mode: str, car: str | None = None) -> dict:
+        c = self._client(who, car)
         t0 = time.perf_counter()
         action = c["driver"].act(frame[None], None)
         latency_ms = (time.perf_counter() - t0) * 1e3
@@ -163,6 +194,7 @@ def serve(predictor: Predictor, bind: str = "tcp://127.0.0.1:5555", stop: thread
         predictor.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    summary = {"requests": predictor.requests, "errors": predictor.errors, "clients": len(predictor.clients)}
+    summary = {"requests": predictor.requests, "errors": predictor.errors, "clients": predictor.cars_seen,
+               "evicted": predictor.evicted}
     log(f"stopped: {summary['requests']} requests ({summary['errors']} bad) from {summary['clients']} clients")
     return summary
