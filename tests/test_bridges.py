@@ -73,6 +73,22 @@ def _jpeg_b64(frame) -> str:
     return base64.b64encode(buf.getvalue()).decode()
 
 
+def test_udacity_nan_speed_is_a_bad_message_and_each_connection_has_its_own_controller():
+    from drivelab.serve.udacity import UdacityBridge
+
+    said = []
+    bridge = UdacityBridge(camera_driver((160, 320)), log=said.append)
+    image = _jpeg_b64(np.full((160, 320, 3), 120, np.uint8))
+    msg = lambda speed: {"steering_angle": "0", "throttle": "0", "speed": speed, "image": image}  # noqa: E731
+    assert bridge.on_telemetry(msg("nan"), "a") == ("steer", {"steering_angle": "0", "throttle": "0"})
+    assert "speed 'nan' is not a finite number" in said[-1]
+    first = float(bridge.on_telemetry(msg("3.0"), "a")[1]["throttle"])
+    assert np.isfinite(first) and first > 0  # the NaN never reached the controller
+    bridge.on_telemetry(msg("3.0"), "a")
+    bridge.connect("b")  # another simulator: its controller starts from zero
+    assert float(bridge.on_telemetry(msg("3.0"), "b")[1]["throttle"]) == pytest.approx(first)
+
+
 def test_udacity_bridge_answers_telemetry_like_drive_py(tmp_path):
     socketio = pytest.importorskip("socketio")
     assert socketio.__version__.startswith("4.")  # the simulator's protocol generation

@@ -17,6 +17,7 @@ Python 3.11 refuses, so :class:`_Manager` emits with ``asyncio.gather`` instead.
 from __future__ import annotations
 
 import asyncio
+import math
 import threading
 
 from ..envs import actions as A
@@ -24,6 +25,7 @@ from .donkey import decode_image
 from .protocol import SpeedController, require_camera_driver
 
 PORT = 4567
+MAX_MESSAGE_MB = 4  # aiohttp's default websocket message limit
 
 
 class UdacityBridge:
@@ -33,20 +35,31 @@ class UdacityBridge:
         require_camera_driver(driver, "the Udacity bridge")
         self.driver = driver
         self.shape = tuple(driver.camera_shape)
-        # drive.py's PI controller: speed in mph, integral summed per frame, unclamped
-        self.controller = SpeedController(target_mph, kp=0.1, ki=0.002, dt=1.0, clamp=None)
+        self.target_mph = float(target_mph)
+        self.controllers: dict[str, SpeedController] = {}  # one per connection: a new drive starts afresh
         self.log = log
         self.frames = self.errors = self.manual = 0
         driver.reset(1)
 
-    def on_telemetry(self, data) -> tuple[str, dict]:
-        """(event, payload) to send back for one telemetry message."""
+    def connect(self, sid: str = "") -> None:
+        """A simulator connected: its drive starts with a fresh controller and driver state."""
+        # drive.py's PI controller: speed in mph, integral summed per frame, unclamped
+        self.controllers[sid] = SpeedController(self.target_mph, kp=0.1, ki=0.002, dt=1.0, clamp=None)
+        self.driver.reset(1)
+
+    def disconnect(self, sid: str = "") -> None:
+        self.controllers.pop(sid, None)
+
+    def on_telemetry(self, data, sid: str = "") -> tuple[str, dict]:
+        """(event, payload) to send back for one telemetry message of connection ``sid``."""
         if not data:
             self.manual += 1
             return "manual", {}
         try:
             frame = decode_image(data["image"])
             mph = float(data["speed"])
+            if not math.isfinite(mph):  # one NaN would poison the controller's integral for good
+                raise ValueError(f"speed {data['speed']!r} is not a finite number")
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             self.errors += 1
             self.log(f"bad telemetry ({type(exc).__name__}: {exc}); answered with a stop")
@@ -57,7 +70,9 @@ class UdacityBridge:
                      f"{self.shape[0]}x{self.shape[1]}; answered with a stop")
             return "steer", {"steering_angle": "0", "throttle": "0"}
         steer, throttle, _, _ = A.to_controls(self.driver.action_mode, self.driver.act(frame[None], None), 1, 0.0)
-        thr = self.controller.update(mph) if throttle is None else float(throttle[0])
+        if sid not in self.controllers:
+            self.connect(sid)
+        thr = self.controllers[sid].update(mph) if throttle is None else float(throttle[0])
         self.frames += 1
         return "steer", {"steering_angle": f"{float(steer[0]):.6f}", "throttle": f"{thr:.6f}"}
 
@@ -97,11 +112,19 @@ def serve_udacity(bridge: UdacityBridge, host: str = "127.0.0.1", port: int = PO
     @sio.on("connect")
     async def connect(sid, environ):
         bridge.log("simulator connected")
+        bridge.connect(sid)
         await sio.emit("steer", {"steering_angle": "0", "throttle": "0"}, room=sid)
+
+    @sio.on("disconnect")
+    async def disconnect(sid):
+        bridge.disconnect(sid)
+        # the transport ends a connection whose message exceeds its limit (about 4 MB) with no word of its own
+        bridge.log(f"simulator disconnected after {bridge.frames} frames (a telemetry message over the "
+                   f"transport's size limit, about {MAX_MESSAGE_MB} MB, also ends the connection)")
 
     @sio.on("telemetry")
     async def telemetry(sid, data=None):
-        event, payload = bridge.on_telemetry(data)
+        event, payload = bridge.on_telemetry(data, sid)
         await sio.emit(event, payload, room=sid)
 
     stop = stop or threading.Event()
