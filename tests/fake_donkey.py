@@ -26,13 +26,14 @@ SCENES = ["generated_road", "generated_track", "warehouse"]
 
 
 class FakeDonkeySim:
-    def __init__(self, track_seed: int = 2001):
+    def __init__(self, track_seed: int = 2001, stale_frames: int = 0):
         self.server = socket.socket()
         self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.server.bind(("127.0.0.1", 0))
         self.server.listen(1)
         self.port = self.server.getsockname()[1]
         self.track_seed = track_seed
+        self.stale_frames = stale_frames  # frames at the default 120x160 sent before cam_config takes effect
         self.received: list[dict] = []
         self.errors: list[str] = []
         self.ctes: list[float] = []
@@ -84,6 +85,11 @@ class FakeDonkeySim:
                     env = DriveEnv(style="circuit", obs_mode="camera", camera_shape=shape, action_mode="continuous",
                                    tracks=[self.track_seed])
                     _, info = env.reset(seed=0)
+                    if self.stale_frames:
+                        default = DriveEnv(style="circuit", obs_mode="camera", camera_shape=(120, 160),
+                                           action_mode="continuous", tracks=[self.track_seed])
+                        _, stale_info = default.reset(seed=0)
+                        self._send(conn, *[self._telemetry(default, stale_info)] * self.stale_frames)
                     self._send(conn, self._telemetry(env, info))
                 elif kind == "control":
                     steer, thr, brake = float(msg["steering"]), float(msg["throttle"]), float(msg["brake"])

@@ -44,6 +44,17 @@ def test_donkey_drive_speaks_the_protocol_and_reports_drive_metrics():
     assert m["interventions"] == sum(r["msg_type"] == "reset_car" for r in sim.received)
 
 
+def test_donkey_skips_frames_sent_before_cam_config_takes_effect():
+    said = []
+    sim = FakeDonkeySim(stale_frames=3)
+    m = drive_donkey(camera_driver((60, 80)), port=sim.port, steps=5, log=said.append)
+    assert m["steps"] == 5 and "skipped 3 telemetry frame(s) sent before cam_config took effect" in said
+    sim = FakeDonkeySim(stale_frames=3)  # a simulator that keeps its size: the clear error, after the grace
+    with pytest.raises(DonkeyError, match=r"telemetry frames are 120x160, the driver sees 60x80 \(the simulator "
+                                          r"ignored cam_config for 0 s\)"):
+        drive_donkey(camera_driver((60, 80)), port=sim.port, steps=5, resize_grace_s=0, log=lambda *_: None)
+
+
 def test_donkey_errors_are_clear():
     port = free_port()
     with pytest.raises(DonkeyError, match=f"not running at 127.0.0.1:{port}"):

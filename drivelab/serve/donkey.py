@@ -137,8 +137,13 @@ def load_scene(client: DonkeyClient, scene: str, camera_shape, car_name: str = "
 
 def drive_donkey(driver, host: str = "127.0.0.1", port: int = PORT, scene: str = "generated_road",
                  steps: int = 1200, max_cte: float = 8.0, target_speed: float = 2.0, reset_on_event: bool = True,
-                 progress=None, log=print, timeout_s: float = 10.0, retries: int = 3) -> dict:
-    """Drive ``steps`` telemetry frames of the Donkey simulator with a camera driver."""
+                 progress=None, log=print, timeout_s: float = 10.0, retries: int = 3,
+                 resize_grace_s: float = 2.0) -> dict:
+    """Drive ``steps`` telemetry frames of the Donkey simulator with a camera driver.
+
+    A simulator streams frames at its default size until ``cam_config`` takes effect:
+    frames of another size are skipped for ``resize_grace_s`` seconds (wall clock: the
+    simulator runs in real time) from the first one, then they are an error."""
     require_camera_driver(driver, "the Donkey bridge")
     shape = tuple(driver.camera_shape)
     client = DonkeyClient(host, port, timeout_s=timeout_s, retries=retries, log=log)
@@ -147,12 +152,20 @@ def drive_donkey(driver, host: str = "127.0.0.1", port: int = PORT, scene: str =
         driver.reset(1)
         speed_hold, prev_xz = SpeedController(target_speed), None
         abs_cte, eq1s, distance, interventions, hits, done = [], [], 0.0, 0, 0, 0
+        first_wrong, skipped = None, 0
         while done < steps:
             msg = client.wait_for("telemetry")
             frame = decode_image(msg.get("image", ""))
             if frame.shape[:2] != shape:
+                first_wrong = time.monotonic() if first_wrong is None else first_wrong
+                if done == 0 and time.monotonic() - first_wrong < resize_grace_s:
+                    skipped += 1  # still the default size: cam_config has not taken effect yet
+                    continue
                 raise DonkeyError(f"telemetry frames are {frame.shape[0]}x{frame.shape[1]}, the driver sees "
-                                  f"{shape[0]}x{shape[1]} (the simulator ignored cam_config)")
+                                  f"{shape[0]}x{shape[1]} (the simulator ignored cam_config"
+                                  f"{f' for {resize_grace_s:g} s' if done == 0 else ''})")
+            if skipped and done == 0:
+                log(f"skipped {skipped} telemetry frame(s) sent before cam_config took effect")
             speed, cte = float(msg.get("speed", 0.0)), float(msg.get("cte", 0.0))
             xz = np.array([float(msg.get("pos_x", 0.0)), float(msg.get("pos_z", 0.0))])
             if prev_xz is not None:
