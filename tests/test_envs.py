@@ -167,10 +167,39 @@ def test_road_end_is_a_success():
     (dict(cameras=("top",)), "unknown camera 'top'"),
     (dict(tracks="circuit/val"), "circuit tracks but this env drives style 'road'"),
     (dict(tracks="road/holdout"), "unknown split 'holdout'"),
+    (dict(camera_shape=(0, 80)), r"camera_shape\[0\] \(H\) must be a whole number in \[8, 4096\], got 0"),
+    (dict(camera_shape=(80, 100000)), r"camera_shape\[1\] \(W\) must be a whole number in \[8, 4096\]"),
+    (dict(camera_shape=(80.5, 80)), r"camera_shape\[0\] \(H\)"),
+    (dict(camera_shape=80), r"camera_shape must be \(H, W\), got 80"),
+    (dict(n_rays=0), "n_rays must be a whole number >= 1, got 0"),
+    (dict(ray_range=0.0), "ray_range must be a finite number > 0, got 0.0"),
+    (dict(target_speed=float("nan")), "target_speed must be a finite number >= 0, got nan"),
+    (dict(target_speed=-1.0), "target_speed must be a finite number >= 0"),
+    (dict(max_cte=0), "max_cte must be a finite number > 0, got 0"),
+    (dict(cte_limit=float("inf")), "cte_limit must be a finite number > 0, got inf"),
 ])
 def test_bad_arguments_are_clear_errors(kw, match):
     with pytest.raises(ValueError, match=match):
         DriveEnv(style="road", **kw)
+
+
+def test_bad_vector_sizes_reset_options_and_a_closed_env_are_clear_errors():
+    with pytest.raises(ValueError, match="num_envs \\(cars\\) must be a whole number >= 1, got 0"):
+        DriveVectorEnv(0, style="road", obs_mode="rays")
+    env = DriveEnv(style="road", obs_mode="rays")
+    with pytest.raises(ValueError, match="unknown reset option 'trak_seed'; expected some of track_seed, "
+                                         "start_offset, start_heading"):
+        env.reset(seed=0, options={"trak_seed": 7})
+    with pytest.raises(ValueError, match=r"options\['start_heading'\]: expected one finite number"):
+        env.reset(seed=0, options={"start_heading": "left"})
+    with pytest.raises(ValueError, match=r"options\['start_offset'\] = 40 m puts car 0 off its track"):
+        env.reset(seed=0, options={"start_offset": 40.0})
+    _, info = env.reset(seed=0, options={"start_offset": 1.0})
+    assert abs(info["cte"]) < 5  # never the internal 10000 of a car outside its track
+    env.close()
+    for call in (lambda: env.reset(seed=0), lambda: env.step(np.zeros(2, np.float32))):
+        with pytest.raises(RuntimeError, match="closed DriveEnv"):
+            call()
 
 
 def test_unknown_style_is_a_clear_error():

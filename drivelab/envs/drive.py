@@ -54,6 +54,8 @@ class DriveCore:
                  realism: str = "none"):
         if style not in STYLES:
             raise ValueError(f"unknown style {style!r}; expected one of {', '.join(STYLES)}")
+        _check_arguments(num_cars=num_cars, camera_shape=camera_shape, n_rays=n_rays, ray_range=ray_range,
+                         target_speed=target_speed, max_cte=max_cte, cte_limit=cte_limit)
         if style == "waypoints" and not (track_params or {}).get("path"):
             raise ValueError("style 'waypoints' needs track_params={'path': 'track.csv'}")
         self.n = int(num_cars)
@@ -67,8 +69,6 @@ class DriveCore:
         for c in self.cameras:
             if c not in cam.CAMERA_OFFSETS:
                 raise ValueError(f"unknown camera {c!r}; expected some of {', '.join(cam.CAMERA_OFFSETS)}")
-        if len(camera_shape) != 2 or min(camera_shape) < 8:
-            raise ValueError(f"camera_shape must be (H, W) with both at least 8, got {camera_shape!r}")
         self.camera_spec = cam.CameraSpec(shape=(int(camera_shape[0]), int(camera_shape[1])),
                                           aa_cell=cam.R.CELL if antialias else 0.0)
         self.track_seeds_pool = [0] if style == "waypoints" else track_set(style, tracks)
@@ -136,6 +136,11 @@ class DriveCore:
     def reset_cars(self, idx: np.ndarray, seeds: Sequence[int | None] | None = None, options: dict | None = None):
         idx = np.asarray(idx, dtype=np.int64)
         options = options or {}
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option {unknown[0]!r}; expected some of {', '.join(RESET_OPTIONS)}")
         pinned = options.get("track_seed")
         if pinned is not None:
             try:  # one seed for every car, or one per car
@@ -183,12 +188,16 @@ class DriveCore:
             hi = np.where(closed, mf[:, cam.R.F_LENGTH], np.maximum(mf[:, cam.R.F_FINISH] - 100.0, lo))
             self.world.reset(idx, self.world.slots[idx], start_s=lo + np.asarray(starts) * (hi - lo),
                              start_lateral=lateral, start_heading=heading)
-        for i in idx:
+        for j, i in enumerate(idx):
             tr = self.world.track(i)
             self.max_cte[i] = self.max_cte_override if self.max_cte_override is not None else tr.default_max_cte
             self.half_width[i] = tr.half_width
             self.lane_half[i] = 0.5 * tr.lane_width
             self.closed[i] = tr.closed
+            if lateral is not None and self.world.state[W.OFFSET, i] >= W.OUTSIDE:
+                raise ValueError(f"options['start_offset'] = {lateral[j]:g} m puts car {i} off its track "
+                                 f"({self.track_seeds[i]}: the road is {tr.half_width:.2f} m either side of its "
+                                 "centreline); reset it with an offset on the road")
         self.clipped[idx] = 0
         if self.latency is not None:
             self.latency.fill(self._fresh(idx), idx, self.n)
@@ -307,12 +316,46 @@ class DriveCore:
         }
 
 
+RESET_OPTIONS = ("track_seed", "start_offset", "start_heading")
+MAX_CAMERA_SIDE = 4096
+
+
+def _check_arguments(num_cars, camera_shape, n_rays, ray_range, target_speed, max_cte, cte_limit) -> None:
+    """The constructor's numeric arguments, each checked against its range; the error names it."""
+    def whole(name, v, lo, hi=None):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v > hi):
+            raise ValueError(f"{name} must be a whole number {f'in [{lo}, {hi}]' if hi else f'>= {lo}'}, got {v!r}")
+
+    def positive(name, v, allow_zero=False, optional=True):
+        if v is None and optional:
+            return
+        ok = isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) and np.isfinite(v)
+        if not ok or v < 0 or (v == 0 and not allow_zero):
+            raise ValueError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+
+    whole("num_envs (cars)", num_cars, 1)
+    try:
+        h, w = camera_shape
+    except (TypeError, ValueError):
+        raise ValueError(f"camera_shape must be (H, W), got {camera_shape!r}") from None
+    whole("camera_shape[0] (H)", h, 8, MAX_CAMERA_SIDE)
+    whole("camera_shape[1] (W)", w, 8, MAX_CAMERA_SIDE)
+    whole("n_rays", n_rays, 1)
+    positive("ray_range", ray_range, optional=False)
+    positive("target_speed", target_speed, allow_zero=True)
+    positive("max_cte", max_cte)
+    positive("cte_limit", cte_limit)
+
+
 def _per_car(options: dict, key: str, n: int) -> np.ndarray | None:
     """An option given once for every car or once per car, as floats (None: not given)."""
     value = options.get(key)
     if value is None:
         return None
-    arr = np.asarray(value, dtype=np.float64).ravel()
+    try:
+        arr = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"options[{key!r}]: expected one finite number or {n} of them, got {value!r}") from None
     if arr.size not in (1, n) or not np.isfinite(arr).all():
         raise ValueError(f"options[{key!r}]: expected one finite number or {n} of them, got {value!r}")
     return np.broadcast_to(arr, (n,)).copy()
@@ -331,6 +374,16 @@ class _Shared:
     core: DriveCore
     render_mode: str | None
     _frames = None
+
+    _closed = False
+
+    def close(self, **kwargs):
+        self._closed = True
+        super().close(**kwargs)
+
+    def _check_open(self, what: str) -> None:
+        if self._closed:
+            raise RuntimeError(f"{what} on a closed {type(self).__name__}: make a new env")
 
     def render(self):
         """Car 0's camera view beside a top-down map with its trajectory, (240, 560, 3) uint8."""
@@ -415,6 +468,7 @@ class DriveEnv(_Shared, gym.Env):
         self._make_frames()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._check_open("reset")
         super().reset(seed=seed)
         car_seed = seed if seed is not None else (None if self.core.rngs[0] is not None
                                                    else int(self.np_random.integers(2**63 - 1)))
@@ -424,6 +478,7 @@ class DriveEnv(_Shared, gym.Env):
         return self._unbatch(self.core.observe()), self._info(None)
 
     def step(self, action):
+        self._check_open("step")
         rewards, term, trunc, ev = self.core.step(np.asarray(action)[None])
         if self._frames is not None:
             self._frames.record()
@@ -461,6 +516,7 @@ class DriveVectorEnv(_Shared, VectorEnv):
         self._make_frames()
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
+        self._check_open("reset")
         super().reset(seed=seed)
         n = self.num_envs
         if seed is None:
@@ -479,6 +535,7 @@ class DriveVectorEnv(_Shared, VectorEnv):
         return self.core.observe(), self._infos(None)
 
     def step(self, actions):
+        self._check_open("step")
         rewards, term, trunc, ev = self.core.step(actions)
         redo = np.flatnonzero(self._autoreset)
         if len(redo):
