@@ -78,6 +78,39 @@ def test_a_run_reported_on_tracks_it_learned_on_is_refused_before_any_work(metho
     assert proc.returncode == 2 and message in proc.stderr and not (tmp_path / "cli").exists()
 
 
+def test_non_finite_settings_and_a_generation_far_over_the_budget_are_refused(tmp_path):
+    for bad in ({"es": {"lr": float("inf")}}, {"sigma": float("nan")}, {"selection": {"steps": 10}, "budget_minutes": float("inf")}):
+        with pytest.raises(learn.ConfigError, match="finite number"):
+            learn.make_config("es", preset="rays", **bad)
+    config = learn.make_config("es", preset="rays", pop=100_000_000, budget_steps=1_000, eval_suites=[])
+    with pytest.raises(learn.ConfigError, match=r"one generation \(pop 100000000 x 2 episode\(s\) x 600 steps = up "
+                                                r"to 120,000,000,000 steps\) is over 10 times budget_steps 1,000"):
+        learn.run(config, tmp_path / "huge")
+    assert not (tmp_path / "huge").exists()
+
+
+def test_a_fresh_run_over_an_unstarted_one_starts_clean_and_metrics_stay_json(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.yaml").write_text("method: es\n")
+    (out / "metrics.jsonl").write_text('{"generation": 1, "old": true}\n{"generation": 2, "old": true}\n')
+    said = []
+    config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50,
+                               selection={"steps": 50, "episodes": 1}, eval_suites=[], threads=1)
+    learn.run(config, out, log=said.append)
+    rows = RunDir(out).metrics()
+    assert rows and not any(r.get("old") for r in rows) and [r["generation"] for r in rows] == list(range(1, len(rows) + 1))
+    assert any("never reached its first checkpoint" in m for m in said)
+    RunDir(out).log({"generation": 9, "fitness_best": float("-inf"), "val": float("nan")})
+    last = (out / "metrics.jsonl").read_text().splitlines()[-1]
+    assert json.loads(last) == {"generation": 9, "fitness_best": None, "val": None}  # JSON, not -Infinity
+    with (out / "metrics.jsonl").open("a") as f:
+        f.write('{"generation": 10, "fitn')  # a crash mid-append
+    warned = []
+    assert RunDir(out, warn=warned.append).metrics()[-1]["generation"] == 9
+    assert "was cut off mid-write" in warned[0]
+
+
 def test_a_test_drive_on_a_training_track_is_refused(tmp_path):
     from drivelab.data.record import record
     from drivelab.drivers import PurePursuit

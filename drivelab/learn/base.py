@@ -46,7 +46,7 @@ class Selection(BaseModel):
     its learners.
     """
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     tracks: str | None = Field(None, description="track set of the selection episodes (default: <style>/val)")
     episodes: int = Field(4, ge=1, le=20, description="selection episodes: the set's first tracks")
     steps: int = Field(1200, ge=1, description="steps per selection episode")
@@ -76,7 +76,7 @@ class Selection(BaseModel):
 class LearnerConfig(BaseModel):
     """The fields every method has; a method's own settings live in its section."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     method: str
     seed: int = Field(0, description="the run's random seed")
     budget_minutes: float | None = Field(None, gt=0, description="stop at the first generation or epoch after this")
@@ -182,7 +182,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     from .splits import check_disjoint, run_sets
 
     check_disjoint(config, str(out))  # before any work: reported tracks are never learned or selected on
-    run_dir = RunDir(out)
+    run_dir = RunDir(out, warn=log)
     if resume:
         run_dir.check_resumable()
         data = run_dir.read_config()
@@ -191,6 +191,9 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
         check_resume(validate(method.config, data, str(run_dir.path / "config.yaml")), config, run_dir.path)
     else:
         run_dir.check_fresh()
+        if run_dir.path.is_dir() and any(run_dir.path.iterdir()):  # a run that never checkpointed: start clean
+            log(f"{run_dir.path}: a run that never reached its first checkpoint was here; starting afresh")
+            run_dir.discard_unstarted()
     t0 = time.perf_counter()
     try:
         with threads_fixed(config.threads):

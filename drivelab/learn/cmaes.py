@@ -21,7 +21,7 @@ from .evolution import train  # the shared loop is this method's loop
 
 
 class CMAESSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     diagonal_above: int = Field(1000, ge=0, description="sep-CMA (diagonal covariance) above this many parameters")
 
 

@@ -24,7 +24,7 @@ from .evolution import train  # the shared loop is this method's loop
 
 
 class ESSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     variant: Literal["openai", "plain"] = "openai"
     lr: float = Field(0.01, gt=0.0, description="step size (Adam for openai, plain SGD for plain)")
     l2: float = Field(0.005, ge=0.0, description="weight decay (openai)")

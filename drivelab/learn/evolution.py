@@ -36,7 +36,7 @@ TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
 
 
 class PolicyConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     model: dict
     normalize: bool = Field(False, description="standardise vector inputs by moments measured at the start")
     obs_mode: str | list[str] = "rays"
@@ -93,6 +93,10 @@ class EvolutionConfig(LearnerConfig):
         if self.NEEDS_SIGMA and self.sigma <= 0:
             raise ValueError(f"{self.method} needs sigma > 0")
         return self
+
+    def generation_steps(self) -> int:
+        """A generation's training steps when no episode ends early (selection steps come on top)."""
+        return self.pop * self.episodes * self.episode_steps
 
     def make_strategy(self, flat: FlatParams) -> "Strategy":
         raise NotImplementedError
@@ -190,6 +194,15 @@ def val_task(config: EvolutionConfig) -> RolloutTask:
 # -- the loop -------------------------------------------------------------------------
 def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trained:
     """Evolve until the budget is spent; checkpoint every generation; resume where it stopped."""
+    most = config.generation_steps()
+    if config.budget_steps is not None and most > 10 * config.budget_steps:
+        raise ConfigError(f"one generation (pop {config.pop} x {config.episodes} episode(s) x {config.episode_steps} "
+                          f"steps = up to {most:,} steps) is over 10 times budget_steps {config.budget_steps:,}: "
+                          "raise the budget or lower pop")
+    log(f"a generation takes up to {most:,} environment steps (pop {config.pop} x {config.episodes} episode(s) x "
+        f"{config.episode_steps} steps) plus its selection episodes; the budget stops at the first generation past "
+        f"{config.budget_steps or 0:,} steps" + (" (below one generation: the run stops after its first)"
+                                                 if config.budget_steps and config.budget_steps < most else ""))
     generation, steps, elapsed, last_selection = 0, 0, 0.0, 0
     best_val, best_theta = -np.inf, None
     if resume:
@@ -258,6 +271,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     if best_theta is None:
         raise RunDirError(f"{run_dir.path}: the budget was spent before the first generation ended")
     summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(elapsed, 2),
+               "budget_overshoot_steps": max(0, evaluate.steps - config.budget_steps) if config.budget_steps else None,
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes},
                "pop": config.pop, "sigma": config.sigma, "best_val": best_val}
     return Trained(config, spec.driver(best_theta).to(config.device), summary, ("steps", "environment steps"),

@@ -23,7 +23,7 @@ from .evolution import train  # the shared loop is this method's loop
 
 
 class GASettings(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     truncation: int = Field(10, ge=1, description="parents are the top T")
     elite_candidates: int = Field(3, ge=1, description="top candidates re-evaluated on val episodes for the elite")
 

@@ -9,6 +9,7 @@ renamed, so an interrupted run never leaves a half-written file behind.
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import shutil
 import zlib
@@ -58,9 +59,20 @@ def read_config_file(path: str | Path) -> dict:
     return data
 
 
+def _finite(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 class RunDir:
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, warn=None):
         self.path = Path(path)
+        self.warn = warn  # called with a message about what was found and mended (a torn metrics line)
 
     # -- starting and resuming -----------------------------------------------------
     def unstarted(self) -> bool:
@@ -112,8 +124,9 @@ class RunDir:
         return self.path / "metrics.jsonl"
 
     def log(self, row: dict) -> None:
+        """Append one row; a non-finite number is written as null (JSON has no Infinity)."""
         with self.metrics_path.open("a") as f:
-            f.write(json.dumps(row) + "\n")
+            f.write(json.dumps(_finite(row), allow_nan=False) + "\n")
             f.flush()
 
     def metrics(self) -> list[dict]:
@@ -127,6 +140,9 @@ class RunDir:
                 rows.append(json.loads(line))
             except json.JSONDecodeError as exc:
                 if j == len(lines) - 1:
+                    if self.warn is not None:
+                        self.warn(f"{self.metrics_path}: its last line {k} was cut off mid-write (a crash); "
+                                  "that row is dropped and the run resumes from its checkpoint")
                     break
                 raise RunDirError(f"{self.metrics_path}: line {k} is not JSON ({exc})") from None
         return rows

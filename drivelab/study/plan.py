@@ -40,7 +40,7 @@ REF = re.compile(r"\{(recording|run):([A-Za-z0-9_.-]+)\}")
 
 
 class Budget(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     steps: int | None = Field(None, gt=0, description="environment steps, for methods that count them")
     minutes: float | None = Field(None, gt=0, description="wall-clock minutes per run (every method)")
 
@@ -48,7 +48,7 @@ class Budget(BaseModel):
 class Recording(BaseModel):
     """``drivelab record``'s settings (see drivelab.data.record)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     driver: str = "expert"
     demonstrator: str = Field("exact", description="exact | human-like")
     style: str = "circuit"
@@ -62,7 +62,7 @@ class Recording(BaseModel):
 
 
 class Learner(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     method: str
     preset: str | None = None
@@ -84,7 +84,7 @@ class Column(BaseModel):
     """One column of a paper table: ``summary.KEY`` (the table's suite) or a dotted path
     into result.json (``offline.mae``, ``first_heldout_lap_generation``)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     key: str
     label: str | None = None
     format: str = "{:.2f}"
@@ -93,7 +93,7 @@ class Column(BaseModel):
 class Table(BaseModel):
     """A table in a paper's layout: rows are learners, cells mean +- std over seeds."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     title: str
     suite: str | None = None
     learners: list[str] | None = Field(None, description="rows, in order (default: every learner)")
@@ -106,7 +106,7 @@ class Claim(BaseModel):
     ``key`` (a column key: ``summary.KEY`` on ``suite``, or a path into result.json). The
     report gives every pair a verdict (drivelab.study.stats.verdict)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     text: str
     suite: str | None = None
     key: str
@@ -117,7 +117,7 @@ class Claim(BaseModel):
 
 
 class StudyConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     name: str
     description: str = ""
     seeds: list[int] = Field([0], min_length=1)
