@@ -71,3 +71,10 @@ def test_drive_a_user_track(tmp_path):
     out = json.loads(proc.stdout)
     assert out["interventions"] == 0 and out["distance"] > 100 and out["laps"] == 0
     assert (tmp_path / "oval.png").stat().st_size > 10_000
+
+
+def test_sweeps_with_no_key_or_a_repeated_value_are_refused_before_any_run(tmp_path):
+    for sweep, message in (("=1,2", "name the setting before '='"), ("sigma=0.1,0.1", "sigma=0.1 is given twice")):
+        proc = cli("train", "rs", "--preset", "rays", "--sweep", sweep, "--out", str(tmp_path / "s"), check=False)
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+    assert not (tmp_path / "s").exists()

@@ -247,3 +247,13 @@ def test_track_picture_of_a_wide_road_keeps_the_drive_in_view(tmp_path):
     expected = np.array(colormaps["plasma"](0.2 / 0.5)[:3]) * 255  # |cte| 0.2 on the 0-0.5 colour bar
     shown = np.abs(img[rows, cols] - expected).max(axis=1) < 40
     assert shown.mean() > 0.9
+
+
+@pytest.mark.parametrize("verb", [["eval", "expert", "--suite", "road/val"], ["drive", "expert", "--steps", "5"],
+                                  ["train", "es", "--preset", "rays", "--out", "NEVER"]])
+def test_a_seed_out_of_range_is_refused_before_any_work(verb, tmp_path):
+    verb = [str(tmp_path / "never") if v == "NEVER" else v for v in verb]
+    for seed in ("-1", str(2**64)):
+        proc = cli(*verb, "--seed", seed, check=False)
+        assert proc.returncode == 2 and "seed" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "never").exists()

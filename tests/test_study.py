@@ -143,6 +143,7 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     ({"suites": ["no/such"]}, "unknown suite"),
     ({"tables": [{"title": "T", "learners": ["zz"], "columns": [{"key": "steps"}]}]}, "no learner named 'zz'"),
     ({"claims": [{"text": "C", "key": "steps", "better": ["es"], "worse": ["zz"]}]}, "no learner named 'zz'"),
+    ({"seeds": [-1]}, "seed: Input should be greater than or equal to 0"),
     # reported on tracks a run selects on (the study's selection: the first 3 validation circuits)
     ({"selection": {"tracks": "circuit/val", "episodes": 3}}, "drives circuit tracks the run uses for selection: seeds "
                                                               "1000, 1001, 1002"),

@@ -31,7 +31,7 @@ def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (
            recovery: bool = typer.Option(False, help="drift off-centre now and then; keep only the corrections"),
            height: int = typer.Option(160, min=8, max=2048, help="frame height (Udacity: 160)"),
            width: int = typer.Option(320, min=8, max=4096, help="frame width (Udacity: 320)"),
-           seed: int = typer.Option(0, help="the run's random seed (tracks, starts, drifts)"),
+           seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed (tracks, starts, drifts)"),
            demonstrator: str = typer.Option("exact", help="exact | human-like (the expert with a reaction delay, "
                                             "steering noise and drifts to either side, corrected)"),
            realism: str = typer.Option("none", help="none | rc (the RC-car world: latency, noise, a narrow track)"),
@@ -85,7 +85,7 @@ def data_stats(data: list[Path] = typer.Argument(..., help="Udacity-layout folde
                out: Optional[Path] = typer.Option(None, help="PNG of the steering and throttle histograms"),
                balance: str = typer.Option("upsample", help="flatten (seed 000) | upsample (seed 002) | none"),
                skip_bad: bool = typer.Option(False, help="skip malformed rows and missing images, and count them"),
-               seed: int = typer.Option(0, help="seed of the balancing draw"),
+               seed: int = typer.Option(0, min=0, max=2**32 - 1, help="seed of the balancing draw"),
                json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Counts (rows, images, bad rows) and steering histograms before and after balancing."""
     import numpy as np

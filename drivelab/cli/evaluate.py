@@ -32,7 +32,7 @@ def _writable_dir(out: Path, option: str) -> None:
 
 def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
              suite: str = typer.Option("road/test", help="a suite name, e.g. road/test, seed001, seed002-laps"),
-             seed: int = typer.Option(0, help="the run's random seed"),
+             seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
              device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
              out: Optional[Path] = typer.Option(None, help="write results.csv/json, table.md, track PNGs, videos"),
              videos: bool = typer.Option(True, help="with --out: MP4s of the best and the worst episode"),

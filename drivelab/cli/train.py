@@ -75,6 +75,8 @@ def _overrides(flags: dict, given: dict, sets: list[str], config_cls=None) -> di
 def _sweep_values(method: str, preset, sweep: str) -> tuple[str, list]:
     key, eq, values = sweep.partition("=")
     key = key.strip()
+    if not key:
+        fail(f"--sweep {sweep!r}: name the setting before '=', e.g. --sweep sigma=0.01,0.02")
     module = learn.METHODS[method].load()
     if not eq:
         if not hasattr(module, "default_sweep"):
@@ -86,6 +88,9 @@ def _sweep_values(method: str, preset, sweep: str) -> tuple[str, list]:
     vals = [yaml.safe_load(v) for v in split_csv(values)]
     if not vals:
         fail(f"--sweep {sweep!r}: no values")
+    repeated = next((v for k, v in enumerate(vals) if v in vals[:k]), None)
+    if repeated is not None:  # checked before any run: the second would land in the first's folder
+        fail(f"--sweep {sweep!r}: {key}={repeated} is given twice")
     return key, vals
 
 
@@ -196,7 +201,7 @@ for _name in learn.METHODS:
 def pretrain_backbone(out: Path = typer.Argument(..., help="state dict file to write (torchvision ResNet-50 layout)"),
                       minutes: float = typer.Option(10.0, min=0.1, help="training time"),
                       batch_size: int = typer.Option(32, min=2, help="frames per step"),
-                      seed: int = typer.Option(0, help="the run's random seed"),
+                      seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
                       json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Pretrain a ResNet-50 backbone on lane-geometry regression from simulator frames, for
     `train bc --model resnet50_frozen --backbone-weights FILE` where ImageNet weights cannot be fetched."""

@@ -29,6 +29,7 @@ from ..files import atomic_write
 from .rundir import RunDir, RunDirError, SuiteNames, read_config_file
 
 Progress = Callable[[float, float | None, str], None]  # (done, total or None, status)
+MAX_SEED = 2**32 - 1  # seeds feed numpy's and torch's generators, and seed * constants stay in 64 bits
 
 
 class ConfigError(ValueError):
@@ -78,7 +79,7 @@ class LearnerConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     method: str
-    seed: int = Field(0, description="the run's random seed")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="the run's random seed")
     budget_minutes: float | None = Field(None, gt=0, description="stop at the first generation or epoch after this")
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="where torch runs; auto: CUDA when torch sees it")
     threads: int | None = Field(None, ge=1, description="torch + numba threads (default: all cores locally)")

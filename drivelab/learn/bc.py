@@ -72,7 +72,7 @@ class Config(LearnerConfig):
     test_data: list[str] = Field([], description="recordings on tracks never trained or selected on: the reported "
                                                  "offline metrics (without it only the selection split's are given)")
     patience: int = Field(3, ge=1, description="epochs without a better validation loss before stopping")
-    seed: int = 0
+    # seed: the common field (learn.base), checked there
     skip_bad: bool = False
     cache_dir: str | None = None
     eval_suites: SuiteNames = ["circuit/val"]
