@@ -1,6 +1,7 @@
 """NEAT: the batched evaluator against neat-python's own networks, the reproduction
 schemes, determinism and resume, the run directory."""
 
+import json
 import pickle
 import random
 
@@ -61,6 +62,12 @@ def test_recurrent_or_unsupported_configs_are_refused(tmp_path):
         _config(tmp_path, **{"DefaultGenome.activation_options": "sigmoid cube"})
     with pytest.raises(learn.ConfigError, match="neat_params.Genome: the INI has no section \\[Genome\\]"):
         _config(tmp_path, **{"Genome.x": 1})
+    with pytest.raises(learn.ConfigError, match="fitness_criterion = weird; expected one of max, min, mean"):
+        _config(tmp_path, **{"NEAT.fitness_criterion": "weird"})
+    headless = tmp_path / "headless.ini"
+    headless.write_text("pop_size = 50\nfitness_criterion = max\n")
+    with pytest.raises(learn.ConfigError, match="headless.ini: not a neat-python INI file"):
+        N.neat_config(learn.make_config("neat", neat_config=str(headless)), tmp_path / "out.ini")
 
 
 @pytest.mark.parametrize("scheme", ["purge", "nopurge"])
@@ -107,9 +114,13 @@ def test_neat_cli_writes_its_ini_and_trains(tmp_path):
     cli("train", "neat", "--write-config", str(ini))
     text = ini.read_text()
     assert "num_hidden              = 10" in text and "conn_add_prob           = 0.5" in text
-    proc = cli("train", "neat", "--neat-config", str(ini), "--pop", "8", "--generations", "2", "--reproduction",
+    clash = cli("train", "neat", "--neat-config", str(ini), "--pop", "8", "--out", str(tmp_path / "x"), check=False)
+    assert clash.returncode == 2 and "pop_size = 50, and pop = 8: give the population size once" in clash.stderr
+    proc = cli("train", "neat", "--neat-config", str(ini), "--set", "neat_params.NEAT.pop_size=8", "--generations", "2",
+               "--reproduction",
                "nopurge", "--set", "neat_params.DefaultGenome.conn_add_prob=0.3", "--set", "episode_steps=100", "--set", "heldout_suite=ninety/val", "--eval-suite", "",
                "--out", str(tmp_path / "run"), "--json")
     assert '"reproduction": "nopurge"' in proc.stdout
     assert "conn_add_prob = 0.3" in (tmp_path / "run" / "neat.ini").read_text()
+    assert json.loads(proc.stdout)["pop"] == 8  # the INI's pop_size, not a default put over it
     assert set(SCHEMES) == {"default", "purge", "nopurge"}

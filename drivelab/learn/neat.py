@@ -32,6 +32,7 @@ import copy
 import pickle
 import random
 import time
+import configparser
 from configparser import ConfigParser
 from pathlib import Path
 from typing import ClassVar, Literal, Optional
@@ -132,6 +133,9 @@ mutation_max  = 0.6
 """
 
 
+FITNESS_CRITERIA = ("max", "min", "mean")  # neat-python's
+
+
 class Config(LearnerConfig):
     """Every setting of a NEAT run (``config.yaml`` holds exactly this; the INI beside it)."""
 
@@ -141,7 +145,8 @@ class Config(LearnerConfig):
     neat_config: str | None = Field(None, description="an INI file of neat-python (default: seed 003's)")
     neat_params: dict[str, dict[str, str | float | int | bool]] = Field(
         {}, description="INI overrides by section: {DefaultGenome: {conn_add_prob: 0.3}}")
-    pop: int = Field(50, ge=4)
+    pop: int | None = Field(None, ge=4, description="population size (default: the INI's pop_size; the default INI's "
+                                                    "is 50)")
     generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
     style: Literal["road", "circuit", "ninety"] = "ninety"
     reward: Literal["checkpoints", "safe"] = "checkpoints"
@@ -179,19 +184,37 @@ def neat_config(config: Config, out: Path):
     import neat
 
     parser = ConfigParser()
+    source = config.neat_config or "the default NEAT config"
     if config.neat_config:
         path = Path(config.neat_config)
         if not path.is_file():
             raise ConfigError(f"neat_config {path}: no such file")
-        parser.read_string(path.read_text())
+        try:
+            parser.read_string(path.read_text(), source=str(path))
+        except (configparser.Error, UnicodeDecodeError) as exc:
+            raise ConfigError(f"neat_config {path}: not a neat-python INI file ({str(exc).splitlines()[0]})") from None
     else:
         parser.read_string(DEFAULT_INI)
+    if not parser.has_section("NEAT"):
+        raise ConfigError(f"{source}: no [NEAT] section (neat-python's INI needs [NEAT], [DefaultGenome], "
+                          "[DefaultSpeciesSet], [DefaultStagnation] and the reproduction's section)")
     for section, entries in config.neat_params.items():
         if not parser.has_section(section):
             raise ConfigError(f"neat_params.{section}: the INI has no section [{section}]")
         for name, value in entries.items():
             parser.set(section, name, str(value).lower() if isinstance(value, bool) else str(value))
-    parser.set("NEAT", "pop_size", str(config.pop))
+    criterion = parser.get("NEAT", "fitness_criterion", fallback="max")
+    if criterion not in FITNESS_CRITERIA:
+        raise ConfigError(f"{source}: [NEAT] fitness_criterion = {criterion}; expected one of "
+                          f"{', '.join(FITNESS_CRITERIA)}")
+    ini_pop = parser.get("NEAT", "pop_size", fallback=None)
+    if config.pop is not None:
+        if config.neat_config and ini_pop is not None and int(ini_pop) != config.pop:
+            raise ConfigError(f"{source}: [NEAT] pop_size = {ini_pop}, and pop = {config.pop}: give the population "
+                              "size once (drop --pop, or pop_size from the file)")
+        parser.set("NEAT", "pop_size", str(config.pop))
+    elif ini_pop is None:
+        raise ConfigError(f"{source}: [NEAT] has no pop_size; give it there or as --pop")
     scheme = SCHEMES[config.reproduction]
     if not parser.has_section(scheme.__name__):
         raise ConfigError(f"the NEAT config has no [{scheme.__name__}] section for --reproduction {config.reproduction}")
@@ -319,7 +342,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     plot_neat_network(best, cfg, run_dir.path / "best_network.png",
                       title=f"best genome {best.key}: fitness {best_fitness:.1f}")
     plot_species(run_dir.metrics(), run_dir.path / "species.png")
-    summary = {"steps": steps, "generations": pop.generation, "train_s": round(elapsed, 2), "pop": config.pop,
+    summary = {"steps": steps, "generations": pop.generation, "train_s": round(elapsed, 2), "pop": cfg.pop_size,
                "reproduction": config.reproduction, "best_fitness": best_fitness, "best_genome": best.key,
                "first_train_lap_generation": first_train_lap, "first_heldout_lap_generation": first_heldout_lap,
                "budget": {"generations": config.generations, "minutes": config.budget_minutes}}

@@ -335,7 +335,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
         rate = (CAMERA_STEPS_PER_S if camera else STEPS_PER_S).get(method, 5_000)
         train = config.budget_steps / rate
     elif method == "neat":
-        train = config.generations * getattr(config, "pop", 50) * 1_500 / 40_000
+        train = config.generations * (config.pop or 50) * 1_500 / 40_000
     elif method == "bc":
         train = config.epochs * rows * len(config.cameras) * (1 - config.val_fraction) / \
             _images_per_s(config.model, config.input_shape)
