@@ -177,6 +177,24 @@ def test_donkey_tub_import_skips_deleted_records(tmp_path):
     assert read_tub(nan, skip_bad=True).skipped == 1
 
 
+@pytest.mark.parametrize("line, value, message", [
+    (0, 7, r"line 1 \(inputs\) must be a list of names, got 7"),
+    (4, {"paths": 3}, "line 5: paths must be a list of catalog file names, got 3"),
+    (4, {"paths": ["catalog_0.catalog"], "deleted_indexes": {"a": 1}}, "deleted_indexes must be a list"),
+])
+def test_tub_manifests_with_numbers_where_lists_belong_are_named(tmp_path, line, value, message):
+    root = _tub(tmp_path)
+    parts = [json.loads(x) for x in (root / "manifest.json").read_text().splitlines()]
+    parts[line] = value
+    (root / "manifest.json").write_text("\n".join(json.dumps(m) for m in parts) + "\n")
+    with pytest.raises(DataError, match="manifest.json: " + message):
+        read_tub(root)
+    root = _tub(tmp_path / "again")
+    (root / "catalog_0.catalog").write_text("5\n")  # a record that is a number
+    with pytest.raises(DataError, match="catalog_0.catalog: line 1: a record must be a JSON object, got int"):
+        read_tub(root)
+
+
 def test_several_recordings_combine(recording, tmp_path):
     out, _ = recording
     log = read_datasets([out, _tub(tmp_path)])

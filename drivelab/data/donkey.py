@@ -29,11 +29,18 @@ def read_tub(root: str | Path, skip_bad: bool = False, check_images: bool = True
     if len(parts) < 5 or not isinstance(parts[4], dict):
         raise DataError(f"{manifest}: expected 5 JSON lines (inputs, types, metadata, manifest, catalogs), got {len(parts)}")
     inputs = parts[0]
+    if not isinstance(inputs, list) or not all(isinstance(k, str) for k in inputs):
+        raise DataError(f"{manifest}: line 1 (inputs) must be a list of names, got {str(inputs)[:80]}")
     for key in ("cam/image_array", "user/angle"):
         if key not in inputs:
             raise DataError(f"{manifest}: inputs lack {key!r} (have {inputs})")
-    deleted = set(parts[4].get("deleted_indexes", []))
+    deleted = parts[4].get("deleted_indexes", [])
+    if not isinstance(deleted, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in deleted):
+        raise DataError(f"{manifest}: line 5: deleted_indexes must be a list of record indexes, got {str(deleted)[:80]}")
+    deleted = set(deleted)
     catalogs = parts[4].get("paths") or sorted(p.name for p in root.glob("catalog_*.catalog"))
+    if not isinstance(catalogs, list) or not all(isinstance(c, str) for c in catalogs):
+        raise DataError(f"{manifest}: line 5: paths must be a list of catalog file names, got {str(catalogs)[:80]}")
     rows, skipped = [], 0
     for name in catalogs:
         path = root / name
@@ -58,6 +65,8 @@ def read_tub(root: str | Path, skip_bad: bool = False, check_images: bool = True
 
 def _record(rec: dict, root: Path, path: Path, lineno: int, check_images: bool) -> dict:
     where = f"{path}: line {lineno}"
+    if not isinstance(rec, dict):
+        raise DataError(f"{where}: a record must be a JSON object, got {type(rec).__name__}")
     try:
         image = root / "images" / rec["cam/image_array"]
         angle, throttle = float(rec["user/angle"]), float(rec.get("user/throttle", 0.0))
