@@ -180,7 +180,7 @@ def test_donkey_tub_import_skips_deleted_records(tmp_path):
 @pytest.mark.parametrize("line, value, message", [
     (0, 7, r"line 1 \(inputs\) must be a list of names, got 7"),
     (4, {"paths": 3}, "line 5: paths must be a list of catalog file names, got 3"),
-    (4, {"paths": ["catalog_0.catalog"], "deleted_indexes": {"a": 1}}, "deleted_indexes must be a list"),
+    (4, {"paths": ["catalog_0.catalog"], "deleted_indexes": {"a": 1}}, "line 5: deleted_indexes must be a list"),
 ])
 def test_tub_manifests_with_numbers_where_lists_belong_are_named(tmp_path, line, value, message):
     root = _tub(tmp_path)
