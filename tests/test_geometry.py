@@ -11,9 +11,9 @@ from drivelab.sim.bank import TrackBank
 from drivelab.sim.world import CTE, HEADING_ERROR, LAPS, PROGRESS, ARC_S, World
 
 
-def _world(path, n=1, **kw):
+def _world(path, n=1, closed=True, **kw):
     w = World(n, TrackBank(4), **kw)
-    w.reset(np.arange(n), [("waypoints", 0, {"path": str(path)})] * n)
+    w.reset(np.arange(n), [("waypoints", 0, {"path": str(path), "closed": closed})] * n)
     return w
 
 
@@ -40,7 +40,7 @@ def test_rays_in_a_straight_corridor(tmp_path, offset):
     from conftest import write_csv
 
     path = write_csv(tmp_path / "corridor.csv", [(x, 0.0) for x in np.linspace(0, 300, 31)])
-    w = _world(path)
+    w = _world(path, closed=False)  # closed, the line would turn back on itself at its ends
     # Heading +x, so "right" is -y: a car `offset` metres right of the centreline is at y = -offset.
     w.set_pose([0], 100.0, -offset, 0.0)
     half = w.track(0).half_width
@@ -59,7 +59,7 @@ def test_rays_in_a_straight_corridor(tmp_path, offset):
 
 def test_pinhole_projection_of_the_edge_lines(straight_csv):
     """Level camera: a ground point at lateral X and depth Z lands at (cx + f X / Z, cy + f h / Z)."""
-    w = _world(straight_csv)
+    w = _world(straight_csv, closed=False)
     w.set_pose([0], 100.0, 0.0, 0.0)
     spec = cam.CameraSpec(shape=(160, 320), pitch_deg=0.0, aa_cell=0.0)
     img = cam.render(w, spec)[0, 0].astype(int)
@@ -80,7 +80,7 @@ def test_pinhole_projection_of_the_edge_lines(straight_csv):
 
 
 def test_pitched_camera_row_of_the_horizon(straight_csv):
-    w = _world(straight_csv)
+    w = _world(straight_csv, closed=False)
     w.set_pose([0], 100.0, 0.0, 0.0)
     spec = cam.CameraSpec(shape=(80, 80), aa_cell=0.0)
     img = cam.render(w, spec)[0, 0].astype(int)
@@ -95,7 +95,7 @@ def test_pitched_camera_row_of_the_horizon(straight_csv):
 
 
 def test_antialiasing_blends_far_rows(straight_csv):
-    w = _world(straight_csv)
+    w = _world(straight_csv, closed=False)
     w.set_pose([0], 100.0, 0.0, 0.0)
     aa = cam.render(w, cam.CameraSpec(shape=(64, 64)))[0, 0]
     rig = cam.rig(cam.CameraSpec(shape=(64, 64)))

@@ -88,3 +88,12 @@ def test_malformed_waypoint_csv_names_the_line(tmp_path):
     far.write_text("0,0\n100,0\n1e9,50\n")
     with pytest.raises(TrackError, match="far.csv: the waypoints span 1,000,000,000 m; a track must fit in 20,000 m"):
         make_track("waypoints", 0, path=str(far))
+
+
+def test_a_waypoint_path_bending_tighter_than_the_track_allows_is_refused(tmp_path):
+    zigzag = tmp_path / "zigzag.csv"  # a 1.2 m hairpin on a 7 m track: its inner edge would fold over
+    zigzag.write_text("x,y\n0,0\n40,0\n40,2.4\n0,2.4\n")
+    with pytest.raises(TrackError, match=r"zigzag.csv: the path turns with a \d+\.\d m radius near .* a track 7 m "
+                                         r"wide needs at least 3.5 m"):
+        make_track("waypoints", 0, path=str(zigzag))
+    make_track("waypoints", 0, path=str(zigzag), width=1.0)  # a narrow track may take it

@@ -490,6 +490,13 @@ def _waypoints(seed: int, path: str, closed: bool = True, width: float = 7.0, la
         ctrl = ctrl[:-1]
     dense = catmull_rom(ctrl, closed)
     points, ds = resample(dense, closed)
+    _, kappa = _heading_and_curvature(points, ds, closed)
+    tightest = int(np.argmax(np.abs(kappa)))
+    radius = 1.0 / max(abs(float(kappa[tightest])), 1e-9)
+    if radius < width / 2:  # the inner edge would fold over itself: no distance field, no lane
+        x, y = points[tightest]
+        raise TrackError(f"{path}: the path turns with a {radius:.1f} m radius near ({x:.1f}, {y:.1f}); a track "
+                         f"{width:g} m wide needs at least {width / 2:g} m (space the waypoints out or widen the bend)")
     lane_width = width / lanes
     if closed:
         return Track("waypoints", seed, points, ds, closed=True, lanes=lanes, lane_width=lane_width,
