@@ -137,7 +137,8 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
 @pytest.mark.parametrize("change, message", [
     ({"learners": [{"name": "a", "method": "nope"}]}, "unknown method 'nope'"),
     ({"learners": [{"name": "a", "method": "bc", "set": {"data": ["{recording:x}"]}}]}, "no recording named 'x'"),
-    ({"learners": [{"name": "a", "method": "dagger", "set": {"init": "{run:a}"}}]}, "in a cycle"),
+    ({"learners": [{"name": "a", "method": "dagger", "set": {"init": "{run:a}"}}], "suites": ["seed002-laps"]},
+     "in a cycle"),
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays"}, {"name": "a", "method": "es", "preset": "rays"}]},
      "two learners are named 'a'"),
     ({"suites": ["no/such"]}, "unknown suite"),
@@ -145,8 +146,9 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     ({"claims": [{"text": "C", "key": "steps", "better": ["es"], "worse": ["zz"]}]}, "no learner named 'zz'"),
     ({"seeds": [-1]}, "seed: Input should be greater than or equal to 0"),
     # reported on tracks a run selects on (the study's selection: the first 3 validation circuits)
-    ({"selection": {"tracks": "circuit/val", "episodes": 3}}, "drives circuit tracks the run uses for selection: seeds "
-                                                              "1000, 1001, 1002"),
+    ({"selection": {"tracks": "circuit/val", "episodes": 3},
+      "learners": [{"name": "es", "method": "es", "preset": "rays", "set": {"style": "circuit", "pop": 8}}]},
+     "drives circuit tracks the run uses for selection: seeds 1000, 1001, 1002"),
     ({"learners": [{"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}],
       "recordings": {"demo": {"tracks": "circuit/val"}}}, "tracks the run uses for train: seeds 1000"),
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays", "set": {"pop": -1}}]}, "pop"),

@@ -57,12 +57,17 @@ class Entry:
         return np.asarray(rows, dtype=np.float64)
 
 
+def learner_title(lr) -> str:
+    """A learner's name in the report's tables: its title, else its method and preset."""
+    return lr.title or (lr.method + (f" ({lr.preset})" if lr.preset else ""))
+
+
 def suite_dir(suite: str) -> str:
     return suite.replace("/", "_")
 
 
 def collect(study: StudyConfig, jobs: list[Job]) -> list[Entry]:
-    titles = {lr.name: lr.title or (lr.method + (f" ({lr.preset})" if lr.preset else "")) for lr in study.learners}
+    titles = {lr.name: learner_title(lr) for lr in study.learners}
     entries: dict[str, Entry] = {}
     for job in jobs:
         if job.kind != "run" or not job.done:
@@ -161,7 +166,7 @@ def lookup(result: dict, key: str, suite: str | None):
 def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
     """The study file's tables: learners as rows, mean +- std over seeds per column."""
     by_name = {e.name: e for e in entries}
-    titles = {lr.name: lr.title or lr.name for lr in study.learners}
+    titles = {lr.name: learner_title(lr) for lr in study.learners}
     out = []
     for t in study.tables:
         rows = []
@@ -188,7 +193,7 @@ def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[di
     """Each claimed ordering, pair by pair: the difference of the arms' means over runs, its
     95 % bootstrap interval (from 3 runs per arm) and the verdict."""
     by_name = {e.name: e for e in entries}
-    titles = {lr.name: lr.title or lr.name for lr in study.learners}
+    titles = {lr.name: learner_title(lr) for lr in study.learners}
     out = []
     for c in study.claims:
         rows = []
