@@ -33,6 +33,25 @@ def fail(msg: str) -> None:
     raise typer.Exit(2)
 
 
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_output_file(path: Path | None, flag: str, suffixes=PICTURE_SUFFIXES) -> None:
+    """Before any work: ``path`` has a suffix the writer makes and a folder that takes files."""
+    if path is None:
+        return
+    from ..files import check_writable_dir
+
+    if path.is_dir():
+        fail(f"{flag} {path}: is a folder; give a file name")
+    if path.suffix.lower() not in suffixes:
+        fail(f"{flag} {path}: write {' or '.join(suffixes)}")
+    try:
+        check_writable_dir(path.parent if str(path.parent) else Path("."))
+    except OSError as exc:
+        fail(f"{flag} {path}: cannot write there ({exc.strerror or exc})")
+
+
 def print_table(title: str, rows) -> None:
     """A two-column metric/value table on stdout (for people; --json is for programs)."""
     table = Table(title=title)

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from .common import emit_json, err, fail, print_table, split_csv
+from .common import check_output_file, emit_json, err, fail, print_table, split_csv
 from .world import DRIVER_HELP
 
 data_app = typer.Typer(help="Driving datasets: statistics and histograms.", no_args_is_help=True)
@@ -93,6 +93,7 @@ def data_stats(data: list[Path] = typer.Argument(..., help="Udacity-layout folde
     from ..data import DataError, read_datasets
     from ..data.balance import flatten, upsample
 
+    check_output_file(out, "--out")
     try:
         log = read_datasets(data, skip_bad=skip_bad)
     except (DataError, ValueError) as exc:

@@ -9,7 +9,7 @@ import typer
 
 import drivelab
 
-from .common import DEFAULT_TRACK_SEED, emit_json, err, fail, print_table
+from .common import DEFAULT_TRACK_SEED, check_output_file, emit_json, err, fail, print_table
 
 DRIVER_HELP = "a driver file, a run directory, or expert | stanley | random"
 
@@ -28,6 +28,7 @@ def tracks(style: str = typer.Option("road", help="road | circuit | ninety | way
     from ..sim.bank import TrackBank
     from ..sim.tracks import TrackError
 
+    check_output_file(out, "--out")
     bank = TrackBank(capacity=1)
     try:
         slot = bank.slot(style, track_seed, {"path": str(waypoints)} if waypoints else None)
@@ -58,8 +59,8 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
     from ..eval.drive import drive as run_drive
     from ..eval.video import VIDEO_SUFFIXES
 
-    if video is not None and video.suffix.lower() not in VIDEO_SUFFIXES:
-        fail(f"--video {video}: write {' or '.join(VIDEO_SUFFIXES)}")
+    check_output_file(video, "--video", VIDEO_SUFFIXES)
+    check_output_file(plot, "--plot")
     try:
         drv = load_driver(driver, seed=seed, device=device)
     except ValueError as exc:
