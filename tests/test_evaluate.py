@@ -257,3 +257,15 @@ def test_a_seed_out_of_range_is_refused_before_any_work(verb, tmp_path):
         proc = cli(*verb, "--seed", seed, check=False)
         assert proc.returncode == 2 and "seed" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert not (tmp_path / "never").exists()
+
+
+def test_eval_out_refuses_another_drivers_report_and_replaces_its_own(tmp_path):
+    out = tmp_path / "ev"
+    cli("eval", "expert", "--suite", "seed002-val", "--out", str(out), "--no-videos")
+    (out / "best_episode.mp4").write_bytes(b"an earlier report's video")
+    other = cli("eval", "stanley", "--suite", "seed002-val", "--out", str(out), check=False)
+    assert other.returncode == 2 and "holds the evaluation of expert on seed002-val" in other.stderr
+    assert (out / "results.json").is_file()  # nothing of it was touched
+    again = json.loads(cli("eval", "expert", "--suite", "seed002-val", "--out", str(out), "--no-videos",
+                           "--json").stdout)
+    assert again["driver_fingerprint"] and not (out / "best_episode.mp4").exists()  # its own stale video went

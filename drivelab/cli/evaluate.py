@@ -30,6 +30,22 @@ def _writable_dir(out: Path, option: str) -> None:
         fail(f"{option} {out}: cannot write there ({exc.strerror or exc})")
 
 
+def _not_anothers_report(out: Path, driver, name: str, suite) -> None:
+    """An evaluation folder holds one driver's report on one suite: refuse to mix in another's."""
+    from ..drivers.saved import driver_fingerprint
+
+    try:
+        before = json.loads((out / "results.json").read_text())
+    except (OSError, ValueError):
+        return
+    who = before.get("driver_fingerprint")  # reports from before fingerprints: the driver's name
+    same = (who == driver_fingerprint(driver) if who else before.get("driver") == name) and \
+        before.get("suite") == suite.name
+    if not same:
+        fail(f"--out {out}: holds the evaluation of {before.get('driver', 'another driver')} on "
+             f"{before.get('suite', '?')} (its videos and track pictures too); choose another folder, or remove it")
+
+
 def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
              suite: str = typer.Option("road/test", help="a suite name, e.g. road/test, seed001, seed002-laps"),
              seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
@@ -52,6 +68,7 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
         fail(str(exc))
     if out is not None:
         _writable_dir(out, "--out")
+        _not_anothers_report(out, drv, driver, the_suite)
     cap = max(e.max_steps for e in the_suite.episodes)
     with Progress(console=err, transient=True) as bar:
         task = bar.add_task(f"expert on {suite} (the reference)", total=cap)
@@ -60,6 +77,9 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
         task = bar.add_task(f"{driver} on {suite}", total=cap)
         result = evaluate(drv, the_suite, name=driver, seed=seed, progress=lambda k: bar.advance(task, k),
                           expert=reference)
+    from ..drivers.saved import driver_fingerprint
+
+    result.driver_fingerprint = driver_fingerprint(drv)
     data = result.to_json()
     if out is not None:
         from ..eval.report import write_report

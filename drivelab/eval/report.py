@@ -45,6 +45,9 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").unlink(missing_ok=True)  # until the new one is written last, the folder holds no report
+    for stale in [*out.glob("track_*.png"), *out.glob("best_episode.*"), *out.glob("worst_episode.*")]:
+        stale.unlink()  # an earlier report's pictures and videos: this one writes its own
     written: dict[str, Path] = {}
     data = result.to_json()
     buf = io.StringIO()
