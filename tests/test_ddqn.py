@@ -109,3 +109,15 @@ def test_ddqn_cli_and_bad_settings(tmp_path):
     assert bad.returncode != 0 and "target_sync" in bad.stderr
     with pytest.raises(learn.ConfigError, match="batch_size 64 exceeds buffer_size 10"):
         learn.make_config("ddqn", preset="rays", buffer_size=10)
+
+
+def test_ddqn_learns_to_drive_held_out_roads_better_than_a_random_driver(tmp_path):
+    from drivelab.eval.evaluate import evaluate
+    from drivelab.eval.suites import get_suite
+
+    config = learn.make_config("ddqn", preset="rays", budget_steps=40_000, eps_steps=20_000, seed=0,
+                               selection={"every": 20_000, "episodes": 2}, eval_suites=["seed001"])
+    learned = learn.run(config, tmp_path / "ddqn").result["eval"]["seed001"]["summary"]
+    rand = evaluate(load_driver("random", seed=0), get_suite("seed001"), keep_trajectories=False).to_json()["summary"]
+    # measured: Eval 89 against 14, 150 m against 15 m on the 20 held-out roads; the margin asked is 3x
+    assert learned["eval_mean"] > 3 * rand["eval_mean"] and learned["distance_mean"] > 3 * rand["distance_mean"]

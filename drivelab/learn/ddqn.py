@@ -310,6 +310,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     rng = np.random.default_rng([config.seed, 7])
     env = make_env(config, config.num_envs, f"{config.style}/train", config.episode_steps, config.random_start,
                    config.reward)
+    n_actions = int(env.single_action_space.n)  # the steering bins, from the env's Discrete space
     frames = Frames(config)
     step = updates = episodes = 0
     elapsed, best_val, best_state, last_eval, last_ck = 0.0, -np.inf, None, 0, 0
@@ -363,7 +364,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         with torch.no_grad():
             greedy = q(to_input(x, device)).argmax(dim=1).cpu().numpy()
         explore = rng.random(config.num_envs) < eps
-        actions = np.where(explore, rng.integers(0, 15, size=config.num_envs), greedy)
+        actions = np.where(explore, rng.integers(0, n_actions, size=config.num_envs), greedy)
         replay.add_obs(x)
         obs, rewards, term, trunc, _ = env.step(actions)
         real = ~autoreset  # a step that only reset a car is no transition
