@@ -90,3 +90,14 @@ def test_pictures_to_a_wrong_extension_or_an_unwritable_place_are_refused_before
             assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     proc = cli("data", "stats", str(tmp_path / "nodata"), "--out", str(tmp_path / "h.jpeg"), check=False)
     assert proc.returncode == 2 and "--out" in proc.stderr and "write .png" in proc.stderr
+
+
+def test_train_help_lists_the_presets_and_marks_out_required():
+    import re
+
+    def flat(text):  # rich's help box wraps the text in columns: read it as one line
+        return re.sub(r"[\s│]+", " ", text)
+
+    es = flat(cli("train", "es", "--help").stdout)
+    assert "one of rays, seed001 (default rays)" in es and "required: the run directory" in es
+    assert "no presets" in flat(cli("train", "bc", "--help").stdout)

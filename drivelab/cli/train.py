@@ -145,9 +145,12 @@ def command_for(method: str):
     flags = {**COMMON_FLAGS, **entry.config.FLAGS}
     params = [
         inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path], default=typer.Option(
-            None, help="run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, result.json)")),
+            None, help="required: the run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, "
+                       "result.json)")),
         inspect.Parameter("preset", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[str],
-                          default=typer.Option(None, help="a preset of the method (see its module)")),
+                          default=typer.Option(None, help=(
+                              f"one of {', '.join(entry.presets)} (default {entry.presets[0]})" if entry.presets
+                              else "none: this method has no presets (its experiment files are in configs/)"))),
         inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
                           default=typer.Option(None, "--config", help="experiment YAML (configs/); flags override it")),
         *[inspect.Parameter(name.replace("-", "_"), inspect.Parameter.KEYWORD_ONLY, annotation=typ,

@@ -24,6 +24,7 @@ from .rundir import RunDir, RunDirError
 class Method:
     module: str  # drivelab/learn/<module>.py
     title: str  # one line for --help
+    presets: tuple[str, ...] = ()  # the presets ``defaults`` knows, the default first
 
     def load(self):
         return importlib.import_module(f"{__name__}.{self.module}")
@@ -41,12 +42,14 @@ class Method:
 
 METHODS: dict[str, Method] = {
     "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (seed 000, 002)"),
-    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of seed 001 (es.variant)"),
-    "ga": Method("ga", "The simple genetic algorithm of Such et al. (seed 001)"),
-    "rs": Method("rs", "Random search (seed 001)"),
-    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
-    "neat": Method("neat", "NEAT on rays with seed 003's reproduction schemes (neat-python, batched evaluator)"),
-    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, seed 001's baseline (Felix Yu's Donkey DDQN)"),
+    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of seed 001 (es.variant)", ("rays", "seed001")),
+    "ga": Method("ga", "The simple genetic algorithm of Such et al. (seed 001)", ("rays", "seed001")),
+    "rs": Method("rs", "Random search (seed 001)", ("rays", "seed001")),
+    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks", ("rays", "seed001")),
+    "neat": Method("neat", "NEAT on rays with seed 003's reproduction schemes (neat-python, batched evaluator)",
+                   ("seed003",)),
+    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, seed 001's baseline (Felix Yu's Donkey DDQN)",
+                   ("seed001", "rays")),
     "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (seed 002)"),
     "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (seed 000); --search random"),
 }
