@@ -120,5 +120,5 @@ def compare(runs: list[Path] = typer.Argument(..., help="evaluation folders (eva
 
         _writable_dir(out, "--out")
         (out / "table.md").write_text(markdown_table(results))
-        for p in bar_plots(results, [(k, label) for k, label, _ in SUMMARY_ROWS], out):
+        for p in bar_plots(results, list(SUMMARY_ROWS), out):
             err.print(f"wrote {p}")

@@ -41,10 +41,10 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         off_events += int(info["off_track"][0])
         traj.append(env.core.world.state[[X, Y], 0].copy())
         if record:
-            frames.append(overlay(env.render(), f"step {k + 1}  {float(info['speed'][0]):4.1f} m/s  "
-                                                f"steer {float(env.core.world.state[STEER, 0]):+.2f} rad  "
-                                                f"cte {float(info['cte'][0]):+.2f} m  "
-                                                f"interventions {int(info['interventions'][0])}"))
+            frames.append(overlay(env.render(), f"step {k + 1} | {float(info['speed'][0]):4.1f} m/s | "
+                                                f"steer {float(env.core.world.state[STEER, 0]):+.2f} rad | "
+                                                f"cte {float(info['cte'][0]):+.2f} m | "
+                                                f"interventions: {int(info['interventions'][0])}"))
         if progress is not None:
             progress(1)
         if term[0] or trunc[0]:

@@ -86,19 +86,24 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     return path
 
 
-def bar_plots(results: list[dict], metrics: list[tuple[str, str]], out: str | Path) -> list[Path]:
-    """One bar chart per metric defined in at least one of the results."""
+def bar_plots(results: list[dict], metrics: list[tuple[str, str, str]], out: str | Path) -> list[Path]:
+    """One bar chart per metric defined in at least one of the results; ``metrics`` are
+    (key, label, kind) as the tables have them, so fractions are drawn in percent as the
+    tables print them."""
     plt = _pyplot()
     out = Path(out)
     labels = [f"{r['driver']}\n{r['suite']}" for r in results]
     written = []
-    for key, title in metrics:
+    for key, title, kind in metrics:
         values = [r["summary"].get(key) for r in results]
         if all(v is None for v in values):
             continue
+        scale = 100.0 if kind == "pct" else 1.0
         fig, ax = plt.subplots(figsize=(max(4, 1.4 * len(results)), 3.5), dpi=100)
-        ax.bar(range(len(results)), [0 if v is None else v for v in values], color="#4c72b0")
+        ax.bar(range(len(results)), [0 if v is None else scale * v for v in values], color="#4c72b0")
         ax.set_xticks(range(len(results)), labels, fontsize=8)
+        ax.set_xlabel("driver, suite")
+        ax.set_ylabel(f"{title} (%)" if kind == "pct" else title)
         ax.set_title(title)
         fig.tight_layout()
         path = out / f"compare_{key}.png"
