@@ -149,6 +149,7 @@ def test_eval_json_and_report_files(tmp_path, suite, style, n_tracks):
     else:
         assert data["summary"]["crash_rate"] == 0.0 and data["summary"]["interventions_per_lap"] is None
     assert data["summary"]["progress_vs_expert"] == pytest.approx(1.0)  # the expert against itself
+    assert {e["end"] for e in data["episodes"]} == {"laps done"}  # why each episode ended, on its track picture
     assert {"results.csv", "results.json", "table.md"} <= {p.name for p in out.iterdir()}
     assert "Avg. MLHP" in (out / "table.md").read_text()
     import imageio.v3 as iio
@@ -269,3 +270,15 @@ def test_eval_out_refuses_another_drivers_report_and_replaces_its_own(tmp_path):
     again = json.loads(cli("eval", "expert", "--suite", "seed002-val", "--out", str(out), "--no-videos",
                            "--json").stdout)
     assert again["driver_fingerprint"] and not (out / "best_episode.mp4").exists()  # its own stale video went
+
+
+def test_an_episode_says_why_it_ended():
+    from drivelab.eval.evaluate import end_reason
+    from drivelab.eval.suites import Episode
+
+    lap = Episode("circuit", 1000, "terminate", 1200, laps=1)
+    assert end_reason(lap, 800, 1, False, False) == "laps done"
+    assert end_reason(lap, 300, 0, False, True) == "crash"
+    assert end_reason(lap, 300, 0, False, False) == "off track"
+    assert end_reason(lap, 1200, 0, False, False) == "time limit"
+    assert end_reason(Episode("road", 2000, "intervene", 6000), 2500, None, True, False) == "finished"

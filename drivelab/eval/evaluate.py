@@ -41,6 +41,19 @@ class EvaluationResult:
         }
 
 
+def end_reason(episode, steps: int, laps: int | None, finished: bool, crashed: bool) -> str:
+    """Why an episode ended: its goal reached, a wall, the road left, or the step limit."""
+    if finished:
+        return "finished"
+    if episode.laps and laps is not None and laps >= episode.laps:
+        return "laps done"
+    if crashed:
+        return "crash"
+    if steps >= episode.max_steps or episode.termination == "intervene":
+        return "time limit"
+    return "off track"
+
+
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
              keep_trajectories: bool = True, expert: EvaluationResult | None = None) -> EvaluationResult:
     """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
@@ -98,6 +111,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
             "lap_steps": int(lap_steps[i]),
             "interventions": int(st[W.INTERVENTIONS, i]), "finished": bool(st[W.FINISHED, i]),
             "crashed": bool(crashed[i]), "checkpoints": int(st[W.CHECKPOINTS, i]),
+            "end": end_reason(e, steps, laps, bool(st[W.FINISHED, i]), bool(crashed[i])),
             "progress_vs_expert": None if expert is None else
             M.relative_progress(st[W.PROGRESS, i], expert.episodes[i]["progress"]),
         })

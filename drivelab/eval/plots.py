@@ -19,13 +19,20 @@ def _pyplot():
     return plt
 
 
+END_STYLE = {"crash": ("X", "#d62728"), "off track": ("v", "#ff7f0e"), "time limit": ("D", "#7f7f7f"),
+             "finished": ("*", "#2ca02c"), "laps done": ("*", "#2ca02c")}  # marker, colour
+
+
 def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None = None,
                title: str | None = None, size: int = 900, cte: np.ndarray | None = None,
-               marks: np.ndarray | None = None, pixels_out: list | None = None) -> Path:
+               marks: np.ndarray | None = None, pixels_out: list | None = None,
+               ends: list[tuple[float, float, str]] | None = None) -> Path:
     """The track as the simulator sees it (road, edges, walls), its lane centre,
     checkpoints every 10 m, start and finish, and optionally a driven trajectory
-    (coloured by |cte| when given) with intervention marks. With ``pixels_out`` (a
-    list), the (row, column) of every trajectory point in the written PNG is appended."""
+    (coloured by |cte| when given) with intervention marks and, with ``ends``, where each
+    episode ended and why ((x, y, reason): crash, off track, time limit, finished, laps
+    done). With ``pixels_out`` (a list), the (row, column) of every trajectory point in the
+    written PNG is appended."""
     plt = _pyplot()
     path = Path(path)
     track = bank.track(slot)
@@ -63,6 +70,11 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     if marks is not None and len(marks):
         ax.plot(marks[:, 0], marks[:, 1], "x", color="#e41a1c", ms=8, mew=2,
                 label=f"interventions ({len(marks)})", zorder=6)
+    for reason in dict.fromkeys(r for _, _, r in ends or []):
+        at = np.array([(x, y) for x, y, r in ends if r == reason])
+        style = END_STYLE.get(reason, ("o", "#444444"))
+        ax.plot(at[:, 0], at[:, 1], style[0], color=style[1], ms=9, mew=2, mfc="none", zorder=7,
+                label=f"ended: {reason} ({len(at)})")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")

@@ -76,8 +76,10 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
                  f"MLHP {pct(np.mean([r['mlhp'] or 0 for r in rows]))}, "
                  f"{sum(r['interventions'] for r in rows)} interventions")
         name = f"track_{style}_{seed}.png"
+        ends = [(*result.trajectories[i]["xy_cte"][-1, :2], result.episodes[i].get("end", "?"))
+                for i in idx if len(result.trajectories[i]["xy_cte"])]
         written[name] = plot_track(bank, bank.slot(style, seed, params), out / name, trajectory=xyc[:, :2],
-                                   cte=xyc[:, 2], marks=marks, title=title)
+                                   cte=xyc[:, 2], marks=marks, title=title, ends=ends)
     if videos and driver is not None:
         written.update(write_videos(driver, result, out))
     atomic_write(out / "results.json", json.dumps(data, indent=2) + "\n")
