@@ -1,6 +1,6 @@
 """The ``drivelab`` command: one module per group of verbs, each command thin.
 
-Grammar (CONTRACTS.md): ``drivelab VERB [DRIVER] [--options]``; tracks with
+Grammar (docs/contracts.md): ``drivelab VERB [DRIVER] [--options]``; tracks with
 ``--style S --track-seed N``; ``--seed`` is the run's own random seed; ``--json``
 prints one JSON object on stdout and nothing else there (progress goes to stderr).
 The library does the work; a command parses options, calls it, prints.

@@ -1,4 +1,4 @@
-"""Track suites: named, versioned, fixed lists of evaluation episodes (CONTRACTS.md).
+"""Track suites: named, versioned, fixed lists of evaluation episodes (docs/contracts.md).
 
 A suite fixes the tracks, the termination mode, the episode length, the target speed
 and ``max_cte`` (the Eq. 1 normaliser behind MLHP); a driver fixes its own observation,

@@ -1,4 +1,4 @@
-"""The run directory every learner writes (CONTRACTS.md).
+"""The run directory every learner writes (docs/contracts.md).
 
 ``RUN_DIR/config.yaml``, ``metrics.jsonl`` (one JSON object per generation or epoch),
 ``checkpoints/last.pkl`` (everything needed to resume), ``driver.pt``,

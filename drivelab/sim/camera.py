@@ -1,6 +1,6 @@
 """Front cameras: a pinhole on a flat ground plane, rendered straight at observation size.
 
-Geometry (CONTRACTS.md): horizontal FOV 80 degrees, 1.3 m above the ground, pitched
+Geometry (docs/contracts.md): horizontal FOV 80 degrees, 1.3 m above the ground, pitched
 8 degrees down, ``left``/``right`` cameras 0.8 m to the side of ``center``. The focal
 length is ``f = (W / 2) / tan(fov / 2)`` with square pixels and the principal point
 at the image centre, so a ground point at lateral offset X and forward distance Z seen

@@ -7,7 +7,7 @@ cross-track errors are positive to the *right* of the direction of travel, and
 ``curvature`` here is the plain geometric one (positive = turning left); the sensors
 and the projection flip it where the public convention (+ = right) is needed.
 
-Styles (defaults from CONTRACTS.md):
+Styles (defaults: docs/contracts.md):
 
 - ``road``: an open road of 1,000 m with random straights and arcs (radius down to
   15 m, at least 30 % of the length curved), two lanes of 3.5 m, driving in the right

@@ -31,7 +31,7 @@ NP_ = 16
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Car geometry and limits; defaults are the full-size car of CONTRACTS.md."""
+    """Car geometry and limits; defaults are the full-size car of docs/contracts.md."""
 
     wheelbase: float = 2.6
     lr: float = 1.3  # rear axle to CG

@@ -5,7 +5,7 @@ State is struct-of-arrays: ``world.state[FIELD]`` is a float64 array over cars, 
 every car (vehicle model, projection, progress, laps, checkpoints, episode events);
 sensors are separate kernels (:mod:`.camera`, :mod:`.rays`).
 
-Episode events and the two termination modes (CONTRACTS.md):
+Episode events and the two termination modes (docs/contracts.md):
 
 - the car's centre leaves the road surface (``|offset| > half width``), or the car
   body touches a wall (tracks with walls), or ``|cte| > cte_limit`` where one is set;
