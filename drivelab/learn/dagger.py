@@ -48,7 +48,7 @@ from ..drivers.policy import TorchDriver, camera_keys
 from ..drivers.saved import load_driver
 from ..envs.drive import DriveCore
 from ..models import build_model, resolve_device
-from ..serve.protocol import SpeedController
+from ..drivers.speed import SpeedController
 from ..sim import world as W
 from ..sim.tracks import track_set
 from . import bc

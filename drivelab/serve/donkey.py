@@ -29,7 +29,8 @@ import numpy as np
 
 from ..envs import actions as A
 from ..eval.metrics import eq1
-from .protocol import SpeedController, require_camera_driver
+from ..drivers.speed import SpeedController
+from .protocol import require_camera_driver
 
 PORT = 9091
 

@@ -36,6 +36,8 @@ import json
 
 import numpy as np
 
+
+
 MODES = ("model_drives", "model_steers", "expert", "shared")
 DTYPES = ("uint8",)
 STATE_FIELDS = {"steering": 0.0, "throttle": 0.0, "gear": 1, "speed": 0.0, "timestamp": 0.0}
@@ -101,24 +103,6 @@ def parse_request(parts: list[bytes]) -> tuple[dict, np.ndarray | None]:
             full[key] = value
     header = {**header, "mode": mode, "state": full}
     return header, np.frombuffer(parts[1], dtype=dtype).reshape(shape)
-
-
-class SpeedController:
-    """A PI controller on speed, for drivers that only steer: the simulator's gains and
-    its integral clamp by default (drivelab.sim.vehicle), drive.py's for Udacity."""
-
-    def __init__(self, target: float, kp: float = 0.5, ki: float = 0.3, dt: float = 0.05, clamp: float | None = 2.0):
-        self.target, self.kp, self.ki, self.dt, self.clamp = target, kp, ki, dt, clamp
-        self.integral = 0.0
-
-    def update(self, speed):
-        """The throttle for this step: a float for one car, an array for an array of speeds."""
-        err = self.target - np.asarray(speed, dtype=np.float64)
-        self.integral = self.integral + err * self.dt
-        if self.clamp is not None:
-            self.integral = np.clip(self.integral, -self.clamp, self.clamp)
-        out = np.clip(self.kp * err + self.ki * self.integral, -1.0, 1.0)
-        return float(out) if out.ndim == 0 else out
 
 
 def require_camera_driver(driver, where: str) -> None:

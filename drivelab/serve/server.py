@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from ..envs import actions as A
-from .protocol import MODES, ProtocolError, SpeedController, error_reply, parse_request, reply, require_camera_driver
+from ..drivers.speed import SpeedController
+from .protocol import MODES, ProtocolError, error_reply, parse_request, reply, require_camera_driver
 
 
 class Predictor:

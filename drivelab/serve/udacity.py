@@ -22,7 +22,8 @@ import threading
 
 from ..envs import actions as A
 from .donkey import decode_image
-from .protocol import SpeedController, require_camera_driver
+from ..drivers.speed import SpeedController
+from .protocol import require_camera_driver
 
 PORT = 4567
 MAX_MESSAGE_MB = 4  # aiohttp's default websocket message limit
