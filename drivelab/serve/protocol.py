@@ -36,8 +36,6 @@ import json
 
 import numpy as np
 
-
-
 MODES = ("model_drives", "model_steers", "expert", "shared")
 DTYPES = ("uint8",)
 STATE_FIELDS = {"steering": 0.0, "throttle": 0.0, "gear": 1, "speed": 0.0, "timestamp": 0.0}
