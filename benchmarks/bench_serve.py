@@ -111,14 +111,20 @@ def churn(address: str, shape, n: int) -> None:
         s.close()
 
 
-def memory_under_churn(path: Path, shape, n: int) -> dict:
+def start_server(path: Path) -> tuple[subprocess.Popen, int]:
+    """``drivelab serve`` on a free port, once it says it is serving."""
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "drivelab.cli", "serve", str(path), "--bind",
                              f"tcp://127.0.0.1:{port}", "--threads", "1"], stderr=subprocess.PIPE, text=True)
+    for line in proc.stderr:
+        if "serving on" in line:
+            break
+    return proc, port
+
+
+def memory_under_churn(path: Path, shape, n: int) -> dict:
+    proc, port = start_server(path)
     try:
-        for line in proc.stderr:
-            if "serving on" in line:
-                break
         address = f"tcp://127.0.0.1:{port}"
         churn(address, shape, 200)
         before = rss_mb(proc.pid)
@@ -153,13 +159,8 @@ def main() -> None:
             path = save_driver(drv, Path(tmp) / f"{len(rows)}.pt")
             d = direct(drv, args.requests)
             floor = 1.0 / np.median(d)
-            port = free_port()
-            proc = subprocess.Popen([sys.executable, "-m", "drivelab.cli", "serve", str(path), "--bind",
-                                     f"tcp://127.0.0.1:{port}", "--threads", "1"], stderr=subprocess.PIPE, text=True)
+            proc, port = start_server(path)
             try:
-                for line in proc.stderr:
-                    if "serving on" in line:
-                        break
                 for n_clients in (1, 4):
                     rate, lat = clients(f"tcp://127.0.0.1:{port}", drv.camera_shape, n_clients, args.requests)
                     p50, p99 = np.percentile(lat, 50) * 1e3, np.percentile(lat, 99) * 1e3
