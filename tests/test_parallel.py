@@ -1,5 +1,7 @@
 """Population evaluation: genomes, batched networks, rollouts and the three backends."""
 
+import time
+
 import numpy as np
 import pytest
 import torch
@@ -110,8 +112,17 @@ def test_local_and_process_pool_give_the_same_fitnesses():
 
 def test_ray_gives_the_local_fitnesses():
     ray = pytest.importorskip("ray", reason="the ray backend needs Ray (extra 'ray')")
+    from drivelab.parallel.cluster import ray_init
+
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="--address 127.0.0.1:1: no Ray cluster answers there"):
+        ray_init("127.0.0.1:1")  # a wrong address: said at once, not after Ray's 100 s of retries
+    assert time.monotonic() - t0 < 30
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
+        with pytest.raises(ValueError, match="--workers 4 with 1 thread\\(s\\) each need 4 CPUs and the Ray cluster "
+                                             "has 2: Ray would wait for them forever; use --workers 2 or fewer"):
+            make_evaluator("ray", MLP, workers=4, threads=1)
         results = _backend_results(("local", "ray"))
     finally:
         ray.shutdown()

@@ -171,18 +171,12 @@ class RayEvaluator:
 
     def __init__(self, spec: PolicySpec, chunk: int = 16, workers: int | None = None, threads: int = 1,
                  address: str | None = None, device: str = "cpu"):
-        try:
-            import ray
-        except ImportError:
-            raise RuntimeError("the ray backend needs Ray: pip install 'drivelab[ray]'") from None
-        self.ray = ray
-        if not ray.is_initialized():
-            if address:
-                ray.init(address=address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=os.cpu_count() or 1, log_to_driver=False, include_dashboard=False)
+        from .cluster import check_fits, ray_init
+
+        self.ray = ray = ray_init(address)
         n_cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = workers or max(1, n_cpus // threads)
+        check_fits(ray, self.workers, threads)
         self.chunk = chunk
         gpus = 1.0 / self.workers if device != "cpu" and ray.cluster_resources().get("GPU") else 0
         actor = ray.remote(num_cpus=threads, num_gpus=gpus)(_Worker)

@@ -60,13 +60,10 @@ def map_tasks(fn, items: list, backend: str = "local", workers: int | None = Non
                 if on_done is not None:
                     on_done(i, out[-1])
             return out
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("the ray backend needs Ray: pip install 'drivelab[ray]'") from None
-    if not ray.is_initialized():
-        ray.init(address=address, log_to_driver=False, include_dashboard=False,
-                 **({} if address else {"num_cpus": os.cpu_count() or 1}))
+    from .cluster import check_fits, ray_init
+
+    ray = ray_init(address)
+    check_fits(ray, 1, threads or 1)  # one task at a time must fit, or Ray waits forever
     gpus = 1 if ray.cluster_resources().get("GPU") else 0
     remote = ray.remote(num_cpus=threads or 1, num_gpus=gpus)(fn)
     refs = [remote.remote(item) for item in items]

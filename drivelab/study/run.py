@@ -94,11 +94,10 @@ def run_study(study: StudyConfig, out: str | Path, backend: str = "local", worke
         return jobs
     threads = max(1, (os.cpu_count() or 1) // max(workers, 1))
     if backend == "ray":
-        import ray
+        from ..parallel.cluster import check_fits, ray_init
 
-        if not ray.is_initialized():
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     **({} if address else {"num_cpus": os.cpu_count()}))
+        ray = ray_init(address)
+        check_fits(ray, 1, threads)  # a job must fit, or Ray waits forever
         remote = ray.remote(num_cpus=threads)(_pool_job)
 
         def finished_refs(refs):
