@@ -194,3 +194,33 @@ def test_sb3_files_are_read_without_running_their_pickles(tmp_path):
             z.writestr(n, b)
     with pytest.raises(SB3Error, match="activation_fn is pickled code"):
         load_driver(tmp_path / "custom.zip")
+
+
+def test_a_default_a2c_and_a_relu_ppo_load_and_a_damaged_policy_is_named(tmp_path):
+    import zipfile
+
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import A2C
+
+    from drivelab.drivers.saved import load_driver, save_driver
+    from drivelab.drivers.sb3 import SB3Error
+
+    steer = gym.make("drivelab/Road-v0", obs_mode="rays", action_mode="steer", max_episode_steps=100)
+    a2c = _train_and_save(A2C, steer, tmp_path / "a2c.zip", 32, n_steps=8)  # its policy_kwargs name RMSprop
+    relu = _train_and_save(PPO, steer, tmp_path / "relu.zip", 64, n_steps=32, batch_size=32, n_epochs=1,
+                           policy_kwargs={"activation_fn": torch.nn.ReLU, "net_arch": [16]})
+    obs = np.random.default_rng(1).random((16, 12)).astype(np.float32)
+    for model, name in ((a2c, "a2c.zip"), (relu, "relu.zip")):
+        drv = load_driver(tmp_path / name)
+        assert np.array_equal(drv.act(obs), model.predict(obs, deterministic=True)[0]), name
+    assert np.array_equal(load_driver(save_driver(load_driver(tmp_path / "relu.zip"), tmp_path / "r.pt")).act(obs),
+                          relu.predict(obs, deterministic=True)[0])  # the class kept by name in a driver file
+    with zipfile.ZipFile(tmp_path / "a2c.zip") as z:
+        parts = {n: z.read(n) for n in z.namelist()}
+    parts["policy.pth"] = b"not a state dict"
+    with zipfile.ZipFile(tmp_path / "broken.zip", "w") as z:
+        for n, b in parts.items():
+            z.writestr(n, b)
+    with pytest.raises(SB3Error, match="broken.zip: policy.pth is not a readable torch state dict"):
+        load_driver(tmp_path / "broken.zip")

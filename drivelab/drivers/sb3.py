@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import zipfile
 from pathlib import Path
 
@@ -50,23 +51,68 @@ def _plain(entry, what: str, path):
     return entry
 
 
+TRAINING_ONLY = ("optimizer_class", "optimizer_kwargs")
+CLASS_SETTINGS = {"activation_fn": "torch.nn"}  # a setting naming a class, and the module it must come from
+
+
+CLASS_TEXT = re.compile(r"^<class '([A-Za-z_][\w.]*)'>$")
+
+
+def _torch_class(entry, key: str, path):
+    """A class setting of policy_kwargs (``activation_fn``), from SB3's text of it: one of
+    torch's own classes, kept by name; anything else is refused as code."""
+    m = CLASS_TEXT.match(entry) if isinstance(entry, str) else None
+    prefix = CLASS_SETTINGS[key]
+    if m is None or not m.group(1).startswith(prefix + "."):
+        if isinstance(entry, str):
+            raise SB3Error(f"{path}: policy_kwargs.{key} is {entry}, not one of {prefix}'s classes; this loader "
+                           "rebuilds only SB3's built-in policies - load it with SB3 itself if you trust the file")
+        return _plain(entry, f"policy_kwargs.{key}", path)
+    name = m.group(1).rsplit(".", 1)[1]
+    import importlib
+
+    if getattr(importlib.import_module(prefix), name, None) is None:
+        raise SB3Error(f"{path}: policy_kwargs.{key} names {m.group(1)}, which this torch does not have")
+    return f"{prefix}.{name}"  # kept as a name: a driver's config stays JSON
+
+
+def _policy_kwargs(kwargs: dict) -> dict:
+    """policy_kwargs with the class settings' names turned back into torch's classes."""
+    import importlib
+
+    out = dict(kwargs)
+    for key in CLASS_SETTINGS:
+        if isinstance(out.get(key), str):
+            module, _, name = out[key].rpartition(".")
+            out[key] = getattr(importlib.import_module(module), name)
+    return out
+
+
 def read_zip(path: str | Path) -> tuple[dict, dict]:
     """(config, state dict) of an SB3 model file, from its plain parts only."""
     path = Path(path)
     try:
         with zipfile.ZipFile(path) as z:
             data = json.loads(z.read("data"))
-            state = torch.load(io.BytesIO(z.read("policy.pth")), weights_only=True, map_location="cpu")
+            weights = z.read("policy.pth")
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as exc:
         raise SB3Error(f"{path}: not a Stable-Baselines3 model file ({type(exc).__name__}: {exc})") from None
+    try:
+        state = torch.load(io.BytesIO(weights), weights_only=True, map_location="cpu")
+    except Exception as exc:  # noqa: BLE001 - torch raises many kinds for a damaged file; all mean the same
+        raise SB3Error(f"{path}: policy.pth is not a readable torch state dict "
+                       f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'damaged'})") from None
     module = data.get("policy_class", {}).get("__module__", "")
     algo = {"stable_baselines3.dqn.policies": "dqn", "stable_baselines3.common.policies": "actor_critic"}.get(module)
     if algo is None:
         raise SB3Error(f"{path}: policy module {module!r}; this loader knows DQN and actor-critic (PPO, A2C) policies")
-    kwargs = _plain(data.get("policy_kwargs", {}) or {}, "policy_kwargs", path)
-    kwargs = {k: v for k, v in kwargs.items() if not k.startswith(":")}
+    # SB3 pickles policy_kwargs whole when a value is a class, and writes each entry beside it
+    # as JSON or as the class's text ("<class 'torch.nn.modules.activation.ReLU'>"): read those.
+    # The optimizer only trains, and predicting never needs it (a default A2C names RMSprop).
+    kwargs = {k: v for k, v in (data.get("policy_kwargs", {}) or {}).items()
+              if not k.startswith(":") and k not in TRAINING_ONLY}
     for k, v in kwargs.items():
-        _plain(v, f"policy_kwargs.{k}", path)
+        kwargs[k] = _torch_class(v, k, path) if k in CLASS_SETTINGS else _plain(v, f"policy_kwargs.{k}", path)
     obs = data.get("observation_space", {})
     act = data.get("action_space", {})
     cfg = {"algo": algo, "policy_kwargs": kwargs, **_obs_config(obs, path), **_action_config(act, path)}
@@ -128,7 +174,7 @@ class SB3Driver:
             h, w = self.camera_shape
             obs_space = spaces.Box(0, 255, (3, h, w), dtype=np.uint8)
         policy_cls = self._policy_class(config)
-        self.policy = policy_cls(obs_space, core.single_action_space, lambda _: 0.0, **config.get("policy_kwargs", {}))
+        self.policy = policy_cls(obs_space, core.single_action_space, lambda _: 0.0, **_policy_kwargs(config.get("policy_kwargs", {})))
         try:
             self.policy.load_state_dict(state)
         except RuntimeError as exc:
