@@ -1,0 +1,19 @@
+method: neat
+seed: 0
+budget_minutes: null
+device: auto
+threads: null
+eval_suites:
+- seed003
+eval_videos: true
+preset: seed003
+reproduction: purge
+neat_config: null
+neat_params: {}
+pop: 50
+generations: 10
+style: ninety
+reward: checkpoints
+episodes: 1
+episode_steps: 1500
+heldout_suite: seed003
