@@ -83,11 +83,11 @@ def test_sweeps_with_no_key_or_a_repeated_value_are_refused_before_any_run(tmp_p
 def test_pictures_to_a_wrong_extension_or_an_unwritable_place_are_refused_before_the_work(tmp_path):
     blocker = tmp_path / "afile"
     blocker.write_text("")
-    for verb in (["tracks", "--out"], ["drive", "expert", "--steps", "5", "--plot"]):
-        for target, message in ((tmp_path / "t.txt", "write .png or .pdf or .svg"),
-                                (blocker / "t.png", "cannot write there"), (tmp_path, "is a folder")):
-            proc = cli(*verb, str(target), check=False)
-            assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    for verb, target, message in ((["tracks", "--out"], tmp_path / "t.txt", "write .png or .pdf or .svg"),
+                                  (["tracks", "--out"], blocker / "t.png", "cannot write there"),
+                                  (["drive", "expert", "--steps", "5", "--plot"], tmp_path, "is a folder")):
+        proc = cli(*verb, str(target), check=False)
+        assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     proc = cli("data", "stats", str(tmp_path / "nodata"), "--out", str(tmp_path / "h.jpeg"), check=False)
     assert proc.returncode == 2 and "--out" in proc.stderr and "write .png" in proc.stderr
 

@@ -111,6 +111,7 @@ def test_ddqn_cli_and_bad_settings(tmp_path):
         learn.make_config("ddqn", preset="rays", buffer_size=10)
 
 
+@pytest.mark.slow  # about 30 s on 2 quiet cores: make test-slow
 def test_ddqn_learns_to_drive_held_out_roads_better_than_a_random_driver(tmp_path):
     from drivelab.eval.evaluate import evaluate
     from drivelab.eval.suites import get_suite
