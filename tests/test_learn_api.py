@@ -134,6 +134,9 @@ def test_a_run_selects_with_its_training_reward_unless_told(tmp_path):
     assert val_task(told).reward == "cte" and val_task(told).track_seeds == (1000, 1001, 1002, 1003)
     with pytest.raises(learn.ConfigError, match="unknown reward 'cte2'"):
         learn.make_config("ddqn", selection={"reward": "cte2"})
+    from drivelab.learn.base import selection_text
+
+    assert selection_text(learn.make_config("ddqn")) == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
 
 
 def test_bc_through_python_and_cli_is_the_same_run(tmp_path):

@@ -246,7 +246,8 @@ def selection_text(config) -> str | None:
     if sel is None:
         return None
     style = getattr(config, "style", "road")
-    every = f"every {sel.every:,} steps" if sel.every else "each generation" if hasattr(config, "pop") else "default cadence"
+    cadence = sel.every or getattr(config, "SELECT_EVERY", None)  # None: each generation
+    every = f"every {cadence:,} steps" if cadence else "each generation"
     return (f"{sel.episodes} episode(s) of {sel.steps} steps on {sel.tracks or style + '/val'}, "
             f"reward {sel.reward_of(config)}, {every}")
 

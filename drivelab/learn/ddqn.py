@@ -100,6 +100,7 @@ class Config(LearnerConfig):
     selection: Selection = Field(Selection(), description="greedy selection episodes (learn.base.Selection); "
                                                           "every 20,000 steps unless it says")
     checkpoint_every: int = Field(20_000, ge=1)
+    SELECT_EVERY: ClassVar[int] = 20_000  # environment steps between selections when selection.every does not say
 
     FLAGS: ClassVar[dict] = {
         "reward": ("reward", Optional[str], "training reward: cte (Eq. 1) | cte_delta (Eq. 2) | donkey | checkpoints | safe"),
@@ -267,9 +268,6 @@ def epsilon(config: Config, step: int) -> float:
     return config.eps_start + frac * (config.eps_end - config.eps_start)
 
 
-SELECT_EVERY = 20_000  # environment steps between selections when config.selection does not say
-
-
 def greedy_validation(config: Config, q: nn.Module, device) -> float:
     """Mean return of the greedy policy on the selection episodes (``config.selection``:
     fixed tracks from their start, the selection reward - by default the training one)."""
@@ -403,7 +401,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         elapsed += now - t_last
         t_last = now
         # validate, log, checkpoint (their time is not training time)
-        if step - last_eval >= (config.selection.every or SELECT_EVERY) or spent():
+        if step - last_eval >= (config.selection.every or config.SELECT_EVERY) or spent():
             val = greedy_validation(config, q, device)
             if val > best_val:
                 best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}
