@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out/demo
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow bench wheel-check clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,19 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+
+# The wheel alone: build it, install it into a fresh virtualenv (no checkout on its path)
+# and run a drive and a shipped study's plan from it.
+WHEEL := build/wheel-check
+wheel-check: $(STAMP)
+	rm -rf $(WHEEL) && mkdir -p $(WHEEL)
+	$(PY) -m pip wheel --quiet --no-deps -w $(WHEEL) .
+	$(PYTHON) -m venv $(WHEEL)/venv
+	$(WHEEL)/venv/bin/pip install --quiet -c constraints.txt $(WHEEL)/drivelab-*.whl
+	cd $(WHEEL) && venv/bin/python -c "import drivelab, sys; assert 'site-packages' in drivelab.__file__, drivelab.__file__"
+	cd $(WHEEL) && venv/bin/drivelab drive expert --steps 40 --json > drive.json
+	cd $(WHEEL) && venv/bin/drivelab study quick --out quick --dry-run > /dev/null
+	@echo "wheel-check: the wheel installs alone, drives, and finds its shipped studies"
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_sim.py

@@ -1,6 +1,7 @@
 """AGBC: the genome's invariants under every operator, decoding, the cache, the search, resume."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -152,6 +153,23 @@ def test_a_search_cut_off_in_its_first_generation_starts_again_from_its_cache(dr
     again = learn.run(config, tmp_path / "cut").result  # a fresh start is allowed, and trains neither again
     lines = [json.loads(x)["genome"] for x in (tmp_path / "cut" / "cache.jsonl").read_text().splitlines()]
     assert again["cache_hits"] == 2 and lines[:2] == calls and len(lines) == len(set(lines)) == again["trained"] + 2
+
+
+def test_a_minute_budget_stops_the_search_between_two_genomes(drives, tmp_path, monkeypatch):
+    original, lines = agbc.proxy_fitness, []
+
+    def slow(task):  # each training takes over the whole budget (0.3 s): one genome, then time is up
+        time.sleep(0.5)
+        return original(task)
+
+    monkeypatch.setattr(agbc, "proxy_fitness", slow)
+    config = learn.make_config("agbc", data=[str(drives)], generations=2, budget_minutes=0.005, **TINY)
+    result = learn.run(config, tmp_path / "short", log=lines.append).result
+    trained = [json.loads(x)["genome"] for x in (tmp_path / "short" / "cache.jsonl").read_text().splitlines()]
+    assert result["trained"] == len(trained) == 1 and result["best_genome"] == trained[0]
+    assert any("budget ran out after 1 of 4 trainings" in line for line in lines)
+    assert RunDir(tmp_path / "short").metrics() == []  # a part of a generation is no row
+    assert learn.make_config("agbc", data=[str(drives)]).max_macs == 1e9  # a random genome is capped by default
 
 
 def test_random_search_and_a_failed_training(drives, tmp_path, monkeypatch):

@@ -338,3 +338,36 @@ def test_a_wrong_shape_action_names_the_action_space():
     disc.reset(seed=0)
     with pytest.raises(ValueError, match=r"takes Discrete\(15\) per car"):
         disc.step(np.zeros(3, np.int64))
+
+
+ASYNC_CHECK = """
+import multiprocessing, numpy as np, gymnasium as gym, drivelab
+assert multiprocessing.get_start_method() == "fork"
+parent = gym.make("drivelab/Circuit-v0", obs_mode="rays")  # kernels run here first: the pool exists before the fork
+parent.reset(seed=0)
+for _ in range(5):
+    parent.step(parent.action_space.sample())
+kw = dict(num_envs=2, obs_mode="rays", action_mode="steer", max_episode_steps=30)
+runs = []
+for mode in ("async", "sync"):
+    env = gym.make_vec("drivelab/Circuit-v0", vectorization_mode=mode, **kw)
+    obs, _ = env.reset(seed=7)
+    seen = [obs]
+    for k in range(40):  # through one truncation and its autoreset
+        obs, *_ = env.step(np.full((2, 1), 0.3 * np.sin(k / 5), dtype=np.float32))
+        seen.append(obs)
+    env.close()
+    runs.append(np.stack(seen))
+assert np.array_equal(runs[0], runs[1])
+print("same")
+"""
+
+
+def test_gymnasiums_async_vector_env_forks_after_drivelab_ran():
+    """GNU OpenMP aborts a forked child that starts a parallel region after its parent
+    did: forked workers run the one-thread kernels, and give the sync env's numbers."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", ASYNC_CHECK], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0 and proc.stdout.strip() == "same", proc.stderr[-2000:]

@@ -130,6 +130,17 @@ def test_ray_gives_the_local_fitnesses():
     assert np.array_equal(results["local"].steps, results["ray"].steps)
 
 
+@pytest.mark.parametrize("backend", ["local", "pool"])
+def test_map_tasks_stops_between_items_when_asked(backend):
+    from drivelab.parallel.tasks import map_tasks
+
+    done = []
+    out = map_tasks(abs, [-1, -2, -3, -4], backend, workers=1, on_done=lambda i, r: done.append(r),
+                    stop=lambda: len(done) >= 2)
+    assert out == done == [1, 2]
+    assert map_tasks(abs, [-1, -2, -3], backend, workers=1) == [1, 2, 3]
+
+
 def test_unknown_backend_is_named():
     with pytest.raises(ValueError, match="unknown backend 'mpi'"):
         make_evaluator("mpi", MLP)

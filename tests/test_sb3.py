@@ -108,8 +108,8 @@ def test_ppo_learns_to_stay_on_the_road():
 
 
 # -- SB3 algorithms on drivelab, and SB3 model files as drivers ------------------------
-def _train_and_save(algo, env, path, steps, **kw):
-    model = algo("MlpPolicy", env, seed=0, device="cpu", **kw)
+def _train_and_save(algo, env, path, steps, policy="MlpPolicy", **kw):
+    model = algo(policy, env, seed=0, device="cpu", **kw)
     model.learn(steps)
     model.save(path)
     return model
@@ -224,3 +224,55 @@ def test_a_default_a2c_and_a_relu_ppo_load_and_a_damaged_policy_is_named(tmp_pat
             z.writestr(n, b)
     with pytest.raises(SB3Error, match="broken.zip: policy.pth is not a readable torch state dict"):
         load_driver(tmp_path / "broken.zip")
+
+
+def test_cnn_and_multi_input_policies_load_and_a_vector_of_unclear_layout_is_refused(tmp_path):
+    import json
+    import zipfile
+
+    import gymnasium as gym
+    from stable_baselines3 import DQN
+
+    from drivelab.drivers.saved import load_driver, save_driver
+    from drivelab.drivers.sb3 import SB3Error
+    from drivelab.eval.drive import drive
+
+    rng = np.random.default_rng(2)
+    cam = gym.make("drivelab/Road-v0", obs_mode="camera", camera_shape=(36, 36), action_mode="steer",
+                   max_episode_steps=50)
+    both = gym.make("drivelab/Road-v0", obs_mode=["camera", "rays"], camera_shape=(36, 36), n_rays=7,
+                    action_mode="discrete", max_episode_steps=50)
+    cnn = _train_and_save(PPO, cam, tmp_path / "cnn.zip", 16, n_steps=16, batch_size=16, n_epochs=1, policy="CnnPolicy")
+    multi = _train_and_save(DQN, both, tmp_path / "multi.zip", 20, learning_starts=10, buffer_size=100,
+                            policy="MultiInputPolicy")
+    images = rng.integers(0, 256, (4, 36, 36, 3), dtype=np.uint8)
+    drv = load_driver(tmp_path / "cnn.zip")  # NatureCNN on (3, 36, 36): transposed as SB3's VecTransposeImage does
+    assert drv.cfg["policy"] == "ActorCriticCnnPolicy" and drv.camera_shape == (36, 36)
+    chw = np.ascontiguousarray(np.moveaxis(images, -1, 1))
+    assert np.array_equal(drv.act(images), cnn.predict(chw, deterministic=True)[0])
+    obs = {"camera": images, "rays": rng.random((4, 7)).astype(np.float32)}
+    drv = load_driver(tmp_path / "multi.zip")  # SB3 2.x writes the Dict space as text: read from it
+    assert drv.obs_mode == ["camera", "rays"] and drv.n_rays == 7 and drv.cfg["policy"] == "MultiInputPolicy"
+    sb3_obs = {"camera": chw, "rays": obs["rays"]}
+    assert np.array_equal(drv.act(obs), multi.predict(sb3_obs, deterministic=True)[0])
+    assert np.array_equal(load_driver(save_driver(drv, tmp_path / "m.pt")).act(obs), drv.act(obs))
+    drive(drv, "road", 0, 5)  # the env is built with its 7 rays and 36x36 camera
+    # six values in [0, 1] are 6 rays (drivelab's rays space), not the 6-value state
+    six = gym.make("drivelab/Road-v0", obs_mode="rays", n_rays=6, action_mode="steer", max_episode_steps=50)
+    _train_and_save(PPO, six, tmp_path / "six.zip", 16, n_steps=16, batch_size=16, n_epochs=1)
+    drv = load_driver(tmp_path / "six.zip")
+    assert drv.obs_mode == "rays" and drv.n_rays == 6 and drive(drv, "road", 0, 5)[0]["steps"] == 5
+    # the same shape with bounds drivelab never writes: which layout is it? Refused, unless told
+    with zipfile.ZipFile(tmp_path / "six.zip") as z:
+        parts = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(parts["data"])
+    data["observation_space"].update(low="[-inf -inf -inf -inf -inf -inf]", high="[inf inf inf inf inf inf]")
+    parts["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(tmp_path / "other.zip", "w") as z:
+        for n, b in parts.items():
+            z.writestr(n, b)
+    with pytest.raises(SB3Error, match=r"other.zip: a \(6,\) observation .*match none.*--obs-mode"):
+        load_driver(tmp_path / "other.zip")
+    assert load_driver(tmp_path / "other.zip", obs_mode="state").obs_mode == "state"
+    with pytest.raises(SB3Error, match="proprio: 4"):
+        load_driver(tmp_path / "other.zip", obs_mode="proprio")

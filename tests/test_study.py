@@ -223,6 +223,19 @@ def test_every_shipped_study_file_makes_a_plan(path, tmp_path):
     assert jobs and all(j.estimate_s > 0 for j in jobs)
 
 
+def test_shipped_files_are_found_by_name_and_an_unknown_name_lists_them(tmp_path, monkeypatch):
+    from drivelab import learn
+
+    assert study.read_study("quick") == study.read_study(ROOT / "configs" / "studies" / "quick.yaml")
+    monkeypatch.chdir(tmp_path)  # away from the checkout, as an installed wheel is
+    assert study.read_study("configs/studies/seed003.yaml").name == "seed003"
+    assert learn.make_config("es", file="seed001_es").pop == 32
+    with pytest.raises(learn.ConfigError, match=r"qiuck: no such study file.*shipped: quick, seed000"):
+        study.read_study("qiuck")
+    with pytest.raises(learn.ConfigError, match="no such experiment file"):
+        learn.make_config("es", file="nope.yaml")
+
+
 def test_estimates_grow_with_the_data_and_the_model(tmp_path):
     def estimate(laps: int, model: str) -> float:
         path = tiny_study(tmp_path, recordings={"demo": {"laps": laps}},

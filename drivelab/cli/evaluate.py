@@ -12,7 +12,7 @@ from rich.table import Table
 
 from ..files import check_writable_dir
 from .common import SUMMARY_ROWS, emit_json, err, fail, fmt, print_table
-from .world import DRIVER_HELP
+from .world import DRIVER_HELP, OBS_MODE_HELP
 
 
 def register(app: typer.Typer) -> None:
@@ -50,6 +50,7 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
              suite: str = typer.Option("road/test", help="a suite name, e.g. road/test, seed001, seed002-laps"),
              seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
              device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
+             obs_mode: Optional[str] = typer.Option(None, help=OBS_MODE_HELP),
              out: Optional[Path] = typer.Option(None, help="write results.csv/json, table.md, track PNGs, videos"),
              videos: bool = typer.Option(True, help="with --out: MP4s of the best and the worst episode"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
@@ -63,7 +64,7 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
 
     try:
         the_suite = get_suite(suite)
-        drv = load_driver(driver, seed=seed, device=device)
+        drv = load_driver(driver, seed=seed, device=device, obs_mode=obs_mode)
     except ValueError as exc:
         fail(str(exc))
     if out is not None:

@@ -14,7 +14,7 @@ def register(app: typer.Typer) -> None:
     app.command("study")(study_cmd)
 
 
-def study_cmd(config: Path = typer.Argument(..., help="a study file (configs/studies/*.yaml)"),
+def study_cmd(config: Path = typer.Argument(..., help="a study file, or the name of a shipped one (quick, seed001, ...: configs/studies/)"),
               out: Path = typer.Option(..., help="study folder: data/, runs/<learner>/seed=<s>/, report.html"),
               backend: str = typer.Option("local", help="local | ray"),
               workers: int = typer.Option(1, min=1, help="jobs at once (local: processes sharing the cores)"),

@@ -152,7 +152,7 @@ def command_for(method: str):
                               f"one of {', '.join(entry.presets)} (default {entry.presets[0]})" if entry.presets
                               else "none: this method has no presets (its experiment files are in configs/)"))),
         inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
-                          default=typer.Option(None, "--config", help="experiment YAML (configs/); flags override it")),
+                          default=typer.Option(None, "--config", help="experiment YAML, or the name of a shipped one (configs/); flags override it")),
         *[inspect.Parameter(name.replace("-", "_"), inspect.Parameter.KEYWORD_ONLY, annotation=typ,
                             default=typer.Option(None, help=text)) for name, (_, typ, text) in flags.items()],
         inspect.Parameter("set", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],

@@ -11,7 +11,8 @@ import drivelab
 
 from .common import DEFAULT_TRACK_SEED, check_output_file, emit_json, err, fail, print_table
 
-DRIVER_HELP = "a driver file, a run directory, or expert | stanley | random"
+DRIVER_HELP = "a driver file, a run directory, an SB3 model.zip, or expert | stanley | random"
+OBS_MODE_HELP = "what an SB3 model.zip observes where its space's bounds do not say: rays | proprio | state"
 
 
 def register(app: typer.Typer) -> None:
@@ -49,6 +50,7 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
           seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
           realism: str = typer.Option("none", help="none | rc (the RC-car world: latency, noise, a narrow track)"),
           device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
+          obs_mode: Optional[str] = typer.Option(None, help=OBS_MODE_HELP),
           video: Optional[Path] = typer.Option(None, help="write an MP4 (GIF fallback) of the drive"),
           plot: Optional[Path] = typer.Option(None, help="write a PNG of the track and the trajectory"),
           json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
@@ -62,7 +64,7 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
     check_output_file(video, "--video", VIDEO_SUFFIXES)
     check_output_file(plot, "--plot")
     try:
-        drv = load_driver(driver, seed=seed, device=device)
+        drv = load_driver(driver, seed=seed, device=device, obs_mode=obs_mode)
     except ValueError as exc:
         fail(str(exc))
     from ..envs.realism import get_profile, track_params
@@ -73,20 +75,24 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
             track_params(get_profile(realism), style, VehicleParams().half_width) or None)
     except ValueError as exc:
         fail(str(exc))
-    with Progress(console=err, transient=True) as bar:
+    import contextlib
+
+    from ..eval.video import VideoWriter
+
+    with Progress(console=err, transient=True) as bar, \
+            (VideoWriter(video) if video is not None else contextlib.nullcontext()) as writer:
         task = bar.add_task(f"{driver} on {style} {track_seed}", total=steps)
-        try:
-            metrics, frames, traj = run_drive(drv, style, track_seed, steps, termination, seed,
-                                              record=video is not None, realism=realism,
-                                              track_params={"path": str(waypoints)} if waypoints else None,
-                                              progress=lambda k: bar.advance(task, k))
+        try:  # frames stream to the video as they are drawn
+            metrics, _, traj = run_drive(drv, style, track_seed, steps, termination, seed,
+                                         record=video is not None, realism=realism,
+                                         on_frame=writer.write if writer else None,
+                                         track_params={"path": str(waypoints)} if waypoints else None,
+                                         progress=lambda k: bar.advance(task, k))
         except ValueError as exc:
             fail(str(exc))
     metrics = {"driver": driver, **metrics, "drivelab_version": drivelab.__version__}
     if video is not None:
-        from ..eval.video import write_video
-
-        metrics["video"] = str(write_video(frames, video))
+        metrics["video"] = str(writer.path)
     if plot is not None:
         from ..eval.plots import plot_track
         from ..sim.bank import TrackBank

@@ -17,10 +17,10 @@ from ..envs import actions as A
 
 
 def driver_env_kwargs(driver) -> dict:
-    """What the driver observes and does: its obs mode, cameras and action mode (the env
-    kwargs that give it its observations)."""
+    """What the driver observes and does: its obs mode, cameras, rays and action mode (the
+    env kwargs that give it its observations)."""
     kw = {"obs_mode": getattr(driver, "obs_mode", "state"), "action_mode": driver.action_mode}
-    for key in ("camera_shape", "cameras"):
+    for key in ("camera_shape", "cameras", "n_rays"):
         if hasattr(driver, key):
             kw[key] = getattr(driver, key)
     return kw

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from ..sim import parallel_kernel
+
 ACTIVATIONS = ("sigmoid", "tanh", "relu", "identity", "clamped", "sin", "gauss", "elu", "lelu", "selu", "softplus")
 N_IN, N_OUT = 15, 4
 
@@ -129,7 +131,7 @@ def _act(code, z):
     return 0.2 * math.log(1 + math.exp(z))
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def _activate(out, scratch, inputs, car_genome, node_ptr, node_slot, node_act, node_bias, node_resp,
               link_ptr, link_src, link_w):
     for c in prange(inputs.shape[0]):

@@ -76,9 +76,11 @@ def save_driver(driver, path: str | Path) -> Path:
     return path
 
 
-def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0, device: str = "cpu"):
+def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0, device: str = "cpu",
+                obs_mode: str | None = None):
     """A driver from a built-in name, a driver file, or a run directory (torch drivers
-    run on ``device``: cpu, cuda, or auto)."""
+    run on ``device``: cpu, cuda, or auto). ``obs_mode`` says what a Stable-Baselines3
+    model.zip observes when its space does not (rays, proprio or state)."""
     name = str(spec)
     if name in BUILTIN and not Path(name).exists():
         drv = builtin_driver(name, action_mode, seed=seed)
@@ -90,7 +92,7 @@ def load_driver(spec: str | Path, action_mode: str = "continuous", seed: int = 0
     if path.suffix == ".zip" and path.is_file():  # a Stable-Baselines3 model file
         from .sb3 import SB3Driver
 
-        return SB3Driver.from_zip(path, device=device)
+        return SB3Driver.from_zip(path, device=device, obs_mode=obs_mode)
     if not path.is_file():
         raise DriverFileError(f"{path}: no such driver file (and {name!r} is not a built-in driver: "
                               f"{', '.join(sorted(BUILTIN))})")

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit, prange
 
+from ..sim import parallel_kernel
 from ..sim.vehicle import DT
 
 
@@ -112,7 +113,7 @@ def gauss_kernel(out, keys, counters, stream):
         out[i] = _gauss(keys[i] ^ stream, counters[i])
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def camera_kernel(imgs, cars, keys, steps, gain, sigma, stream):
     """In place: pixel = clip(pixel * gain + sigma * noise), the noise keyed by (car key,
     camera, step). Sensor noise needs no exact Gaussian: each 64-bit hash gives four

@@ -12,12 +12,14 @@ from .video import overlay
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
           seed: int = 0, record: bool = False, progress=None, track_params: dict | None = None,
-          tracks=None, options: dict | None = None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+          tracks=None, options: dict | None = None, on_frame=None,
+          **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
 
     ``tracks`` is the env's track pool (default: just ``track_seed``; a car's seeded
     draws depend on the pool, so re-driving an evaluation episode passes the suite's);
-    ``options`` are extra reset options (a start pose).
+    ``options`` are extra reset options (a start pose). With ``record``, each frame goes
+    to ``on_frame`` as it is drawn (a video writer) when given, else into the returned list.
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
     (m), ``laps`` (None on open roads), ``interventions``, ``off_track`` (events),
@@ -30,7 +32,10 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
                          **{**driver_env_kwargs(driver), **env_kwargs})
     obs, info = env.reset(seed=seed, options={**(options or {}), "track_seed": track_seed})
     driver.reset(1)
-    frames = [env.render()] if record else []
+    frames = []
+    keep = on_frame or frames.append
+    if record:
+        keep(env.render())
     traj = [env.core.world.state[[X, Y], 0].copy()]
     abs_cte, off_events, done_steps = [], 0, 0
     for k in range(steps):
@@ -41,7 +46,7 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         off_events += int(info["off_track"][0])
         traj.append(env.core.world.state[[X, Y], 0].copy())
         if record:
-            frames.append(overlay(env.render(), f"step {k + 1} | {float(info['speed'][0]):4.1f} m/s | "
+            keep(overlay(env.render(), f"step {k + 1} | {float(info['speed'][0]):4.1f} m/s | "
                                                 f"steer {float(env.core.world.state[STEER, 0]):+.2f} rad | "
                                                 f"cte {float(info['cte'][0]):+.2f} m | "
                                                 f"interventions: {int(info['interventions'][0])}"))

@@ -90,7 +90,7 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool = False) -> dict[str, Path]:
     """best_episode.mp4 and worst_episode.mp4 (by Eval) into `out`, re-driven by
     `driver`; with ``missing_only`` those already there (as .mp4 or .gif) are kept."""
-    from .video import write_video
+    from .video import VideoWriter
 
     written = {}
     evals = [r["eval"] if r["eval"] is not None else -1.0 for r in result.episodes]
@@ -98,17 +98,18 @@ def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool
         path = out / f"{label}_episode.mp4"
         if missing_only and (path.exists() or path.with_suffix(".gif").exists()):
             continue
-        written[f"{label}.mp4"] = write_video(record_episode(driver, result, i), path)
+        with VideoWriter(path) as video:
+            record_episode(driver, result, i, video.write)
+        written[f"{label}.mp4"] = video.path
     return written
 
 
-def record_episode(driver, result: EvaluationResult, i: int, max_frames: int = 3000) -> list[np.ndarray]:
-    """Re-drive episode i of an evaluation (same seed, same track) and keep its frames."""
+def record_episode(driver, result: EvaluationResult, i: int, on_frame, max_frames: int = 3000) -> None:
+    """Re-drive episode i of an evaluation (same seed, same track), each frame to ``on_frame``."""
     from .drive import drive
     from .evaluate import episode_options, suite_env_kwargs
 
     e = result.suite.episodes[i]
-    _, frames, _ = drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames),
-                         seed=result.seed + i, record=True, options=episode_options([e]),
-                         **suite_env_kwargs(result.suite))
-    return frames
+    drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames),
+          seed=result.seed + i, record=True, options=episode_options([e]), on_frame=on_frame,
+          **suite_env_kwargs(result.suite))

@@ -1,7 +1,15 @@
-"""Videos of drives: MP4 through imageio-ffmpeg, GIF when MP4 cannot be written."""
+"""Videos of drives: MP4 streamed to ffmpeg (the imageio-ffmpeg wheel ships it), GIF when
+ffmpeg cannot run.
+
+Frames go to ffmpeg as they are drawn, so its encoder works on the other core while the
+next frame renders, and a long drive never sits in memory whole.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,52 +17,119 @@ import numpy as np
 from ..files import atomic_path
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+PRESET = "veryfast"  # libx264: ~2x the speed of its default for a few % more bytes on these frames
+
+
+class VideoWriter:
+    """``with VideoWriter(path) as video: video.write(frame)``, frames H x W x 3 uint8.
+
+    The file appears only when complete (temp + rename); an exception inside the block
+    leaves nothing. :attr:`path` is the file written: ``.gif`` beside a requested
+    ``.mp4`` when ffmpeg cannot be started.
+    """
+
+    def __init__(self, path: str | Path, fps: int = 20):
+        path = Path(path)
+        if path.suffix.lower() not in VIDEO_SUFFIXES:
+            raise ValueError(f"{path}: a video is written as {' or '.join(VIDEO_SUFFIXES)}, not {path.suffix or 'no suffix'!r}")
+        self.path, self.fps = path, fps
+        self._gif: list[np.ndarray] | None = [] if path.suffix.lower() == ".gif" else None
+        self._encoder = None
+        self._size: tuple[int, int] | None = None
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self) -> "VideoWriter":
+        if self._gif is None:
+            try:
+                import imageio_ffmpeg
+                imageio_ffmpeg.get_ffmpeg_exe()
+            except Exception:  # noqa: BLE001 - no ffmpeg binary: a GIF instead
+                self.path, self._gif = self.path.with_suffix(".gif"), []
+        self._tmp = self._stack.enter_context(atomic_path(self.path))
+        return self
+
+    def write(self, frame: np.ndarray) -> None:
+        frame = np.asarray(frame, dtype=np.uint8)
+        if self._gif is not None:
+            self._gif.append(frame)
+            return
+        h, w = frame.shape[:2]
+        if self._encoder is None:
+            import imageio_ffmpeg
+
+            self._size = (w - w % 2, h - h % 2)  # even sizes keep yuv420p encoders happy
+            self._encoder = imageio_ffmpeg.write_frames(
+                str(self._tmp), self._size, fps=self.fps, codec="libx264", macro_block_size=1,
+                output_params=["-preset", PRESET], ffmpeg_log_level="error")
+            self._encoder.send(None)
+        self._encoder.send(np.ascontiguousarray(frame[: self._size[1], : self._size[0]]))
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if self._encoder is not None:
+                self._encoder.close()  # waits for ffmpeg to finish the file
+            if exc_type is None:
+                if self._gif is not None:
+                    if not self._gif:
+                        raise ValueError(f"{self.path}: no frames to write")
+                    import imageio.v3 as iio
+
+                    iio.imwrite(self._tmp, np.stack(self._gif), extension=".gif",
+                                duration=1000.0 / self.fps, loop=0)
+                elif self._encoder is None:
+                    raise ValueError(f"{self.path}: no frames to write")
+        except BaseException:
+            self._stack.__exit__(*sys.exc_info())
+            raise
+        self._stack.__exit__(exc_type, exc, tb)
 
 
 def write_video(frames, path: str | Path, fps: int = 20) -> Path:
-    """Write frames (each H x W x 3 uint8) to `path`; returns the path written.
+    """Write frames (an iterable of H x W x 3 uint8) to `path`; returns the path written
+    (``.gif`` beside a requested ``.mp4`` when ffmpeg cannot be started)."""
+    with VideoWriter(path, fps) as video:
+        for frame in frames:
+            video.write(frame)
+    return video.path
 
-    ``.mp4`` uses ffmpeg (the imageio-ffmpeg wheel ships it); if that fails the video is
-    written as a GIF next to it. The file appears only when complete (temp + rename).
-    """
-    import imageio.v3 as iio
 
-    path = Path(path)
-    if path.suffix.lower() not in VIDEO_SUFFIXES:
-        raise ValueError(f"{path}: a video is written as {' or '.join(VIDEO_SUFFIXES)}, not {path.suffix or 'no suffix'!r}")
-    frames = [np.asarray(f, dtype=np.uint8) for f in frames]
-    if not frames:
-        raise ValueError(f"{path}: no frames to write")
-    if path.suffix.lower() == ".mp4":
-        try:
-            with atomic_path(path) as tmp:
-                h, w = frames[0].shape[:2]  # even sizes keep yuv420p encoders happy
-                frames_even = [f[: h - h % 2, : w - w % 2] for f in frames]
-                iio.imwrite(tmp, np.stack(frames_even), plugin="pyav" if _has_pyav() else "FFMPEG", fps=fps,
-                            **({} if _has_pyav() else {"macro_block_size": 1}))
-            return path
-        except Exception:  # noqa: BLE001 - any ffmpeg failure falls back to GIF
-            path = path.with_suffix(".gif")
-    with atomic_path(path) as tmp:
-        iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
-    return path
+@functools.lru_cache(maxsize=256)
+def _glyph(ch: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """One character of Pillow's default font as alpha masks: the columns of its advance,
+    and the few it spills into the next character's (None when it spills nothing)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    font = ImageFont.load_default()
+    advance = int(round(font.getlength(ch)))
+    img = Image.new("L", (advance + 4, _LINE_H), 0)
+    ImageDraw.Draw(img).text((0, 0), ch, fill=255, font=font)
+    mask = np.asarray(img)
+    spill = mask[:, advance:]
+    return mask[:, :advance], (spill if spill.any() else None)
+
+
+_LINE_H = 15  # the default font's ascent + descent (10 + 3) and a little room
+_PAD_X, _PAD_Y = 4, 3
 
 
 def overlay(frame: np.ndarray, text: str) -> np.ndarray:
-    """The frame with ``text`` on a dark band at its top-left (step, speed, steering...)."""
-    from PIL import Image, ImageDraw
+    """The frame with ``text`` in white on a dark band at its top-left (step, speed, ...).
 
-    img = Image.fromarray(np.ascontiguousarray(frame, dtype=np.uint8))
-    draw = ImageDraw.Draw(img)
-    box = draw.textbbox((4, 3), text)
-    draw.rectangle((0, 0, box[2] + 4, box[3] + 3), fill=(0, 0, 0))
-    draw.text((4, 3), text, fill=(255, 255, 255))
-    return np.asarray(img)
-
-
-def _has_pyav() -> bool:
-    try:
-        import av  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    Characters are drawn once each and then copied: Pillow lays out the default font with
+    integer advances and no kerning, so the line is the one it would draw, at a small part
+    of the cost of drawing it anew on every frame."""
+    glyphs = [_glyph(c) for c in text]
+    mask = np.concatenate([g for g, _ in glyphs] + [np.zeros((_LINE_H, 4), np.uint8)], axis=1)
+    x = 0
+    for g, spill in glyphs:
+        x += g.shape[1]
+        if spill is not None:
+            part = mask[:, x:x + spill.shape[1]]
+            np.maximum(part, spill[:, :part.shape[1]], out=part)
+    out = np.array(frame, dtype=np.uint8, copy=True)
+    band_h = min(out.shape[0], _LINE_H + 2 * _PAD_Y)
+    band_w = min(out.shape[1], mask.shape[1] + 2 * _PAD_X)
+    out[:band_h, :band_w] = 0
+    m = mask[: band_h - _PAD_Y, : band_w - _PAD_X]
+    out[_PAD_Y:_PAD_Y + m.shape[0], _PAD_X:_PAD_X + m.shape[1]] = m[..., None]
+    return out

@@ -17,9 +17,12 @@
                   epoch picked on other held-out drives than the search's; the reported
                   offline metrics come from test_data, drives on tracks nothing else used
 
-``max_macs`` bounds a genome's multiply-accumulates per image: a costlier genome is over
-budget - never trained, it loses every tournament - so a search fits the machine it runs
-on (seed 000 searched on GPUs with no bound; at 66x200 its widest genomes cost 30 G).
+``max_macs`` bounds a genome's multiply-accumulates per image (default 1 G): a costlier
+genome is over budget - never trained, it loses every tournament - so a search fits the
+machine it runs on (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
+genomes cost 30 G). ``budget_minutes`` stops the search between two genomes' trainings:
+the genomes trained by then count, and a resume with a larger budget goes on from the
+fitness cache.
 
 ``search: random`` is the control (Li & Talwalkar 2019): every generation draws pop fresh
 random genomes from the same space, with the same budget, seeds and recipe.
@@ -75,8 +78,9 @@ class Config(LearnerConfig):
     fitness: Literal["mae", "accuracy"] = "mae"
     tolerance: float = Field(0.1, gt=0, description="accuracy: |error| within this counts as right")
     final_epochs: int = Field(6, ge=1, description="the best genome's training with the full BC recipe")
-    max_macs: float | None = Field(None, gt=0, description="multiply-accumulates per image a genome may cost; a "
-                                   "costlier one is over budget: never trained, it loses every tournament")
+    max_macs: float | None = Field(1e9, gt=0, description="multiply-accumulates per image a genome may cost; a "
+                                   "costlier one is over budget: never trained, it loses every tournament "
+                                   "(1 G, what a CPU trains in minutes; null: no cap)")
     cache: str | None = Field(None, description="the fitness cache (JSON lines); default RUN_DIR/cache.jsonl")
     backend: Literal["local", "pool", "ray"] = "local"
     workers: int | None = Field(None, ge=1)
@@ -306,7 +310,13 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     def over_budget(name: str) -> bool:
         return config.max_macs is not None and macs(parse(name), config.input_shape) > config.max_macs
 
-    def evaluate(genomes: list[list[str]], status: str) -> list[tuple[str, float]]:
+    def out_of_time(t0: float) -> bool:
+        return config.budget_minutes is not None and elapsed + time.perf_counter() - t0 >= 60 * config.budget_minutes
+
+    def evaluate(genomes: list[list[str]], status: str, t0: float) -> tuple[list[tuple[str, float]], bool]:
+        """The genomes' fitness (-inf: over max_macs or failed), and whether all were
+        scored: the minute budget may stop the trainings between two genomes, and then
+        only the scored ones are returned."""
         names = ["-".join(g) for g in genomes]
         over = {n for n in names if over_budget(n)}  # checked before the cache: the budget decides, not history
         feasible = [n for n in names if n not in over]
@@ -323,13 +333,20 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
             if entry["error"]:
                 log(f"{entry['genome']}: failed ({entry['error']})")
 
-        map_tasks(proxy_fitness, [{**base_task, "genome": n, "key": keys[n]} for n in todo], config.backend,
-                  config.workers, config.address, config.threads, on_done=finished)
-        stats["trained"] += len(todo)
+        trained = map_tasks(proxy_fitness, [{**base_task, "genome": n, "key": keys[n]} for n in todo],
+                            config.backend, config.workers, config.address, config.threads, on_done=finished,
+                            stop=lambda: out_of_time(t0))
+        stats["trained"] += len(trained)
         if over:
             log(f"{status}: {len(names) - len(feasible)} of {len(names)} genomes over max_macs "
                 f"{config.max_macs:.3g}, not trained (e.g. {sorted(over)[0]})")
-        return [(n, float("-inf") if n in over else score(cache.get(keys[n]), config.fitness)) for n in names]
+        complete = len(trained) == len(todo)
+        if not complete:
+            log(f"{status}: the {config.budget_minutes:g}-minute budget ran out after {len(trained)} of {len(todo)} "
+                f"trainings; the search ends with the genomes scored so far (a larger --budget-minutes "
+                f"goes on from the fitness cache: nothing trained is trained again)")
+        return [(n, float("-inf") if n in over else score(cache.get(keys[n]), config.fitness)) for n in names
+                if n in over or cache.get(keys[n]) is not None], complete
 
     if resume:
         ck = run_dir.load_checkpoint()
@@ -348,7 +365,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         t0 = time.perf_counter()
         tag = f"generation {generation + 1}/{config.generations}"
         if population is None:
-            population = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag)
+            population, complete = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag, t0)
         else:
             if config.search == "random":
                 offspring = [random_genome(config, rng) for _ in range(config.pop)]
@@ -360,9 +377,12 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                         a, b = crossover(a, b, config.input_shape, rng)
                     offspring += [mutate(g, config.input_shape, rng) if rng.random() < config.pm else g for g in (a, b)]
                 offspring = offspring[:config.pop]
-            scored = evaluate(offspring, tag)
+            scored, complete = evaluate(offspring, tag, t0)
             union = {n: s for n, s in population + scored}  # one place per architecture
             population = sorted(union.items(), key=lambda kv: -kv[1])[:config.pop]
+        if not complete:  # out of time: no row and no checkpoint for a part of a generation
+            elapsed += time.perf_counter() - t0
+            break
         generation += 1
         elapsed += time.perf_counter() - t0
         best_name, best = max(population, key=lambda kv: kv[1])
@@ -381,10 +401,11 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         found = f"best {best_name} (MAE {entry['mae']:.4f}, accuracy {entry['accuracy']:.3f})" if entry else "no genome trained"
         log(f"{tag}: {found}, {stats['trained']} trained, {stats['hits']} from the cache, "
             f"{stats['over_budget']} over budget")
-    best_name, best = max(population, key=lambda kv: kv[1])
+    best_name, best = max(population or [("", float("-inf"))], key=lambda kv: kv[1])
     if not np.isfinite(best):
-        raise ConfigError(f"agbc: no genome of the last population trained (over max_macs {config.max_macs} or "
-                          f"failed: see {cache.path}); raise max_macs, pop or generations")
+        raise ConfigError(f"agbc: no genome of the last population trained (over max_macs {config.max_macs}, "
+                          f"failed - see {cache.path} - or the minute budget ran out first); raise max_macs, "
+                          f"pop, generations or budget_minutes")
     plot_genome(best_name, run_dir.path / "architecture.png", title=f"AGBC best ({config.search}, seed {config.seed})")
     final = run_dir.path / "final"
     final_config = bc.Config(data=config.data, model="agbc", model_kwargs={"genome": best_name}, cameras=["center"],

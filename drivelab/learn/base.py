@@ -326,6 +326,9 @@ def make_config(method_name: str, preset: str | None = None, file: str | Path | 
     else:
         data, source = {}, "options"
         if file is not None:
+            from ..configs import find_config
+
+            file = find_config(file, "experiment")
             data, source = read_config_file(file), str(file)
             if data.pop("method", method_name) != method_name:
                 raise ConfigError(f"{file}: a config for another method than {method_name}")

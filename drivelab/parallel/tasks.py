@@ -33,14 +33,21 @@ def task_device(default: str = "auto") -> str:
 
 
 def map_tasks(fn, items: list, backend: str = "local", workers: int | None = None, address: str | None = None,
-              threads: int | None = None, on_done=None) -> list:
-    """``fn`` over ``items`` on a backend; ``on_done(i, result)`` as each finishes."""
+              threads: int | None = None, on_done=None, stop=None) -> list:
+    """``fn`` over ``items`` on a backend; ``on_done(i, result)`` as each finishes.
+
+    ``stop()``, asked before each item starts, ends the map early when true (a time
+    budget): the items already running finish, and the results so far are returned, in
+    order, the first ``len(result)`` items'."""
     items = list(items)
+    stop = stop or (lambda: False)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
     if backend == "local" or not items:
         out = []
         for i, item in enumerate(items):
+            if stop():
+                break
             out.append(fn(item))
             if on_done is not None:
                 on_done(i, out[-1])
@@ -53,23 +60,29 @@ def map_tasks(fn, items: list, backend: str = "local", workers: int | None = Non
         counter = ctx.Value("i", 0)
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_pool_worker,
                                  initargs=(threads, counter, n_gpus)) as pool:
-            futures = [pool.submit(fn, item) for item in items]
-            out = []
-            for i, fut in enumerate(futures):
-                out.append(fut.result())
-                if on_done is not None:
-                    on_done(i, out[-1])
-            return out
+            return _in_order(items, workers, lambda item: pool.submit(fn, item), lambda fut: fut.result(),
+                             on_done, stop)
     from .cluster import check_fits, ray_init
 
     ray = ray_init(address)
     check_fits(ray, 1, threads or 1)  # one task at a time must fit, or Ray waits forever
     gpus = 1 if ray.cluster_resources().get("GPU") else 0
     remote = ray.remote(num_cpus=threads or 1, num_gpus=gpus)(fn)
-    refs = [remote.remote(item) for item in items]
-    out = []
-    for i, ref in enumerate(refs):
-        out.append(ray.get(ref))
+    slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1) // (threads or 1)))
+    return _in_order(items, slots, remote.remote, ray.get, on_done, stop)
+
+
+def _in_order(items, in_flight: int, submit, result, on_done, stop) -> list:
+    """Keep ``in_flight`` tasks submitted, collect them in order; submit no more once
+    ``stop()`` says so."""
+    pending, out, nxt = [], [], 0
+    while nxt < len(items) or pending:
+        while nxt < len(items) and len(pending) < in_flight and not stop():
+            pending.append(submit(items[nxt]))
+            nxt += 1
+        if not pending:
+            break
+        out.append(result(pending.pop(0)))
         if on_done is not None:
-            on_done(i, out[-1])
+            on_done(len(out) - 1, out[-1])
     return out

@@ -6,10 +6,16 @@ cores other processes leave idle, re-counted twice a second, because parallel
 kernels on a busy machine wait for their slowest thread and run several times slower
 than on one thread. :func:`set_num_threads` fixes the count instead (``--threads``).
 Results never depend on the thread count: every car is computed independently.
+
+The parallel kernels are declared with :func:`parallel_kernel`, which also keeps a
+one-thread twin of each for processes forked after the kernels ran (gymnasium's async
+vector env forks its workers).
 """
 
+import functools
 import os
 import time
+import types
 
 import numba
 
@@ -78,3 +84,34 @@ def apply_threads() -> int:
     if numba.get_num_threads() != n:
         numba.set_num_threads(n)
     return n
+
+
+_launched = {"pid": None}  # the process whose parallel kernels started numba's thread pool
+
+
+def parallel_kernel(fn):
+    """``njit(cache=True, parallel=True)``, run one-threaded in a process forked from one
+    whose parallel kernels already ran.
+
+    GNU OpenMP, numba's threading layer on most Linux machines, aborts a forked child that
+    starts a parallel region after its parent did; such a child runs the same kernel
+    compiled without ``parallel`` (``prange`` runs as ``range``: the same numbers, every
+    car being computed on its own). The twin has its own name so the two never share a
+    cache file."""
+    parallel = numba.njit(cache=True, parallel=True)(fn)
+    twin = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + "_one_thread", fn.__defaults__,
+                              fn.__closure__)
+    twin.__qualname__ = fn.__qualname__ + "_one_thread"
+    one_thread = numba.njit(cache=True)(twin)
+
+    @functools.wraps(fn)
+    def kernel(*args):
+        pid = os.getpid()
+        if _launched["pid"] is None:
+            _launched["pid"] = pid
+        elif _launched["pid"] != pid:
+            return one_thread(*args)
+        return parallel(*args)
+
+    kernel.parallel, kernel.one_thread = parallel, one_thread
+    return kernel

@@ -27,6 +27,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
+from . import parallel_kernel
 from . import raster as R
 from .world import X, Y, YAW
 
@@ -208,7 +209,7 @@ def _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, 
     return _sky(sky_slope, pal, i)
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_start, counts, rows_ss, lines,
                   pal, tiles, maps, mf, mi, scanline):
     """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row.

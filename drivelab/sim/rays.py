@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import parallel_kernel
 from . import raster as R
 from .world import X, Y, YAW
 
@@ -68,7 +69,7 @@ def trace(tiles, maps, mf, mi, slot, x, y, dx, dy, max_range):
     return t if t < max_range else max_range
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def rays_kernel(out, st, slots, angles, max_range, tiles, maps, mf, mi):
     for i in prange(st.shape[1]):
         slot = slots[i]

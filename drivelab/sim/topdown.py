@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import parallel_kernel
 from . import raster as R
 
 MAP_ROAD = (92, 92, 96)
@@ -16,7 +17,7 @@ MAP_LINE = (235, 235, 235)
 TRAIL = (255, 140, 0)
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def _map_kernel(out, slot, x0, y1, m, tiles, maps, mf, mi):
     h, w = out.shape[0], out.shape[1]
     half = mf[slot, R.F_HALF]

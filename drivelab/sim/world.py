@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import apply_threads
+from . import apply_threads, parallel_kernel
 from . import raster as R
 from . import vehicle as V
 from .bank import TrackBank
@@ -100,7 +100,7 @@ def _place(st, i, slot, s, lateral, line, mf, mi):
     st[STEER, i] = 0.0
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def reset_kernel(st, ev, slots, idx, new_slots, start_s, start_speed, start_lateral, start_heading,
                  tiles, maps, mf, mi, line):
     for j in prange(idx.shape[0]):
@@ -132,7 +132,7 @@ def intervene_kernel(st, ev, slots, idx, cap_speed, tiles, maps, mf, mi, line):
         ev[E_INTERVENED, i] = 1
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def pose_kernel(st, slots, idx, x, y, yaw, tiles, maps, mf, mi, line):
     for j in prange(idx.shape[0]):
         i = idx[j]
@@ -144,7 +144,7 @@ def pose_kernel(st, slots, idx, x, y, yaw, tiles, maps, mf, mi, line):
         st[STEP_CTE, i] = st[CTE, i]
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, maps, mf, mi, line):
     n = st.shape[1]
     dt = p[V.P_DT]
@@ -245,7 +245,7 @@ def step_kernel(st, ev, slots, steer_cmd, throttle_cmd, hold_speed, p, tiles, ma
                 st[DONE, i] = 1.0
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def lane_points_kernel(out_xy, out_k, st, slots, dists, tiles, maps, mf, mi, line):
     """Lane-centre points at arc lengths s + d in each car's frame (x forward, y right)."""
     for i in prange(st.shape[1]):
@@ -261,7 +261,7 @@ def lane_points_kernel(out_xy, out_k, st, slots, dists, tiles, maps, mf, mi, lin
             out_k[i, j] = -k
 
 
-@njit(cache=True, parallel=True)
+@parallel_kernel
 def offset_at_kernel(out_cte, out_he, st, slots, forward, tiles, maps, mf, mi, line):
     """cte and heading error of a point `forward` metres ahead of the CG (the front axle)."""
     for i in prange(st.shape[1]):

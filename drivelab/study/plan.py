@@ -132,7 +132,11 @@ class StudyConfig(BaseModel):
 
 
 def read_study(path: str | Path) -> StudyConfig:
-    """A study file, validated; errors name the file and the field."""
+    """A study file (a path, or the name of a shipped one: ``quick``), validated; errors
+    name the file and the field."""
+    from ..configs import find_config
+
+    path = find_config(path, "study")
     data = read_config_file(path)
     try:
         study = StudyConfig(**data)
