@@ -10,7 +10,7 @@ ending beyond 1.75 m of cte or at 1,200 steps), Huber loss, gradient norm 10, ga
   step per 16 environment steps, target sync every 1,000 steps, epsilon 1 -> 0.02 over
   20,000 steps, Adam 5e-4.
 - ``camera`` (3,000 steps): the ``seed001`` preset's run as far as SB3 can state it - one
-  car, the seed 001 CNN on 80x80 RGB frames (SB3: the same layers as its features
+  car, the neuroevolution study's CNN on 80x80 RGB frames (SB3: the same layers as its features
   extractor and a linear head), replay 10,000, batch 64, learning after 100 transitions,
   a gradient step every environment step, epsilon over 10,000 steps, Adam 1e-4; the
   target syncs every 1,000 steps (SB3 cannot sync per episode).
@@ -53,7 +53,7 @@ def ours(workload: str, steps: int, threads: int) -> float:
 
 
 def seed001_extractor():
-    """SB3 features extractor with the seed 001 CNN's layers up to its 512 units (the
+    """SB3 features extractor with the neuroevolution study's CNN's layers up to its 512 units (the
     policy's linear head to 15 Q-values completes the same network)."""
     import torch
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor

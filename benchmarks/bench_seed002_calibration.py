@@ -1,4 +1,4 @@
-"""Calibration of the seed 002 suite (a benchmark of the suite, not of speed).
+"""Calibration of the RC-car thesis suite (a benchmark of the suite, not of speed).
 
     python benchmarks/bench_seed002_calibration.py [--json-out FILE]
 

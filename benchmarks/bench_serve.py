@@ -4,7 +4,7 @@
 
 Two drivers, untrained (speed does not depend on the weights): PilotNet at 120x160
 frames (Donkey's; cropped and resized to 66x200 as behavior cloning trains it, JPEG
-round trip included) and the seed 001 CNN at 80x80 (15 steering bins). For each, a
+round trip included) and the neuroevolution study's CNN at 80x80 (15 steering bins). For each, a
 ``drivelab serve`` process on 127.0.0.1, then 1 and 4 clients (threads, each its own
 REQ socket) sending random frames. The floor is the same driver's ``act`` on one frame
 in this process, with no transport: the ratio says what the server and ZeroMQ cost.

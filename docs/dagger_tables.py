@@ -1,4 +1,4 @@
-"""Seed 002 Tables 3, 4 and 5 (DAgger against the incremental baseline) on the rc profile.
+"""The RC-car thesis's Tables 3, 4 and 5 (DAgger against the incremental baseline) on the rc profile.
 
     python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
     python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables (exit 1 if a cell is empty)
@@ -11,7 +11,7 @@ one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-la
 recording (``pilotnet_s0``) for Table 5; the baseline's frames come from that recording
 (``human10``, in order).
 
-Tables 4 and 5 use Table 3's best DAgger cell (seed 002: "the best found iteration
+Tables 4 and 5 use Table 3's best DAgger cell (the RC-car thesis: "the best found iteration
 count and decay constant"); ``--cell`` runs Table 4 at another (kept in ``cell.json``),
 as a smaller grid where the best cell's iteration lengths take too long.
 
@@ -34,7 +34,7 @@ from pathlib import Path
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
 ITERATIONS = [4, 8, 12]
 DECAYS = [-0.02, -0.05, -0.08]
-LENGTHS = [400, 800, 1600]  # seed 002: 400, 600, 800, 1200, 1600, 2000 (a subset on 2 cores)
+LENGTHS = [400, 800, 1600]  # the RC-car thesis: 400, 600, 800, 1200, 1600, 2000 (a subset on 2 cores)
 
 
 def sh(args: list[str]) -> None:

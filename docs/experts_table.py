@@ -2,7 +2,7 @@
 
     python docs/experts_table.py runs/experts          # evaluates what is missing, prints the tables
     python docs/experts_table.py runs/experts --table  # only prints the tables
-    python docs/experts_table.py runs/experts --table --only=v2   # the seed 002 v2 table alone
+    python docs/experts_table.py runs/experts --table --only=v2   # the RC-car thesis v2 table alone
 
 Each cell is ``drivelab eval DRIVER --suite SUITE --json`` (seed 0), kept as
 ``DRIVER_SUITE.json``; an evaluation that exists is not run again.

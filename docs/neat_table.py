@@ -1,4 +1,4 @@
-"""Seed 003's claim on drivelab: generations to the first full lap, default vs purge vs no-purge.
+"""The NEAT driving paper's claim on drivelab: generations to the first full lap, default vs purge vs no-purge.
 
     python docs/neat_table.py runs/neat            # runs what is missing (5 seeds x 3 schemes), prints the table
     python docs/neat_table.py runs/neat --table    # only prints the table (exit 1 if a run is missing)

@@ -1,7 +1,7 @@
 """Print one section of a study's report.md, without its images, for docs/results.md.
 
     python docs/report_section.py runs/quick/report.md circuit/val
-    python docs/report_section.py runs/seed002/report.md "Seed 002 Table 1" --first-table
+    python docs/report_section.py runs/seed002/report.md "The RC-car thesis's Table 1" --first-table
 
 The section is the one whose ``## `` heading starts with the given text, up to the next
 heading; ``--first-table`` keeps only its first table (the summary, not the intervals).

@@ -1,4 +1,4 @@
-"""Why ES (and CMA-ES) stall on the seed 001 CNN: the figures docs/results.md quotes.
+"""Why ES (and CMA-ES) stall on the neuroevolution study's CNN: the figures docs/results.md quotes.
 
     python docs/seed001_diagnostics.py results/seed001
 

@@ -1,4 +1,4 @@
-"""Seed 002 Tables 1 and 2 on the rc profile, from human-like demonstrations.
+"""The RC-car thesis's Tables 1 and 2 on the rc profile, from human-like demonstrations.
 
     python docs/seed002_tables.py runs/seed002          # runs what is missing, then prints the table
     python docs/seed002_tables.py runs/seed002 --table  # only prints the table (exit 1 if a run is missing)

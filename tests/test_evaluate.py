@@ -181,6 +181,33 @@ def test_report_videos_of_the_best_and_worst_episode(tmp_path):
     assert frames[40, 2:12, 2:80].mean() < frames[40, 2:12, 200:260].mean()  # the overlay's dark band
 
 
+def test_a_video_is_whole_or_absent_and_a_gif_when_ffmpeg_cannot_run(tmp_path, monkeypatch):
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+    from PIL import Image, ImageDraw
+
+    from drivelab.eval.video import VideoWriter, overlay, write_video
+
+    frames = [np.full((31, 45, 3), 10 * k, np.uint8) for k in range(12)]  # odd sizes: cut to even for yuv420p
+    assert iio.imread(write_video(frames, tmp_path / "a.mp4")).shape == (12, 30, 44, 3)
+    with pytest.raises(RuntimeError, match="mid-drive"):
+        with VideoWriter(tmp_path / "cut.mp4") as video:
+            video.write(frames[0])
+            raise RuntimeError("the driver failed mid-drive")
+    assert list(tmp_path.glob("*cut*")) == []  # no half-written file, no temp left
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: (_ for _ in ()).throw(RuntimeError("no ffmpeg")))
+    gif = write_video(frames, tmp_path / "b.mp4")
+    assert gif == tmp_path / "b.gif" and len(iio.imread(gif, index=None)) == 12
+    # the text band: the characters Pillow draws, copied from a cache
+    text = "step 12 | 4.2 m/s | interventions: 0"
+    band = overlay(np.full((40, 300, 3), 200, np.uint8), text)
+    ref = Image.new("L", (300, 21))
+    ImageDraw.Draw(ref).text((4, 3), text, fill=255)
+    drawn = band[:21, :, 0].astype(int)
+    inside = (band[:21, :, 0] != 200)  # the band's columns
+    assert np.abs(drawn - np.asarray(ref, dtype=int))[inside].max() <= 64  # anti-aliased edges where glyphs meet
+
+
 def test_compare_two_evaluations(tmp_path):
     for name in ("expert", "stanley"):
         result = evaluate(load_driver(name), get_suite("road/val"), name=name, keep_trajectories=False)

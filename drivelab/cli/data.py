@@ -83,7 +83,7 @@ def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (
 @data_app.command("stats")
 def data_stats(data: list[Path] = typer.Argument(..., help="Udacity-layout folders or Donkey tubs"),
                out: Optional[Path] = typer.Option(None, help="PNG of the steering and throttle histograms"),
-               balance: str = typer.Option("upsample", help="flatten (seed 000) | upsample (seed 002) | none"),
+               balance: str = typer.Option("upsample", help="flatten (the AGBC paper) | upsample (the RC-car thesis) | none"),
                skip_bad: bool = typer.Option(False, help="skip malformed rows and missing images, and count them"),
                seed: int = typer.Option(0, min=0, max=2**32 - 1, help="seed of the balancing draw"),
                json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):

@@ -27,7 +27,7 @@ def serve(driver: str = typer.Argument(..., help=DRIVER_HELP),
           max_clients: int = typer.Option(64, min=1, help="cars whose driver state is kept (the least recently "
                                                           "used is dropped beyond it)"),
           idle_s: float = typer.Option(300.0, min=0.001, help="seconds after which an idle car's state is dropped")):
-    """Serve a driver to cars over ZeroMQ (seed 002's predictor): frames in, commands out."""
+    """Serve a driver to cars over ZeroMQ (the RC-car thesis's predictor): frames in, commands out."""
     from ..drivers.saved import load_driver
     from ..serve.server import Predictor, serve as run
 

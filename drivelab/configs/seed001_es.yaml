@@ -1,4 +1,4 @@
-# Seed 001, Table 1: ES training the seed 001 CNN from 80x80 RGB on road/train with Eq. 1.
+# The neuroevolution study, Table 1: ES training the neuroevolution study's CNN from 80x80 RGB on road/train with Eq. 1.
 #   drivelab train es --config configs/seed001_es.yaml --out runs/seed001_es
 # Any field of es.Config (drivelab/learn/es.py) may be set; flags override.
 preset: seed001

@@ -1,4 +1,4 @@
-# Seed 001, Table 1: the simple GA (Such et al.) on the seed 001 CNN, Eq. 1.
+# The neuroevolution study, Table 1: the simple GA (Such et al.) on the neuroevolution study's CNN, Eq. 1.
 #   drivelab train ga --config configs/seed001_ga.yaml --out runs/seed001_ga
 preset: seed001
 method: ga

@@ -1,4 +1,4 @@
-# Seed 002 §3.2.1: PilotNet predicting steering (speed held by the controller), Adam 3e-4,
+# The RC-car thesis's §3.2.1: PilotNet predicting steering (speed held by the controller), Adam 3e-4,
 # MAE, L2 5e-4, upsampled steering bins of 0.01, three cameras with +-0.2.
 # The seed002 suites run the rc realism profile: record in it.
 #   drivelab record expert --demonstrator human-like --realism rc --style circuit \

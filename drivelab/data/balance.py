@@ -1,4 +1,4 @@
-"""Rebalancing a steering distribution: seed 000's flattening, seed 002's upsampling,
+"""Rebalancing a steering distribution: the AGBC paper's flattening, the RC-car thesis's upsampling,
 and recovery sampling. Each returns row indices into the log (upsampling repeats rows).
 """
 
@@ -8,7 +8,7 @@ import numpy as np
 
 
 def flatten(steering: np.ndarray, rng: np.random.Generator, bins: int = 25) -> np.ndarray:
-    """Seed 000: a 25-bin histogram over [-1, 1]; a row in a bin with more than the mean
+    """The AGBC paper: a 25-bin histogram over [-1, 1]; a row in a bin with more than the mean
     count is kept with probability mean / count (the others always)."""
     edges = np.linspace(-1.0, 1.0, bins + 1)
     which = np.clip(np.digitize(steering, edges) - 1, 0, bins - 1)
@@ -19,7 +19,7 @@ def flatten(steering: np.ndarray, rng: np.random.Generator, bins: int = 25) -> n
 
 
 def upsample(steering: np.ndarray, rng: np.random.Generator, width: float = 0.01) -> np.ndarray:
-    """Seed 002: bins of ``width``; rows of a bin below the mean count are duplicated
+    """The RC-car thesis: bins of ``width``; rows of a bin below the mean count are duplicated
     (drawn at random) until the bin reaches the mean. Nothing is dropped."""
     which = np.floor((np.clip(steering, -1.0, 1.0) + 1.0) / width).astype(np.int64)
     bins, inverse, counts = np.unique(which, return_inverse=True, return_counts=True)
@@ -34,7 +34,7 @@ def upsample(steering: np.ndarray, rng: np.random.Generator, width: float = 0.01
 
 
 def drop_before_recovery(recovery: np.ndarray, recording: np.ndarray, frames: int = 10) -> np.ndarray:
-    """Seed 002 §3.1.7: drop the ``frames`` rows that lead into each recovery (the
+    """The RC-car thesis's §3.1.7: drop the ``frames`` rows that lead into each recovery (the
     coercion that put the car in trouble), keep the recovery itself."""
     keep = np.ones(len(recovery), dtype=bool)
     starts = np.flatnonzero(recovery & ~np.concatenate([[False], recovery[:-1]]))

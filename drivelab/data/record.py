@@ -6,7 +6,7 @@ writes every ``every``-th step of every car: one image per camera, the driver's
 steering and throttle, brake, speed in m/s. The safety driver (``intervene``) keeps a
 bad driver on the track; the step counter is the clock of the file names.
 
-Recovery data (``recovery=True``, seed 000 asks for it, seed 002 §3.1.7 samples it):
+Recovery data (``recovery=True``, the AGBC paper asks for it, the RC-car thesis's §3.1.7 samples it):
 now and then a car drifts towards a lane edge under a steering bias; those drift
 frames are not written. Then the driver corrects, and the correction is written with
 ``recovery = 1`` in ``drivelab_meta.csv`` until the car is back near the centre.

@@ -1,4 +1,4 @@
-"""Image transforms and augmentations of seed 000 §4.2 and seed 002 §3.1.8.
+"""Image transforms and augmentations of the AGBC paper's §4.2 and the RC-car thesis's §3.1.8.
 
 Deterministic preprocessing (part of a driver, applied to live frames too):
 :func:`crop` (rows off the top and bottom, given for a 160-row frame and scaled to the
@@ -70,8 +70,8 @@ def horizon_shift(img: np.ndarray, steering: float, dy: float, horizon: float = 
 class Augment:
     """A random mix of the augmentations, drawn per sample from a given generator.
 
-    Probabilities and ranges follow seed 000 (flip 0.5, brightness 0.5-1.2, shift up
-    to 10 % of the width, shadow, horizon up to 1/8 of the height) and seed 002
+    Probabilities and ranges follow the AGBC paper (flip 0.5, brightness 0.5-1.2, shift up
+    to 10 % of the width, shadow, horizon up to 1/8 of the height) and the RC-car thesis
     (brightness, flip).
     """
 

@@ -86,7 +86,7 @@ class Stanley(_Expert):
 class HumanLike:
     """An imperfect demonstrator: a programmed expert with a human's reaction delay,
     steering noise, and now and then a drift to one side of the lane and a correction
-    back (seed 002's human was asked to traverse both sides of the track).
+    back (the RC-car thesis's human was asked to traverse both sides of the track).
 
     ``reaction_steps``: the expert's action reaches the car this many steps late (on top
     of any camera latency the env adds). ``steer_noise``: std of a slowly wandering

@@ -167,7 +167,7 @@ RAY_SCALE = 5.0  # rays in units of 10 m: in an 8 m corridor the side rays diffe
 
 
 def neat_inputs(obs: dict, wheelbase: float = 2.6, lr: float = 1.3) -> np.ndarray:
-    """Seed 003's 15 inputs from the env's rays + proprio: the 12 rays (distance / 10 m for
+    """The NEAT driving paper's 15 inputs from the env's rays + proprio: the 12 rays (distance / 10 m for
     the default 50 m range), forward and lateral speed of the car's centre / 10 m/s,
     longitudinal acceleration / 4 m/s^2."""
     p = np.asarray(obs["proprio"], np.float64)

@@ -6,7 +6,7 @@ JPEG'd at the recording's quality, cropped, resized and normalised to [-1, 1] ex
 as the training images were. Several cameras, or ``memory = (n, m)`` (the last n frames,
 m steps apart, oldest first), stack on channels. Vector observations (``rays``,
 ``proprio``, ``state``) are concatenated in ``obs_mode`` order; ``state_input =
-"previous_action"`` feeds the driver's own last (steering, throttle) instead (seed 002's
+"previous_action"`` feeds the driver's own last (steering, throttle) instead (the RC-car thesis's
 CNN+MLP). A model that sees both takes ``(image, vector)``.
 
 Output reading (``output``): ``tanh`` squashes unbounded outputs into the action box

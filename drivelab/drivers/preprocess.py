@@ -2,8 +2,8 @@
 to recorded ones, so that training and driving see the same pixels.
 
 :func:`crop` (rows off the top and bottom, given for a 160-row frame and scaled to the
-frame's height; seed 000 crops 70 and 25), :func:`resize` (H x W; PilotNet takes
-66 x 200), :func:`normalize` to [-1, 1] (seed 000), and optionally a JPEG round trip at
+frame's height; the AGBC paper crops 70 and 25), :func:`resize` (H x W; PilotNet takes
+66 x 200), :func:`normalize` to [-1, 1] (the AGBC paper), and optionally a JPEG round trip at
 the quality the training data was recorded with.
 """
 
@@ -46,7 +46,7 @@ def resize(img: np.ndarray, shape=(66, 200)) -> np.ndarray:
 
 
 def normalize(img) -> np.ndarray:
-    """uint8 [0, 255] -> float32 [-1, 1] (seed 000's min-max scaling, centred)."""
+    """uint8 [0, 255] -> float32 [-1, 1] (the AGBC paper's min-max scaling, centred)."""
     return np.asarray(img, dtype=np.float32) / 127.5 - 1.0
 
 

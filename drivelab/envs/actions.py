@@ -8,9 +8,9 @@ continuous     Box(-1, 1, (2,))            (steer, throttle); throttle < 0 brake
 steer          Box(-1, 1, (1,))            steer only; a PI controller holds the target
                                            speed (the seeds' "constant throttle")
 discrete       Discrete(15)                15 steering bins over [-1, 1], speed held
-                                           (seed 001, Felix Yu's DDQN)
+                                           (the neuroevolution study, Felix Yu's DDQN)
 neat           Box(0, 1, (4,))             (gas, reverse, left, right), each on above
-                                           0.5; steer = right - left (seed 003)
+                                           0.5; steer = right - left (the NEAT driving paper)
 =============  ==========================  ============================================
 
 Steering +1 is a full right turn. Out-of-range values are clipped and counted; NaN

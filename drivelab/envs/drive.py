@@ -214,7 +214,7 @@ class DriveCore:
         ev = self.world.step(steer, throttle, hold)
         if self.real is not None:
             stalled = self.real.advance(st[W.SPEED], st[W.DONE] == 0.0)
-            if len(stalled):  # seed 002: a car that stops is an event, like leaving the track
+            if len(stalled):  # the RC-car thesis: a car that stops is an event, like leaving the track
                 ev[W.E_OFF_ROAD, stalled] = 1
                 if self.termination == "intervene":
                     self.world.intervene(stalled)
@@ -426,9 +426,9 @@ class DriveEnv(_Shared, gym.Env):
     heading error, curvature at 5, 10 and 20 m ahead, speed). A list of modes gives a Dict.
 
     ## Rewards
-    ``"cte"`` (default) ``max(0, 1 - |cte| / max_cte)`` (seed 001 Eq. 1); ``"cte_delta"``
+    ``"cte"`` (default) ``max(0, 1 - |cte| / max_cte)`` (the neuroevolution study's Eq. 1); ``"cte_delta"``
     ``|cte_prev| - |cte|`` (Eq. 2); ``"donkey"`` (gym-donkeycar); ``"checkpoints"`` and
-    ``"safe"`` (seed 003). See :mod:`drivelab.envs.rewards`.
+    ``"safe"`` (the NEAT driving paper). See :mod:`drivelab.envs.rewards`.
 
     ## Starting State
     At rest on the lane centre of the start line (``random_start=True``: anywhere along the

@@ -1,10 +1,10 @@
-"""Realism profiles: what a real RC car adds to the simulator (seed 002 §3.1).
+"""Realism profiles: what a real RC car adds to the simulator (the RC-car thesis's §3.1).
 
 ``realism="none"`` (the default) is the clean simulator. ``realism="rc"`` gives every
-episode what seed 002's camera-only RC car has:
+episode what the RC-car thesis's camera-only RC car has:
 
 - **observation latency**: the policy sees the observation of ``k`` steps ago, ``k``
-  drawn per episode from ``latency_steps`` (seed 002: 100-150 ms from camera to model,
+  drawn per episode from ``latency_steps`` (the RC-car thesis: 100-150 ms from camera to model,
   2-3 steps at 20 Hz). Privileged state (experts) is not delayed.
 - **actuator noise**: white steering noise plus a steering bias that drifts slowly
   (an Ornstein-Uhlenbeck process, a servo that is never quite centred), and throttle
@@ -18,7 +18,7 @@ episode what seed 002's camera-only RC car has:
   like this full-size-equivalent world; distances and speeds stay in its metres.
 - **stalls count**: a car slower than 0.3 m/s for ``stall_steps`` steps (a model that
   chose too little throttle, or one stuck against the edge) is an event, handled like
-  leaving the track (seed 002: "the car leaves the track or stops").
+  leaving the track (the RC-car thesis: "the car leaves the track or stops").
 
 The model's throttle drives the car wherever its action mode has one (``continuous``);
 the ``steer`` and ``discrete`` modes hold the suite's target speed, as on the real car

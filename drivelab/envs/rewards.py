@@ -4,14 +4,14 @@ Each takes a :class:`RewardInputs` (arrays over cars, measured this step) and re
 float32 rewards of shape (N,). ``cte`` is the cross-track error to the lane centre
 *before* any intervention this step, so a safety driver's reset is never rewarded.
 
-- ``cte`` (seed 001 Eq. 1): ``max(0, 1 - |cte| / max_cte)``.
-- ``cte_delta`` (seed 001 Eq. 2): ``|cte_prev| - |cte|``.
+- ``cte`` (the neuroevolution study's Eq. 1): ``max(0, 1 - |cte| / max_cte)``.
+- ``cte_delta`` (the neuroevolution study's Eq. 2): ``|cte_prev| - |cte|``.
 - ``donkey`` (gym-donkeycar): ``(1 - |cte| / max_cte) * forward speed``; -1 on leaving
   the road, -2 on a collision.
-- ``checkpoints`` (seed 003): progress towards the next checkpoint in checkpoint units
+- ``checkpoints`` (the NEAT driving paper): progress towards the next checkpoint in checkpoint units
   (``delta progress / 10 m``), +1 on reaching a checkpoint, -1 on hitting a wall or
   leaving the road.
-- ``safe`` (seed 003's future work): ``checkpoints`` plus ``0.05 * clip(edge_dist /
+- ``safe`` (the NEAT driving paper's future work): ``checkpoints`` plus ``0.05 * clip(edge_dist /
   half_width, 0, 1)`` (stay clear of the walls) minus ``0.05 * |delta steer|``
   (no oscillation).
 """
@@ -42,7 +42,7 @@ class RewardInputs:
 
 
 def eq1(cte, max_cte) -> np.ndarray:
-    """Seed 001 Eq. 1, ``max(0, 1 - |cte| / max_cte)``: the cte reward and the MLHP summand."""
+    """The neuroevolution study's Eq. 1, ``max(0, 1 - |cte| / max_cte)``: the cte reward and the MLHP summand."""
     return np.maximum(0.0, 1.0 - np.abs(cte) / max_cte)
 
 

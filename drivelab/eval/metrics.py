@@ -4,11 +4,11 @@ All functions take plain per-step or per-episode numbers (so a gymnasium user ca
 them the ``info`` of any run) and return plain floats; ``None`` where a metric is not
 defined (no laps on an open road, no time driven). Time is simulated time: steps x dt.
 
-- MLHP, mid-lane hit percentage (seed 001 Eq. 3): ``sum_t max(0, 1 - |cte_t| / max_cte) / T``,
+- MLHP, mid-lane hit percentage (the neuroevolution study's Eq. 3): ``sum_t max(0, 1 - |cte_t| / max_cte) / T``,
   always with Eq. 1 and the suite's ``max_cte``, whatever the training reward.
-- Eval (seed 001 Eq. 5): ``distance * MLHP``.
-- interventions per lap and mean lap time (seed 002 Table 1); interventions per km
-  (open roads); interventions per 5 minutes of driving (seed 002 Table 5, endurance).
+- Eval (the neuroevolution study's Eq. 5): ``distance * MLHP``.
+- interventions per lap and mean lap time (the RC-car thesis's Table 1); interventions per km
+  (open roads); interventions per 5 minutes of driving (the RC-car thesis's Table 5, endurance).
 - autonomy (PilotNet): ``1 - interventions * 6 s / elapsed``, clipped at 0.
 - crash rate: the fraction of episodes that ended by leaving the road or hitting a wall.
 - progress relative to the expert: the driver's progress / the expert's on the same episode.
@@ -28,7 +28,7 @@ from ..envs.rewards import eq1
 from ..sim.vehicle import DT
 
 INTERVENTION_PENALTY_S = 6.0  # PilotNet's cost of one intervention, in seconds
-ENDURANCE_WINDOW_S = 300.0  # seed 002 counts interventions per 5 minutes
+ENDURANCE_WINDOW_S = 300.0  # the RC-car thesis counts interventions per 5 minutes
 
 
 def mlhp(cte: Sequence[float], max_cte: float) -> float | None:
@@ -42,7 +42,7 @@ def mlhp(cte: Sequence[float], max_cte: float) -> float | None:
 
 
 def eval_score(distance: float, mlhp_value: float | None) -> float | None:
-    """Seed 001's Eval = distance covered (m) x MLHP."""
+    """The neuroevolution study's Eval = distance covered (m) x MLHP."""
     return None if mlhp_value is None else float(distance) * float(mlhp_value)
 
 

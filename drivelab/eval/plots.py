@@ -283,7 +283,7 @@ def plot_species(rows: list[dict], path: str | Path) -> Path:
 
 def plot_genome(genome: str, path: str | Path, title: str = "") -> Path:
     """An AGBC genome as a row of blocks: skip units as boxes as tall as their channels
-    (log scale), pool units as narrow bars; the genome string beneath (seed 000 Fig. 9)."""
+    (log scale), pool units as narrow bars; the genome string beneath (the AGBC paper's Fig. 9)."""
     from ..models.agbc import parse
 
     plt = _pyplot()

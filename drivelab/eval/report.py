@@ -24,7 +24,7 @@ def num(x, fmt="{:.1f}") -> str:
 
 
 def markdown_table(results: list[dict]) -> str:
-    """Seed 001 Table 1's shape: one row per driver, MLHP as percentages."""
+    """The neuroevolution study's Table 1's shape: one row per driver, MLHP as percentages."""
     lines = ["| Driver | Suite | Avg. MLHP | Best MLHP | Avg. Eval | Best Eval | Laps | Interv./lap | Autonomy |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:

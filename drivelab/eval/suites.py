@@ -86,19 +86,19 @@ def _perturbed(style: str, seeds, per_track: int, suite_seed: int, offset: float
 
 
 def _seed002(test: list[int], val: list[int]) -> list[Suite]:
-    """Seed 002's suites, version 2: the rc realism profile, a start perturbation per
+    """The RC-car thesis's suites, version 2: the rc realism profile, a start perturbation per
     episode, and an intervention when the car leaves the track or stops. ``seed002-val``
     is the same on validation tracks: what DAgger keeps its best policy by."""
     rc = dict(termination="intervene", max_cte=2.7, realism="rc")
     return [
-        Suite("seed002-val", 1, "seed 002 validation: the first 5 circuit validation tracks, one lap each from a "
+        Suite("seed002-val", 1, "the RC-car thesis validation: the first 5 circuit validation tracks, one lap each from a "
               "perturbed start, rc realism, intervene when the car leaves the track or stops: 5 laps",
               _perturbed("circuit", val[:5], 1, 2004, 0.5, 5.0, max_steps=4000, laps=1, **rc)),
-        Suite("seed002-laps", 2, "seed 002 Tables 1-4: the first 5 circuit test tracks, 5 one-lap episodes "
+        Suite("seed002-laps", 2, "the RC-car thesis's Tables 1-4: the first 5 circuit test tracks, 5 one-lap episodes "
               "each from a perturbed start (up to 0.5 m and 5 degrees), rc realism, intervene when the car leaves "
               "the track or stops: 25 laps",
               _perturbed("circuit", test[:5], 5, 2002, 0.5, 5.0, max_steps=4000, laps=1, **rc)),
-        Suite("seed002-endurance", 2, "seed 002 Table 5: the first 2 circuit test tracks, 20 simulated minutes "
+        Suite("seed002-endurance", 2, "the RC-car thesis's Table 5: the first 2 circuit test tracks, 20 simulated minutes "
               "each from a perturbed start, rc realism, intervene when the car leaves the track or stops",
               _perturbed("circuit", test[:2], 1, 2003, 0.5, 5.0, max_steps=24000, **rc)),
     ]
@@ -108,10 +108,10 @@ def _legacy() -> dict[str, Suite]:
     """Earlier versions, loadable by ``NAME@VERSION``."""
     test = list(TRACK_SETS["test"])
     old = [
-        Suite("seed002-laps", 1, "seed 002 Table 1 (version 1, repeats each track's lap 5 times): the first 5 "
+        Suite("seed002-laps", 1, "the RC-car thesis's Table 1 (version 1, repeats each track's lap 5 times): the first 5 "
               "circuit test tracks, 5 one-lap episodes each, intervene: 25 laps",
               tuple(Episode("circuit", s, "intervene", 4000, laps=1, max_cte=3.5) for s in test[:5] for _ in range(5))),
-        Suite("seed002-endurance", 1, "seed 002 Table 5 (version 1, no realism): the first 2 circuit test "
+        Suite("seed002-endurance", 1, "the RC-car thesis's Table 5 (version 1, no realism): the first 2 circuit test "
               "tracks, 20 simulated minutes each, intervene",
               tuple(Episode("circuit", s, "intervene", 24000, max_cte=3.5) for s in test[:2])),
     ]
@@ -124,12 +124,12 @@ def _build() -> dict[str, Suite]:
         suites += _style_suites(style)
     test = TRACK_SETS["test"]
     suites.append(Suite(
-        "seed001", 1, "seed 001: road test tracks, 1,200 steps (60 s) at the target speed, "
+        "seed001", 1, "the neuroevolution study: road test tracks, 1,200 steps (60 s) at the target speed, "
         "terminate beyond 1.75 m of cte",
         tuple(Episode("road", s, "terminate", 1200, cte_limit=1.75, max_cte=1.75) for s in test)))
     suites += _seed002(list(test), list(TRACK_SETS["val"]))
     suites.append(Suite(
-        "seed003", 1, "seed 003: ninety test tracks, 1 lap or 3,000 steps, terminate on wall contact",
+        "seed003", 1, "the NEAT driving paper: ninety test tracks, 1 lap or 3,000 steps, terminate on wall contact",
         tuple(Episode("ninety", s, "terminate", 3000, laps=1, max_cte=4.0) for s in test)))
     return {s.name: s for s in suites}
 

@@ -41,17 +41,17 @@ class Method:
 
 
 METHODS: dict[str, Method] = {
-    "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (seed 000, 002)"),
-    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of seed 001 (es.variant)", ("rays", "seed001")),
-    "ga": Method("ga", "The simple genetic algorithm of Such et al. (seed 001)", ("rays", "seed001")),
-    "rs": Method("rs", "Random search (seed 001)", ("rays", "seed001")),
+    "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (the AGBC paper, 002)"),
+    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of the neuroevolution study (es.variant)", ("rays", "seed001")),
+    "ga": Method("ga", "The simple genetic algorithm of Such et al. (the neuroevolution study)", ("rays", "seed001")),
+    "rs": Method("rs", "Random search (the neuroevolution study)", ("rays", "seed001")),
     "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks", ("rays", "seed001")),
-    "neat": Method("neat", "NEAT on rays with seed 003's reproduction schemes (neat-python, batched evaluator)",
+    "neat": Method("neat", "NEAT on rays with the NEAT driving paper's reproduction schemes (neat-python, batched evaluator)",
                    ("seed003",)),
-    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, seed 001's baseline (Felix Yu's Donkey DDQN)",
+    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, the neuroevolution study's baseline (Felix Yu's Donkey DDQN)",
                    ("seed001", "rays")),
-    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (seed 002)"),
-    "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (seed 000); --search random"),
+    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (the RC-car thesis)"),
+    "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (the AGBC paper); --search random"),
 }
 
 

@@ -1,4 +1,4 @@
-"""AGBC: a genetic algorithm designs the CNN for behavior cloning (seed 000 §3, after CNN-GA).
+"""AGBC: a genetic algorithm designs the CNN for behavior cloning (the AGBC paper's §3, after CNN-GA).
 
     population <- pop random genomes (3 to 10 units: skip units and, with probability 0.5
                   where the input still allows one, pool units)

@@ -1,9 +1,9 @@
-"""Behavior cloning from camera images (seed 000 §4.2, seed 002 §3.1-3.4).
+"""Behavior cloning from camera images (the AGBC paper's §4.2, the RC-car thesis's §3.1-3.4).
 
     log      <- recordings (Udacity layout or Donkey tubs), combined
     train/val <- split by drive (whole recordings/episodes), never by frame; val selects the epoch
     test     <- test_data: drives on tracks nothing else used, the reported offline metrics
-    train    <- recovery sampling, then balancing (seed 000 flattening / seed 002 upsampling)
+    train    <- recovery sampling, then balancing (the AGBC paper flattening / the RC-car thesis upsampling)
     images   <- decoded once into a uint8 memmap cache (crop + resize done there)
     for each epoch:
         shuffle; augment (flip, brightness, shift, shadow, horizon); side cameras +- 0.2
@@ -58,11 +58,11 @@ class Config(LearnerConfig):
     memory: list[int] = Field([1, 1], description="n frames, m rows apart, stacked on channels")
     augment: bool = True
     balance: Literal["none", "flatten", "upsample"] = "upsample"
-    recovery_drop: int = Field(0, ge=0, description="rows dropped before each recovery (seed 002 §3.1.7)")
+    recovery_drop: int = Field(0, ge=0, description="rows dropped before each recovery (the RC-car thesis's §3.1.7)")
     optimizer: Literal["adam", "sgd"] = "adam"
     lr: float = Field(3e-4, gt=0)
     momentum: float = 0.9
-    weight_decay: float = Field(5e-4, ge=0, description="L2 on every layer (seed 002)")
+    weight_decay: float = Field(5e-4, ge=0, description="L2 on every layer (the RC-car thesis)")
     loss: Literal["mae", "mse"] = "mae"
     epochs: int = Field(10, ge=1, description="the budget: epochs to train (a resumed run may raise it)")
     batch_size: int = Field(128, ge=1)
@@ -86,7 +86,7 @@ class Config(LearnerConfig):
                              "resnet50_frozen: a torchvision ResNet-50 state dict to freeze (see pretrain-backbone)"),
         "targets": ("targets", Optional[str], "steering | steering_throttle"),
         "cameras": ("cameras", Optional[str], "cameras to train on, comma list of center,left,right"),
-        "memory": ("memory", Optional[str], "n,m: n frames m rows apart (seed 002 §3.4)"),
+        "memory": ("memory", Optional[str], "n,m: n frames m rows apart (the RC-car thesis's §3.4)"),
         "epochs": ("epochs", Optional[int], "epochs to train"),
         "batch-size": ("batch_size", Optional[int], "images per step"),
         "lr": ("lr", Optional[float], "learning rate"),

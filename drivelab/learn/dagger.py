@@ -1,10 +1,10 @@
-"""DAgger: online imitation with a programmed or a human expert (seed 002 §2.2.4, §3.5).
+"""DAgger: online imitation with a programmed or a human expert (the RC-car thesis's §2.2.4, §3.5).
 
     policy <- the initial behavior-cloning run's driver (--init RUN_DIR)
     D      <- that run's recordings
     score the policy on the validation suite (iteration 0)
     for i in 0 .. N-1:
-        beta_i <- the schedule: exponential exp(c * i) (seed 002), linear or constant
+        beta_i <- the schedule: exponential exp(c * i) (the RC-car thesis), linear or constant
         drive until m states are stored: each step, per car, the expert's action is
             executed with probability beta_i, else the learner's (in the control mode);
             the expert's action is always the label
@@ -15,7 +15,7 @@
         score it on the validation suite; keep the best; checkpoint
     driver.pt <- the best policy
 
-baseline="incremental" is seed 002's control: no driving; D_i is the next m rows of a
+baseline="incremental" is the RC-car thesis's control: no driving; D_i is the next m rows of a
 static recording (--data DIR, in order), so both see equally many frames.
 
 The expert reads the privileged state (a human reads the window); the learner sees what
@@ -61,10 +61,10 @@ class Config(LearnerConfig):
 
     method: Literal["dagger"] = "dagger"
     init: str = Field(description="the behavior-cloning run directory DAgger starts from (its driver and data)")
-    iterations: int = Field(8, ge=1, description="N: DAgger iterations (seed 002: 4, 8, 12)")
+    iterations: int = Field(8, ge=1, description="N: DAgger iterations (the RC-car thesis: 4, 8, 12)")
     iteration_length: int = Field(800, ge=1, description="m: states stored per iteration (800 ~ one lap)")
     schedule: Literal["exponential", "linear", "constant"] = "exponential"
-    decay: float = Field(-0.05, le=0, description="exponential: beta_i = exp(decay * i) (seed 002: -0.02, -0.05, -0.08)")
+    decay: float = Field(-0.05, le=0, description="exponential: beta_i = exp(decay * i) (the RC-car thesis: -0.02, -0.05, -0.08)")
     rampdown: int | None = Field(None, ge=1, description="linear: beta falls from 1 to 0 over this many iterations "
                                                           "(default: all of them)")
     beta: float = Field(0.5, ge=0, le=1, description="constant: beta every iteration")
@@ -74,7 +74,7 @@ class Config(LearnerConfig):
     gate_cte: float = Field(1.0, gt=0, description="gated, programmed expert: take over beyond this |cte| (m), "
                                                    "hand back within a third of it")
     control: Literal["model_drives", "model_steers", "expert", "shared"] = Field(
-        "model_drives", description="seed 002 §3.6: what the learner's turn executes")
+        "model_drives", description="the RC-car thesis's §3.6: what the learner's turn executes")
     share: float = Field(0.5, ge=0, le=1, description="shared control: the learner's weight")
     baseline: Literal["none", "incremental"] = "none"
     data: str | None = Field(None, description="incremental baseline: the static recording its frames come from")
@@ -101,7 +101,7 @@ class Config(LearnerConfig):
         "expert": ("expert", Optional[str], "human-like | pure-pursuit | stanley | human (pygame window)"),
         "takeover": ("takeover", Optional[str], "none | gated (HG-DAgger: the expert labels only when it takes over)"),
         "control": ("control", Optional[str], "model_drives | model_steers | expert | shared"),
-        "baseline": ("baseline", Optional[str], "none | incremental (seed 002's baseline, frames from --data)"),
+        "baseline": ("baseline", Optional[str], "none | incremental (the RC-car thesis's baseline, frames from --data)"),
         "data": ("data", Optional[str], "incremental baseline: the static recording"),
         "retrain": ("retrain", Optional[str], "finetune | scratch"),
         "epochs": ("epochs", Optional[int], "epochs on the aggregate after each iteration"),
@@ -133,7 +133,7 @@ def betas(config: Config) -> list[float]:
 
 def defaults(preset: str | None) -> dict:
     if preset is not None:
-        raise ConfigError(f"dagger has no presets (got {preset!r}); seed 002's grids: --sweep iterations, "
+        raise ConfigError(f"dagger has no presets (got {preset!r}); the RC-car thesis's grids: --sweep iterations, "
                           "--sweep decay, --sweep iteration_length")
     return {}
 
@@ -143,9 +143,9 @@ SWEEPS = {"iterations": [4, 8, 12], "decay": [-0.02, -0.05, -0.08],
 
 
 def default_sweep(preset: str | None, key: str) -> list:
-    """Seed 002's grid values (§3.5)."""
+    """The RC-car thesis's grid values (§3.5)."""
     if key not in SWEEPS:
-        raise ValueError(f"--sweep {key}: seed 002's grid sweeps {', '.join(SWEEPS)}; give other values as KEY=a,b,c")
+        raise ValueError(f"--sweep {key}: the RC-car thesis's grid sweeps {', '.join(SWEEPS)}; give other values as KEY=a,b,c")
     return SWEEPS[key]
 
 
@@ -172,7 +172,7 @@ def learner_controls(learner, obs, speed: np.ndarray, controller: SpeedControlle
 
 
 def executed_controls(control: str, share: float, learner: tuple, expert: tuple) -> tuple[np.ndarray, np.ndarray]:
-    """What a learner's turn executes in each of seed 002's control modes."""
+    """What a learner's turn executes in each of the RC-car thesis's control modes."""
     (ls, lt), (es, et) = learner, expert
     if control == "model_drives":
         return ls, lt

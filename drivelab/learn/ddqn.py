@@ -1,4 +1,4 @@
-"""Double DQN (van Hasselt et al. 2016), seed 001's baseline after Felix Yu's Donkey DDQN.
+"""Double DQN (van Hasselt et al. 2016), the neuroevolution study's baseline after Felix Yu's Donkey DDQN.
 
 The loop, top to bottom as CleanRL's ``dqn_atari.py``:
 
@@ -18,7 +18,7 @@ and transition t-1's next state, in uint8 for cameras. A car's step that only re
 Truncated episodes bootstrap (their next state is the last observation), terminated
 ones do not.
 
-Presets: ``seed001`` - the seed 001 CNN on 80x80x3 RGB (``frame_stack: 4`` with
+Presets: ``seed001`` - the neuroevolution study's CNN on 80x80x3 RGB (``frame_stack: 4`` with
 ``grey: true`` gives Felix Yu's 80x80x4 stacked grey), 15 steering bins with the speed
 held, replay 10,000, batch 64, learning after 100 transitions, gamma 0.99, epsilon
 1.0 -> 0.02 over 10,000 steps, Adam 1e-4, target synced every episode, MSE; ``rays`` -
@@ -74,7 +74,7 @@ class Config(LearnerConfig):
     obs_mode: str | list[str] = "camera"
     camera_shape: list[int] = [80, 80]
     frame_stack: int = Field(1, ge=1, description="frames stacked on channels (Felix Yu: 4)")
-    grey: bool = Field(False, description="grey frames (Felix Yu); RGB otherwise (seed 001)")
+    grey: bool = Field(False, description="grey frames (Felix Yu); RGB otherwise (the neuroevolution study)")
     # episodes
     style: Literal["road", "circuit", "ninety"] = "road"
     reward: Literal["cte", "cte_delta", "donkey", "checkpoints", "safe"] = "cte"
@@ -240,7 +240,7 @@ def make_env(config: Config, n: int, tracks, episode_steps: int, random_start: b
 
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam fused into one kernel where torch has it for the device (CPU from torch 2.4): the
-    seed 001 CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run steps with it
+    the neuroevolution study CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run steps with it
     too, whichever Adam its checkpoint was made with (the same arithmetic, other rounding)."""
     params = list(params)
     try:

@@ -1,10 +1,10 @@
-"""Evolution strategies: OpenAI ES (Salimans et al. 2017) and the plain ES of seed 001.
+"""Evolution strategies: OpenAI ES (Salimans et al. 2017) and the plain ES of the neuroevolution study.
 
 ``openai``: pop/2 noise seeds, each evaluated mirrored (theta + sigma*eps, theta -
 sigma*eps); fitnesses become centered ranks in [-0.5, 0.5]; the gradient estimate
 g = sum_k (r+_k - r-_k) eps_k / pop; Adam on (-g + l2 * theta).
 
-``plain`` (seed 001, Karpathy's notebook): pop independent seeds; returns standardised
+``plain`` (the neuroevolution study, Karpathy's notebook): pop independent seeds; returns standardised
 to A_i; theta <- theta + lr / (pop * sigma) * sum_i A_i eps_i.
 
 An individual is ``Genome(base=0).mutated(seed, +-sigma)``: the centre ships once per

@@ -1,4 +1,4 @@
-"""The simple genetic algorithm of seed 001 / Such et al. 2017 (Deep GA).
+"""The simple genetic algorithm of the neuroevolution study / Such et al. 2017 (Deep GA).
 
 Generation 1 samples pop networks from their own initialisation. Afterwards:
 parents are the top ``truncation`` individuals of the last generation; pop - 1

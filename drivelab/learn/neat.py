@@ -1,4 +1,4 @@
-"""NEAT on ray sensors (seed 003), on neat-python 2.0 with a batched evaluator.
+"""NEAT on ray sensors (the NEAT driving paper), on neat-python 2.0 with a batched evaluator.
 
 The loop, top to bottom:
 
@@ -6,17 +6,17 @@ The loop, top to bottom:
     every generation:
         compile every genome into one padded layout                # drivelab.drivers.neat_net
         drive all of them at once on the run's training tracks (drawn once from the seed, as
-            seed 003 trained on one track): pop x episodes cars in one World, fixed-length episodes
+            the NEAT driving paper trained on one track): pop x episodes cars in one World, fixed-length episodes
             (ending early on wall contact), the whole population's networks in one kernel
         fitness = mean training return (reward "checkpoints", or "safe")
         the generation's best genome drives the held-out seed003 suite (clean laps counted)
         reproduce with the chosen scheme (default | purge | nopurge), speciate
         checkpoint: the population, its species and reproduction state, Python's random state
 
-Inputs (15, seed 003): 12 rays, forward and lateral speed, acceleration (scaled as in
+Inputs (15, the NEAT driving paper): 12 rays, forward and lateral speed, acceleration (scaled as in
 :func:`drivelab.drivers.neat_net.neat_inputs`); outputs (4): gas, reverse, left, right
 (action mode ``neat``). The INI file is neat-python's own (``drivelab train neat
---write-config FILE`` writes the default: seed 003's hyper-parameters); ``neat_params``
+--write-config FILE`` writes the default: the NEAT driving paper's hyper-parameters); ``neat_params``
 overrides single entries by section (``{"DefaultGenome": {"conn_add_prob": 0.3}}``,
 ``--set neat_params.DefaultGenome.conn_add_prob=0.3``).
 
@@ -49,9 +49,9 @@ from .base import ConfigError, LearnerConfig, Trained
 from .neat_reproduction import SCHEMES
 from .rundir import RunDirError
 
-# Seed 003's hyper-parameters (§5) where it states them; neat-python's example values elsewhere.
+# The NEAT driving paper's hyper-parameters (§5) where it states them; neat-python's example values elsewhere.
 DEFAULT_INI = """\
-# drivelab's NEAT defaults: seed 003's hyper-parameters (num_hidden, node and connection
+# drivelab's NEAT defaults: the NEAT driving paper's hyper-parameters (num_hidden, node and connection
 # add/delete, weight and bias mutation, pop 50); the rest as neat-python's examples.
 [NEAT]
 fitness_criterion     = max
@@ -142,7 +142,7 @@ class Config(LearnerConfig):
     method: Literal["neat"] = "neat"
     preset: str = "seed003"
     reproduction: Literal["default", "purge", "nopurge"] = "purge"
-    neat_config: str | None = Field(None, description="an INI file of neat-python (default: seed 003's)")
+    neat_config: str | None = Field(None, description="an INI file of neat-python (default: the NEAT driving paper's)")
     neat_params: dict[str, dict[str, str | float | int | bool]] = Field(
         {}, description="INI overrides by section: {DefaultGenome: {conn_add_prob: 0.3}}")
     pop: int | None = Field(None, ge=4, description="population size (default: the INI's pop_size; the default INI's "
@@ -150,7 +150,7 @@ class Config(LearnerConfig):
     generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
     style: Literal["road", "circuit", "ninety"] = "ninety"
     reward: Literal["checkpoints", "safe"] = "checkpoints"
-    episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: seed 003 "
+    episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: the NEAT driving paper "
                                                "trained on one track)")
     episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
     heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps)")
@@ -160,7 +160,7 @@ class Config(LearnerConfig):
     FLAGS: ClassVar[dict] = {
         "pop": ("pop", Optional[int], "population size"),
         "generations": ("generations", Optional[int], "generations to evolve"),
-        "reproduction": ("reproduction", Optional[str], "default (neat-python) | purge | nopurge (seed 003)"),
+        "reproduction": ("reproduction", Optional[str], "default (neat-python) | purge | nopurge (the NEAT driving paper)"),
         "reward": ("reward", Optional[str], "checkpoints | safe"),
         "style": ("style", Optional[str], "ninety | circuit | road"),
         "neat-config": ("neat_config", Optional[str], "a neat-python INI file"),
@@ -174,7 +174,7 @@ def defaults(preset: str | None) -> dict:
 
 
 def write_config(path: str | Path) -> Path:
-    """The default INI (seed 003's hyper-parameters), for ``--write-config FILE``."""
+    """The default INI (the NEAT driving paper's hyper-parameters), for ``--write-config FILE``."""
     atomic_write(path, DEFAULT_INI)
     return Path(path)
 

@@ -1,4 +1,4 @@
-"""Seed 003's population generation schemes as neat-python reproduction plug-ins.
+"""The NEAT driving paper's population generation schemes as neat-python reproduction plug-ins.
 
 Both rank the whole population by fitness (rank 0 the fittest; ties by genome key) and
 fill the next generation with exactly ``pop_size`` genomes; the ``elitism`` fittest are
@@ -6,7 +6,7 @@ carried over unchanged (same key). Speciation still runs after them (it only gro
 these schemes do not share fitness within species). They use neat-python's global
 ``random``, like its own reproduction, so a seeded run repeats.
 
-``PurgeReproduction`` ("purging the weak", seed 003 §4.6.1, after GNS): half of the
+``PurgeReproduction`` ("purging the weak", the NEAT driving paper's §4.6.1, after GNS): half of the
 population survives, drawn without replacement with weights proportional to
 ``pop_size - rank``; the survivors, fittest first, each mate with a less fit survivor
 drawn with weights proportional to ``pop_size - rank`` (the weakest survivor mates with

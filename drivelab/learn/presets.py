@@ -1,6 +1,6 @@
 """Neuroevolution presets: the policy, the episodes, and each method's defaults, with sources.
 
-``seed001``: seed 001's setting - 80x80x3 raw RGB into the seed 001 (DQN "Atari") CNN,
+``seed001``: the neuroevolution study's setting - 80x80x3 raw RGB into the neuroevolution study (DQN "Atari") CNN,
 15 discrete steering bins with the speed held, Eq. 1 or Eq. 2 reward on ``road/train``,
 episodes ending beyond 1.75 m of cte (the seed001 suite's rule).
 
@@ -15,12 +15,12 @@ cmaes.py); a preset sets only what differs. Where the values come from:
 
 =======  ========================================================================
 es       OpenAI ES (Salimans et al. 2017): mirrored sampling, centered ranks, Adam
-         lr 0.01, l2 0.005, sigma 0.02 (seed001); the plain ES of seed 001 /
+         lr 0.01, l2 0.005, sigma 0.02 (seed001); the plain ES of the neuroevolution study /
          Karpathy's notebook: standardised returns (``es.variant: plain``)
 ga       Such et al. 2017: truncation T, sigma 0.002-0.005 for big nets (seed001:
          0.005), one elite picked among the top candidates re-evaluated on
          validation episodes
-rs       seed 001: every generation fresh from the initial distribution (the
+rs       the neuroevolution study: every generation fresh from the initial distribution (the
          network's own initialisation), best kept
 cmaes    pycma defaults (Hansen); sep-CMA (diagonal) above 1,000 parameters; sigma0
          as the GA's
@@ -55,7 +55,7 @@ PRESETS: dict[str, dict] = {
         "methods": {
             "es": {"es": {"lr": 0.03}},
             "ga": {},
-            "rs": {"sigma": 0.0},  # each network's own initialisation, as seed 001
+            "rs": {"sigma": 0.0},  # each network's own initialisation, as the neuroevolution study
             "cmaes": {},
         },
         "sweep": {"es": {"sigma": [0.05, 0.1, 0.2]}, "ga": {"sigma": [0.05, 0.1, 0.2]},

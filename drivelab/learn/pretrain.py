@@ -1,5 +1,5 @@
 """Pretraining a ResNet-50 backbone here, on another task, where ImageNet weights cannot
-be fetched (seed 002's frozen ResNet-50 was pretrained on ImageNet).
+be fetched (the RC-car thesis's frozen ResNet-50 was pretrained on ImageNet).
 
 The task is lane-geometry regression from the simulator's camera: from one frame
 (preprocessed as behavior cloning preprocesses it), predict the car's cte and heading

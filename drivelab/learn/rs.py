@@ -1,4 +1,4 @@
-"""Random search as seed 001 defines it: every generation is sampled afresh, the best is kept.
+"""Random search as the neuroevolution study defines it: every generation is sampled afresh, the best is kept.
 
 No individual is made from another. With ``sigma == 0`` (the default) an individual
 is the network's own initialisation under a fresh seed; with ``sigma > 0`` its weights

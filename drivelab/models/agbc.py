@@ -1,9 +1,9 @@
-"""AGBC's search space (seed 000 §3, after CNN-GA): a CNN as a list of units, and its decoding.
+"""AGBC's search space (the AGBC paper's §3, after CNN-GA): a CNN as a list of units, and its decoding.
 
 A unit is a **skip unit** - two 3x3 convolutions with BatchNorm and ReLU and a shortcut
 (a 1x1 convolution where the channels change) - with output channels from
 {32, 64, 128, 256, 512}, or a **pool unit** (2x2, max or average). A genome string names
-the units in order, the style of seed 000's Fig. 9: ``S64-S128-Pmax-S256-Pavg``.
+the units in order, the style of the AGBC paper's Fig. 9: ``S64-S128-Pmax-S256-Pavg``.
 
 Invariants (:func:`check`): at least one skip unit; the first skip unit takes the image's
 channels and every other one the previous skip unit's output (the channel chain, which

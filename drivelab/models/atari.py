@@ -1,11 +1,11 @@
-"""The seed 001 CNN: the DQN "Atari" network Felix Yu's DDQN used on the Donkey sim.
+"""The neuroevolution study CNN: the DQN "Atari" network Felix Yu's DDQN used on the Donkey sim.
 
 conv 32 8x8/4, conv 64 4x4/2, conv 64 3x3/1 (ReLU), dense 512 (ReLU), dense
 ``outputs`` linear. On 80x80x3 RGB that is 1.26 M parameters. Input: (N, C, H, W)
 floats in [0, 1].
 
 ``init``: ``torch`` (PyTorch's defaults) or ``keras`` (Glorot-uniform weights, zero biases:
-Keras's defaults, so the network as Felix Yu's and seed 001's code built it). It matters to
+Keras's defaults, so the network as Felix Yu's and the neuroevolution study's code built it). It matters to
 neuroevolution, which starts from the initialisation: with PyTorch's random biases the
 logits hardly depend on the image (on 400 road frames a random network picks one action
 for 99.8 % of them, against about 90 % with Keras's), so such a network steers the same

@@ -1,4 +1,4 @@
-"""The manual baselines of seed 000 Table 1, as regression networks for driving images.
+"""The manual baselines of the AGBC paper's Table 1, as regression networks for driving images.
 
 CIFAR-style ResNet (He et al. 2016: 3 stages of n basic blocks, 16/32/64 channels,
 depth 6n + 2: 20, 56, 110), VGG-11/16 (Simonyan & Zisserman; BatchNorm, global average

@@ -1,12 +1,12 @@
-"""NVIDIA PilotNet (Bojarski et al. 2016) and seed 002's branched CNN+MLP.
+"""NVIDIA PilotNet (Bojarski et al. 2016) and the RC-car thesis's branched CNN+MLP.
 
 PilotNet: 66x200x3 in (normalised to [-1, 1] by the dataset/driver), convs 24, 36, 48
 (5x5 / 2) and 64, 64 (3x3 / 1); the paper does not name the activation, ReLU here as in
 most reimplementations. Flattened conv output 64 x 1 x 18 = 1,152, then FC 100,
-50, 10 and ``outputs`` (1: steering; 2: steering and throttle, seed 002). About 250 k
-parameters. ``channels = 3 n`` takes n memory frames (seed 002 §3.4).
+50, 10 and ``outputs`` (1: steering; 2: steering and throttle, the RC-car thesis). About 250 k
+parameters. ``channels = 3 n`` takes n memory frames (the RC-car thesis's §3.4).
 
-CNN+MLP (seed 002 §3.2.2): the PilotNet convolutions on the image, an MLP on the
+CNN+MLP (the RC-car thesis's §3.2.2): the PilotNet convolutions on the image, an MLP on the
 previous car state (steering, throttle), their features concatenated into FC layers,
 dropout 0.3 after every FC layer.
 """
@@ -52,7 +52,7 @@ class PilotNet(nn.Module):
 
 
 class CNNMLP(nn.Module):
-    """Seed 002's branched model: image -> PilotNet convs, state -> MLP, joined by FCs."""
+    """The RC-car thesis's branched model: image -> PilotNet convs, state -> MLP, joined by FCs."""
 
     def __init__(self, input_shape=(66, 200), channels: int = 3, state_size: int = 2, outputs: int = 2,
                  dropout: float = 0.3):

@@ -1,9 +1,9 @@
-"""Seed 002 §3.2.3: a frozen ResNet-50 backbone with a trainable fully connected head.
+"""The RC-car thesis's §3.2.3: a frozen ResNet-50 backbone with a trainable fully connected head.
 
 The backbone is ResNet-50 (He et al. 2016: bottleneck blocks 3, 4, 6, 3) with
 torchvision's parameter names, so ``backbone_weights`` can be a torchvision ResNet-50
 state dict (``torch.save(torchvision.models.resnet50(weights=...).state_dict(), F)``);
-its ``fc.*`` entries are ignored. Seed 002 used ImageNet weights; where they cannot be
+its ``fc.*`` entries are ignored. The RC-car thesis used ImageNet weights; where they cannot be
 fetched, :func:`drivelab.learn.pretrain.pretrain_backbone` trains one here on another
 task. Frozen means no gradients and BatchNorm kept in eval mode. Inputs in [-1, 1] (the
 driver's preprocessing) are mapped to ImageNet's normalisation first.

@@ -1,4 +1,4 @@
-"""The client side of the predictor (seed 002 §3.6.1): a car's loop asks, the server answers.
+"""The client side of the predictor (the RC-car thesis's §3.6.1): a car's loop asks, the server answers.
 
 ``Connector`` is a REQ socket with the Lazy Pirate recovery: every request waits at
 most ``timeout_ms`` for its reply; a socket that missed one is closed and recreated

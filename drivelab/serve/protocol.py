@@ -23,7 +23,7 @@ or ``{"ok": false, "error": "..."}`` naming what was wrong with the request. An
 **info** request (one frame, ``{"type": "info"}``) returns the driver's configuration
 (camera shape, action mode, who gives throttle) and the server's settings.
 
-Control modes (seed 002 §3.6): ``model_drives`` (the model steers and gives throttle,
+Control modes (the RC-car thesis's §3.6): ``model_drives`` (the model steers and gives throttle,
 or a PI controller holds the target speed for a steering-only model), ``model_steers``
 (the model steers, the expert's throttle and gear pass through), ``expert`` (the
 expert's commands pass through: the server only records), ``shared`` (steering and

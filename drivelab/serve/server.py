@@ -1,4 +1,4 @@
-"""The predictor server (seed 002 §3.6.2): a driver behind a ZeroMQ ROUTER socket.
+"""The predictor server (the RC-car thesis's §3.6.2): a driver behind a ZeroMQ ROUTER socket.
 
 ``Predictor`` turns one request into one command: it hands the frame to the driver
 exactly as the simulator would (so the driver's own preprocessing runs: JPEG round

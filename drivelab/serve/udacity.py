@@ -1,4 +1,4 @@
-"""The ``drive.py`` role for the Udacity self-driving-car simulator (seed 000).
+"""The ``drive.py`` role for the Udacity self-driving-car simulator (the AGBC paper).
 
 The simulator is a Socket.IO *client* of this server (port 4567). It emits
 ``telemetry`` with ``steering_angle`` (degrees, max 25), ``throttle``, ``speed`` (mph)

@@ -45,7 +45,7 @@ TRACK_SETS = {
 CENTRELINE_DS = 0.5  # metres between centreline samples
 MAX_TRACK_SPAN = 20_000.0  # metres: a user track's bounding box (bounds its raster's memory)
 GENERATOR_VERSION = 1  # bump when any style's tracks change: it names the on-disk raster cache
-CHECKPOINT_SPACING = 10.0  # metres of centreline between checkpoints (seed 003's sub-goals)
+CHECKPOINT_SPACING = 10.0  # metres of centreline between checkpoints (the NEAT driving paper's sub-goals)
 
 
 class TrackError(ValueError):

@@ -1,4 +1,4 @@
-# Seed 000 Table 1's hand-designed baselines on drivelab data: PilotNet, ResNet, VGG and
+# The AGBC paper's Table 1's hand-designed baselines on drivelab data: PilotNet, ResNet, VGG and
 # DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
 # offline (in each run's result.json) and closed loop on seed002-laps, against AGBC's
 # searched network and the random-search control over the same space with the same budget.
@@ -7,12 +7,12 @@
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
 # the costliest network here, takes 0.93 G; the space's widest genomes 30 G, over 20
 # minutes each), proxies trained two at a time (the pool backend, one core each: 1.47x the
-# genomes per hour of one at a time, benchmarks/bench_agbc.py); seed 000 searched 20 x 20 for 35
+# genomes per hour of one at a time, benchmarks/bench_agbc.py); the AGBC paper searched 20 x 20 for 35
 # GPU-days. On more compute raise max_macs, laps, epochs, final_epochs, pop, generations
 # and proxy_rows (10 laps, 6 epochs and 10 x 10 on 2,000 rows is about 8 h 40 min here:
 # --dry-run says).
 name: seed000
-description: Seed 000's baselines for AGBC, one recipe, evaluated closed loop.
+description: The AGBC paper's baselines for AGBC, one recipe, evaluated closed loop.
 seeds: [0]
 suites: [seed002-laps]
 videos: true
@@ -35,7 +35,7 @@ learners:
   - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
                                                              epochs: 3, model: densenet_bc}}
 tables:
-  - title: "Seed 000 Table 1: one recipe, offline and closed loop"
+  - title: "The AGBC paper's Table 1: one recipe, offline and closed loop"
     suite: seed002-laps
     columns:
       - {key: offline.mae, label: val MAE, format: "{:.3f}"}

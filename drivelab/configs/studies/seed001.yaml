@@ -1,14 +1,14 @@
-# Seed 001 Tables 1-2: ES, GA, random search and Double DQN (and CMA-ES) training the
-# seed 001 CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward
+# The neuroevolution study's Tables 1-2: ES, GA, random search and Double DQN (and CMA-ES) training the
+# the neuroevolution study CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward
 # Eq. 1 (cte) and Eq. 2 (cte_delta), 300,000 environment steps, evaluated on the seed001
 # suite and road/test. ES and GA run at the three noise levels of their sweep (`drivelab
-# train es --preset seed001 --sweep sigma`), as seed 001 trains each at three variances;
+# train es --preset seed001 --sweep sigma`), as the neuroevolution study trains each at three variances;
 # random search draws each network from its initialisation (no noise level), CMA-ES (not
-# in seed 001) at ES's three (its step size plays the part of ES's noise). One seed: about
+# in the neuroevolution study) at ES's three (its step size plays the part of ES's noise). One seed: about
 # 16 h on 2 cores (`--dry-run`); the cheap runs come first, so a study stopped part way has
 # whole rows.
 name: seed001
-description: Seed 001's neuroevolution study against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.
+description: The neuroevolution study's methods against Double DQN, rewards Eq. 1 and Eq. 2, 300k steps.
 seeds: [0]
 suites: [seed001, road/test]
 budget: {steps: 300000}
@@ -37,7 +37,7 @@ learners:
   - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", set: {reward: cte}}
   - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", set: {reward: cte_delta}}
 tables:
-  - title: "Seed 001 Table 1: trained with Eq. 1, the seed001 suite (20 roads, 1,200 steps, ends beyond 1.75 m, Eq. 1)"
+  - title: "The neuroevolution study's Table 1: trained with Eq. 1, the seed001 suite (20 roads, 1,200 steps, ends beyond 1.75 m, Eq. 1)"
     suite: seed001
     learners: [ga_eq1_0.002, ga_eq1_0.005, ga_eq1_0.01, rs_eq1, es_eq1_0.005, es_eq1_0.02, es_eq1_0.05, ddqn_eq1, cmaes_eq1_0.005, cmaes_eq1_0.02, cmaes_eq1_0.05]
     columns:
@@ -47,7 +47,7 @@ tables:
       - {key: summary.eval_best, label: Best Eval, format: "{:.1f}"}
       - {key: summary.distance_mean, label: distance m, format: "{:.0f}"}
       - {key: steps, label: steps, format: "{:,.0f}"}
-  - title: "Seed 001 Table 2: trained with Eq. 2, the seed001 suite (the same roads, scored with Eq. 1)"
+  - title: "The neuroevolution study's Table 2: trained with Eq. 2, the seed001 suite (the same roads, scored with Eq. 1)"
     suite: seed001
     learners: [ga_eq2_0.002, ga_eq2_0.005, ga_eq2_0.01, rs_eq2, es_eq2_0.005, es_eq2_0.02, es_eq2_0.05, ddqn_eq2, cmaes_eq2_0.005, cmaes_eq2_0.02, cmaes_eq2_0.05]
     columns:

@@ -1,9 +1,9 @@
-# Seed 002 on the rc profile: behavior cloning from human-like demonstrations (Tables 1-2)
+# The RC-car thesis on the rc profile: behavior cloning from human-like demonstrations (Tables 1-2)
 # and DAgger against the incremental baseline from the weak model (Tables 3-5's method).
 # docs/seed002_tables.py and docs/dagger_tables.py print the papers' table layouts; the
 # DAgger grid (iterations x decay x length) is `drivelab train dagger --sweep ...`.
 name: seed002
-description: Seed 002's imitation pipeline on the RC-car profile, evaluated on seed002-laps v2.
+description: The RC-car thesis's imitation pipeline on the RC-car profile, evaluated on seed002-laps v2.
 seeds: [0, 1, 2]
 suites: [seed002-laps]
 videos: true
@@ -27,7 +27,7 @@ learners:
   - {name: dagger, method: dagger, title: "weak + DAgger, 8 x 800, decay -0.02",
      set: {init: "{run:weak}", iterations: 8, decay: -0.02}}
 tables:
-  - title: "Seed 002 Tables 1-2: behavior cloning on seed002-laps"
+  - title: "The RC-car thesis's Tables 1-2: behavior cloning on seed002-laps"
     suite: seed002-laps
     learners: [pilotnet, cnn_mlp, memory_2x2, weak]
     columns:
@@ -36,7 +36,7 @@ tables:
       - {key: summary.lap_time_mean, label: lap time s, format: "{:.1f}"}
       - {key: summary.autonomy, label: autonomy}
       - {key: offline.mae, label: val MAE, format: "{:.3f}"}
-  - title: "Seed 002 Table 3's method: DAgger against the incremental baseline (N = 8, length 800)"
+  - title: "The RC-car thesis's Table 3's method: DAgger against the incremental baseline (N = 8, length 800)"
     suite: seed002-laps
     learners: [weak, incremental, dagger]
     columns:

@@ -1,9 +1,9 @@
-# Seed 003: NEAT on 12 rays + velocities on ninety tracks (walled corridors, 90-degree
-# corners), neat-python's reproduction against seed 003's "purging the weak" and
+# The NEAT driving paper: NEAT on 12 rays + velocities on ninety tracks (walled corridors, 90-degree
+# corners), neat-python's reproduction against the NEAT driving paper's "purging the weak" and
 # "no purging", 5 seeds x 10 generations of 50 genomes, evaluated on the seed003 suite.
 # docs/neat_table.py prints the generations-to-a-lap table from the same runs.
 name: seed003
-description: NEAT with seed 003's three reproduction schemes on ninety tracks.
+description: NEAT with the NEAT driving paper's three reproduction schemes on ninety tracks.
 seeds: [0, 1, 2, 3, 4]
 suites: [seed003]
 videos: true
@@ -12,7 +12,7 @@ learners:
   - {name: purge, method: neat, title: "NEAT, purging the weak", set: {reproduction: purge}}
   - {name: nopurge, method: neat, title: "NEAT, no purging", set: {reproduction: nopurge}}
 tables:
-  - title: "Seed 003: generations to the first lap"
+  - title: "The NEAT driving paper: generations to the first lap"
     suite: seed003
     note: "A run that never laps is left out of the mean (the count says how many did)."
     columns:
