@@ -214,6 +214,7 @@ def test_bad_data_leaves_nothing_and_the_run_can_start_again(small_recording, tm
     assert result.result["epochs"] == 1
 
 
+@pytest.mark.slow  # over a minute; bc's CLI runs by default in test_learn_api
 def test_cli_trains_a_driver_that_drives_in_eval(small_recording, tmp_path):
     out = tmp_path / "bc"
     test = tmp_path / "test_drive"  # the reported offline metrics: a drive on a track nothing else uses

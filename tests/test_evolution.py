@@ -187,6 +187,7 @@ def test_centered_ranks_and_adam():
     assert np.allclose(step, [-0.1, 0.1, 0.0], atol=1e-6)  # the first Adam step is lr * sign
 
 
+@pytest.mark.slow  # about 2 min: the whole CLI path on two suites; test_learn_api runs the CLI by default
 def test_cli_trains_saves_and_evaluates(tmp_path):
     out = tmp_path / "es"
     proc = cli("train", "es", "--preset", "rays", "--budget-steps", "20000", "--pop", "16", "--out", str(out),
@@ -226,6 +227,7 @@ def test_cli_trains_saves_and_evaluates(tmp_path):
     assert bad.returncode == 2 and "pop must be even" in bad.stderr
 
 
+@pytest.mark.slow  # a minute; sweeps are refused and planned by default in test_cli
 def test_cli_sweep_runs_one_directory_per_sigma(tmp_path):
     proc = cli("train", "rs", "--preset", "rays", "--sweep", "sigma=0,0.5", "--budget-steps", "4000", "--pop", "8",
                "--eval-suite", "seed001", "--out", str(tmp_path / "sweep"), "--json")

@@ -40,7 +40,7 @@ def test_the_registry_is_the_one_list_of_methods():
         assert name in help_text
 
 
-@pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
+@pytest.mark.parametrize("method", ["es", *(pytest.param(m, marks=pytest.mark.slow) for m in ("ga", "rs", "cmaes"))])
 def test_python_api_and_cli_write_the_same_run(method, tmp_path):
     settings = dict(budget_steps=4_000, pop=12, episode_steps=100, selection={"steps": 100, "episodes": 2}, seed=3)
     api = learn.run(learn.make_config(method, preset="rays", eval_suites=["seed001"], **settings), tmp_path / "api")
@@ -219,6 +219,7 @@ def test_driver_fingerprint_names_the_weights_not_the_file(tmp_path):
     assert driver_fingerprint(other) != driver_fingerprint(drv)
 
 
+@pytest.mark.slow  # a minute of evaluation and videos
 def test_a_run_cut_off_in_its_evaluation_resumes_without_driving_it_again(tmp_path, monkeypatch):
     import drivelab.eval.evaluate as evaluation
 

@@ -86,6 +86,7 @@ def test_an_intervene_episode_on_a_circuit_ends():
     assert ended and infos[0]["TimeLimit.truncated"]
 
 
+@pytest.mark.slow  # SB3's learning, not drivelab's: the env's SB3 contract is tested by default
 def test_ppo_learns_to_stay_on_the_road():
     """Rays only, steering only: 50k steps of PPO take the return from ~110 to over 200 of 300."""
     torch.manual_seed(0)

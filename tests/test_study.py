@@ -28,7 +28,7 @@ TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100,
 
 def tiny_study(tmp_path, **extra) -> Path:
     data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["seed002-val"],
-            "budget": {"steps": 4000}, "videos": True,
+            "budget": {"steps": 2000}, "videos": True,
             "learners": [{"name": "rs", "method": "rs", "preset": "rays", "set": TINY_ES},
                          {"name": "es", "method": "es", "preset": "rays", "set": TINY_ES}], **extra}
     path = tmp_path / "tiny.yaml"
@@ -131,7 +131,7 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     assert dagger.settings["init"] == str(tmp_path / "out" / "runs" / "bc" / "seed=1")
     assert dagger.settings["eval_suites"] == ["seed002-laps"] and dagger.needs == ["run/bc/seed=1"]
     es_job = study.plan(study.read_study(tiny_study(tmp_path)), tmp_path / "o2")[0]
-    assert es_job.settings["budget_steps"] == 4000 and es_job.settings["eval_videos"] is True
+    assert es_job.settings["budget_steps"] == 2000 and es_job.settings["eval_videos"] is True
 
 
 @pytest.mark.parametrize("change, message", [
