@@ -240,7 +240,7 @@ def make_env(config: Config, n: int, tracks, episode_steps: int, random_start: b
 
 def adam(params, lr: float) -> torch.optim.Adam:
     """Adam fused into one kernel where torch has it for the device (CPU from torch 2.4): the
-    the neuroevolution study CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run steps with it
+    the neuroevolution study's CNN's update takes 1.3 ms instead of 6 on 2 cores. A resumed run steps with it
     too, whichever Adam its checkpoint was made with (the same arithmetic, other rounding)."""
     params = list(params)
     try:

@@ -1,4 +1,4 @@
-"""The neuroevolution study CNN: the DQN "Atari" network Felix Yu's DDQN used on the Donkey sim.
+"""The neuroevolution study's CNN: the DQN "Atari" network Felix Yu's DDQN used on the Donkey sim.
 
 conv 32 8x8/4, conv 64 4x4/2, conv 64 3x3/1 (ReLU), dense 512 (ReLU), dense
 ``outputs`` linear. On 80x80x3 RGB that is 1.26 M parameters. Input: (N, C, H, W)

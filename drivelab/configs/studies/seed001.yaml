@@ -1,5 +1,5 @@
 # The neuroevolution study's Tables 1-2: ES, GA, random search and Double DQN (and CMA-ES) training the
-# the neuroevolution study CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward
+# the neuroevolution study's CNN (80x80 RGB, 15 steering bins, speed held) on road/train, each with reward
 # Eq. 1 (cte) and Eq. 2 (cte_delta), 300,000 environment steps, evaluated on the seed001
 # suite and road/test. ES and GA run at the three noise levels of their sweep (`drivelab
 # train es --preset seed001 --sweep sigma`), as the neuroevolution study trains each at three variances;
