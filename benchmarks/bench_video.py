@@ -62,8 +62,12 @@ def main() -> None:
               f"{draw:,.0f} frames/s, ratio {whole / draw:.0%} ({size / 1024:,.0f} KB, {video.path.suffix})")
         bank = TrackBank(capacity=1)
         t0 = time.perf_counter()
+        plot_track(bank, bank.slot("circuit", 3, None), tmp / "t0.png", trajectory=traj[:, :2], title="circuit 3")
+        first = time.perf_counter() - t0  # matplotlib's import and font cache included
+        t0 = time.perf_counter()
         plot_track(bank, bank.slot("circuit", 3, None), tmp / "t.png", trajectory=traj[:, :2], title="circuit 3")
-        print(f"track picture: {(time.perf_counter() - t0) * 1000:,.0f} ms")
+        print(f"track picture: {(time.perf_counter() - t0) * 1000:,.0f} ms ({first * 1000:,.0f} ms for the "
+              f"process's first)")
         if args.suite:
             without = eval_seconds(args.suite, tmp / "a", videos=False)
             with_videos = eval_seconds(args.suite, tmp / "b", videos=True)

@@ -42,10 +42,25 @@ def straight_csv(tmp_path):
     return write_csv(tmp_path / "straight.csv", np.stack([xs, np.zeros_like(xs)], axis=1))
 
 
-def cli(*args, check=True):
-    """Run the drivelab command as a user does: a real subprocess, stdout and stderr apart."""
+def cli(*args, check=True, process=False):
+    """Run the drivelab command: in this process by default (the CLI's own parsing, exit
+    codes and output, stdout and stderr apart, without a new interpreter's 5 s of imports),
+    or with ``process=True`` as a user does, a real ``python -m drivelab.cli``."""
     # no wall-clock limit: on a busy machine a command is slow, not wrong (CI bounds the whole run)
-    proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True)
+    if process:
+        proc = subprocess.run([sys.executable, "-m", "drivelab.cli", *args], capture_output=True, text=True)
+    else:
+        import traceback
+
+        from typer.testing import CliRunner
+
+        from drivelab.cli import app
+
+        result = CliRunner().invoke(app, [str(a) for a in args])
+        stderr = result.stderr
+        if result.exception is not None and not isinstance(result.exception, SystemExit):
+            stderr += "".join(traceback.format_exception(result.exception))  # what python would print
+        proc = subprocess.CompletedProcess(["drivelab", *args], result.exit_code, result.stdout, stderr)
     if check:
         assert proc.returncode == 0, proc.stderr
     return proc

@@ -9,7 +9,7 @@ from conftest import cli
 def test_drive_json_prints_one_object_and_nothing_else(tmp_path):
     video = tmp_path / "drive.mp4"
     proc = cli("drive", "expert", "--style", "circuit", "--track-seed", "2002", "--steps", "120",
-               "--video", str(video), "--json")
+               "--video", str(video), "--json", process=True)  # as a user runs it: imports print nothing either
     out = json.loads(proc.stdout)  # the whole of stdout is one JSON object
     for key in ("distance", "mean_abs_cte", "laps", "interventions", "off_track", "finished", "steps"):
         assert key in out
