@@ -277,3 +277,17 @@ def test_checkpoints_are_compressed_where_asked_and_both_kinds_load(tmp_path):
     run_dir.checkpoint_path.write_bytes(b"\x78" + b"torn")  # a file cut short or overwritten
     with pytest.raises(learn.RunDirError, match=r"last\.pkl: unreadable checkpoint"):
         run_dir.load_checkpoint()
+
+
+@pytest.mark.parametrize("method", sorted(learn.METHODS))
+def test_a_checkpoint_of_another_method_is_refused_for_every_method(method, tmp_path):
+    """The run lifecycle stamps each checkpoint with its learner and refuses another's."""
+    from drivelab.learn.rundir import RunDirError
+
+    other = "neat" if method != "neat" else "es"
+    RunDir(tmp_path, method=other).save_checkpoint({"generation": 3})
+    with pytest.raises(RunDirError, match=f"a {other} checkpoint, not {method}"):
+        RunDir(tmp_path, method=method).load_checkpoint()
+    assert RunDir(tmp_path, method=other).load_checkpoint()["generation"] == 3
+    RunDir(tmp_path).save_checkpoint({"generation": 1})  # a checkpoint from before the stamp is read
+    assert RunDir(tmp_path, method=method).load_checkpoint()["generation"] == 1

@@ -412,7 +412,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                              input_shape=config.input_shape, crop_top=config.crop_top, crop_bottom=config.crop_bottom,
                              epochs=config.final_epochs, val_drives=final_drives, test_data=config.test_data,
                              seed=config.seed, device=config.device, threads=config.threads, eval_suites=[])
-    final_dir = RunDir(final)
+    final_dir = RunDir(final, method="bc")
     if (final / "config.yaml").is_file() and final_dir.read_config().get("model_kwargs", {}).get("genome") != best_name:
         shutil.rmtree(final)  # trained for the best of fewer generations: the search went on since
     final_resume = final_dir.checkpoint_path.is_file()

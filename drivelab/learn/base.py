@@ -183,7 +183,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     from .splits import check_disjoint, run_sets
 
     check_disjoint(config, str(out))  # before any work: reported tracks are never learned or selected on
-    run_dir = RunDir(out, warn=log)
+    run_dir = RunDir(out, warn=log, method=config.method)
     if resume:
         run_dir.check_resumable()
         data = run_dir.read_config()

@@ -320,8 +320,6 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     replay = Replay(config.buffer_size, config.num_envs, x.shape[1:], x.dtype)
     if resume:
         ck = run_dir.load_checkpoint()
-        if ck.get("method") != "ddqn":
-            raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not ddqn")
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
         restore_adam(opt, ck["optimizer"])
@@ -340,7 +338,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     elapsed_at_row = elapsed
 
     def checkpoint():
-        run_dir.save_checkpoint({"method": "ddqn", "q": q.state_dict(), "target": target.state_dict(),
+        run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
                                  "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
                                  "step": step, "updates": updates, "episodes": episodes, "elapsed": elapsed,
                                  "best_val": best_val, "best_state": best_state, "last_eval": last_eval},

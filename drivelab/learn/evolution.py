@@ -207,8 +207,6 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     best_val, best_theta = -np.inf, None
     if resume:
         ck = run_dir.load_checkpoint()
-        if ck.get("method") != config.method:
-            raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not {config.method}")
         norm = ck.get("norm")
     else:
         run_dir.write_config(config.model_dump())
@@ -259,7 +257,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                    "steps_per_s": round(int(result.steps.sum()) / max(time.perf_counter() - t0, 1e-9), 1),
                    **strategy.metrics()}
             run_dir.log(row)
-            run_dir.save_checkpoint({"method": config.method, "generation": generation, "steps": evaluate.steps,
+            run_dir.save_checkpoint({"generation": generation, "steps": evaluate.steps,
                                      "elapsed": elapsed, "best_val": best_val, "best_theta": best_theta,
                                      "last_selection": last_selection,
                                      "norm": norm, "strategy": strategy.state()})

@@ -282,8 +282,6 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     best, best_fitness, first_train_lap, first_heldout_lap = None, -np.inf, None, None
     if resume:
         ck = run_dir.load_checkpoint()
-        if ck.get("method") != "neat":
-            raise RunDirError(f"{run_dir.checkpoint_path}: a {ck.get('method')} checkpoint, not neat")
         pop = ck["population"]
         random.setstate(ck["random"])
         steps, elapsed, best, best_fitness = ck["steps"], ck["elapsed"], ck["best"], ck["best_fitness"]
@@ -328,7 +326,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             pop.population = pop.reproduction.create_new(cfg.genome_type, cfg.genome_config, cfg.pop_size)
         pop.species.speciate(cfg, pop.population, pop.generation)
         pop.generation += 1
-        run_dir.save_checkpoint({"method": "neat", "population": pop, "random": random.getstate(), "steps": steps,
+        run_dir.save_checkpoint({"population": pop, "random": random.getstate(), "steps": steps,
                                  "elapsed": elapsed, "best": best, "best_fitness": best_fitness,
                                  "first_train_lap": first_train_lap, "first_heldout_lap": first_heldout_lap})
         progress(pop.generation, config.generations, f"gen {gen}  best {row['fitness_best']:.1f}  "

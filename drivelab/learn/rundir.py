@@ -70,9 +70,10 @@ def _finite(value):
 
 
 class RunDir:
-    def __init__(self, path: str | Path, warn=None):
+    def __init__(self, path: str | Path, warn=None, method: str | None = None):
         self.path = Path(path)
         self.warn = warn  # called with a message about what was found and mended (a torn metrics line)
+        self.method = method  # the learner whose checkpoints these are: stamped in each, checked on load
 
     # -- starting and resuming -----------------------------------------------------
     def unstarted(self) -> bool:
@@ -161,13 +162,20 @@ class RunDir:
         """``compress``: zlib at level 1, for states that shrink (DDQN's replay of rendered frames:
         192 MB to 5 MB in about a second); weights barely do, and CMA-ES's 1.6 GB at seed001 would
         take 50 s a generation, so the others write a plain pickle."""
+        if self.method is not None:
+            state = {**state, "method": self.method}
         data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
         atomic_write(self.checkpoint_path, zlib.compress(data, 1) if compress else data)
 
     def load_checkpoint(self) -> dict:
-        """The checkpoint's state, from a compressed or a plain pickle."""
+        """The checkpoint's state, from a compressed or a plain pickle; a checkpoint another
+        learner wrote is refused (one from before the stamp, with none, is read)."""
         try:
             data = self.checkpoint_path.read_bytes()
-            return pickle.loads(zlib.decompress(data) if data[:1] == ZLIB_HEADER else data)
+            state = pickle.loads(zlib.decompress(data) if data[:1] == ZLIB_HEADER else data)
         except (OSError, pickle.UnpicklingError, EOFError, zlib.error) as exc:
             raise RunDirError(f"{self.checkpoint_path}: unreadable checkpoint ({exc})") from None
+        found = state.get("method") if isinstance(state, dict) else None
+        if self.method is not None and found not in (None, self.method):
+            raise RunDirError(f"{self.checkpoint_path}: a {found} checkpoint, not {self.method}")
+        return state
