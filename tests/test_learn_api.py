@@ -291,3 +291,12 @@ def test_a_checkpoint_of_another_method_is_refused_for_every_method(method, tmp_
     assert RunDir(tmp_path, method=other).load_checkpoint()["generation"] == 3
     RunDir(tmp_path).save_checkpoint({"generation": 1})  # a checkpoint from before the stamp is read
     assert RunDir(tmp_path, method=method).load_checkpoint()["generation"] == 1
+
+
+def test_the_registry_says_what_each_method_offers_the_cli():
+    for name, entry in learn.METHODS.items():
+        module = entry.load()
+        assert entry.default_sweeps == hasattr(module, "default_sweep"), name
+        assert entry.own_config_file == hasattr(module, "write_config"), name
+    with pytest.raises(ValueError, match="give them"):
+        learn.METHODS["bc"].default_sweep(None, "lr")

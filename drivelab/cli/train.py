@@ -77,12 +77,12 @@ def _sweep_values(method: str, preset, sweep: str) -> tuple[str, list]:
     key = key.strip()
     if not key:
         fail(f"--sweep {sweep!r}: name the setting before '=', e.g. --sweep sigma=0.01,0.02")
-    module = learn.METHODS[method].load()
+    entry = learn.METHODS[method]
     if not eq:
-        if not hasattr(module, "default_sweep"):
+        if not entry.default_sweeps:
             fail(f"--sweep {sweep!r}: give the values, e.g. --sweep {key}=a,b,c")
         try:
-            return key, module.default_sweep(preset, key)
+            return key, entry.default_sweep(preset, key)
         except ValueError as exc:
             fail(str(exc))
     vals = [yaml.safe_load(v) for v in split_csv(values)]
@@ -165,8 +165,7 @@ def command_for(method: str):
         inspect.Parameter("json_out", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
                           default=typer.Option(False, "--json", help="print one JSON object on stdout")),
     ]
-    writes_config = hasattr(entry.load(), "write_config")
-    if writes_config:  # methods with a config file of their own (NEAT's INI) can write its default
+    if entry.own_config_file:  # methods with a config file of their own (NEAT's INI) can write its default
         params.append(inspect.Parameter("write_config", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
                                         default=typer.Option(None, help="write the method's default config file "
                                                                         "here and stop")))
@@ -174,7 +173,7 @@ def command_for(method: str):
     def command(**kw):
         target = kw.pop("write_config", None)
         if target is not None:
-            err.print(f"wrote {entry.load().write_config(target)}")
+            err.print(f"wrote {entry.write_config(target)}")
             return
         out, preset, config_file = kw.pop("out"), kw.pop("preset"), kw.pop("config_file")
         if out is None:

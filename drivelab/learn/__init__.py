@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from pathlib import Path
 
 from .base import ConfigError, LearnerConfig, RunResult, Trained, make_config, run
 from .rundir import RunDir, RunDirError
@@ -25,6 +26,8 @@ class Method:
     module: str  # drivelab/learn/<module>.py
     title: str  # one line for --help
     presets: tuple[str, ...] = ()  # the presets ``defaults`` knows, the default first
+    default_sweeps: bool = False  # the module's ``default_sweep(preset, key)`` gives values for ``--sweep KEY``
+    own_config_file: bool = False  # the module's ``write_config(path)`` writes its own format's default (NEAT's INI)
 
     def load(self):
         return importlib.import_module(f"{__name__}.{self.module}")
@@ -39,18 +42,30 @@ class Method:
     def train(self, *args, **kwargs) -> Trained:
         return self.load().train(*args, **kwargs)
 
+    def default_sweep(self, preset: str | None, key: str) -> list:
+        """The values ``--sweep KEY`` (no values given) runs; ValueError for a method without them."""
+        if not self.default_sweeps:
+            raise ValueError(f"{self.module} has no default values to sweep: give them, e.g. --sweep {key}=a,b,c")
+        return self.load().default_sweep(preset, key)
+
+    def write_config(self, path) -> Path:
+        return self.load().write_config(path)
+
 
 METHODS: dict[str, Method] = {
-    "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (the AGBC paper, 002)"),
-    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of the neuroevolution study (es.variant)", ("rays", "seed001")),
-    "ga": Method("ga", "The simple genetic algorithm of Such et al. (the neuroevolution study)", ("rays", "seed001")),
-    "rs": Method("rs", "Random search (the neuroevolution study)", ("rays", "seed001")),
-    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks", ("rays", "seed001")),
+    "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (the AGBC paper, the RC-car thesis)"),
+    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of the neuroevolution study (es.variant)",
+                 ("rays", "seed001"), default_sweeps=True),
+    "ga": Method("ga", "The simple genetic algorithm of Such et al. (the neuroevolution study)", ("rays", "seed001"),
+                 default_sweeps=True),
+    "rs": Method("rs", "Random search (the neuroevolution study)", ("rays", "seed001"), default_sweeps=True),
+    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks", ("rays", "seed001"), default_sweeps=True),
     "neat": Method("neat", "NEAT on rays with the NEAT driving paper's reproduction schemes (neat-python, batched evaluator)",
-                   ("seed003",)),
+                   ("seed003",), own_config_file=True),
     "ddqn": Method("ddqn", "Double DQN over 15 steering bins, the neuroevolution study's baseline (Felix Yu's Donkey DDQN)",
                    ("seed001", "rays")),
-    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (the RC-car thesis)"),
+    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (the RC-car thesis)",
+                     default_sweeps=True),
     "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (the AGBC paper); --search random"),
 }
 
