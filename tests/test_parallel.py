@@ -141,6 +141,29 @@ def test_map_tasks_stops_between_items_when_asked(backend):
     assert map_tasks(abs, [-1, -2, -3], backend, workers=1) == [1, 2, 3]
 
 
+def _after_marker(item):
+    """Task for the map below: the first waits (up to a minute) for the last one's marker file."""
+    marker, i, last = item
+    if i == 0:
+        deadline = time.monotonic() + 60
+        while not marker.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return marker.exists()
+    if i == last:
+        marker.touch()
+    return i
+
+
+def test_a_slow_task_does_not_hold_back_the_free_workers(tmp_path):
+    from drivelab.parallel.tasks import map_tasks
+
+    items = [(tmp_path / "marker", i, 3) for i in range(4)]
+    seen = []
+    out = map_tasks(_after_marker, items, "pool", workers=2, on_done=lambda i, r: seen.append(i))
+    assert out == [True, 1, 2, 3]  # item 0 saw item 3 run beside it: its slot was not left idle
+    assert seen[-1] == 0
+
+
 def test_unknown_backend_is_named():
     with pytest.raises(ValueError, match="unknown backend 'mpi'"):
         make_evaluator("mpi", MLP)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 import torch
 
@@ -38,7 +38,8 @@ def map_tasks(fn, items: list, backend: str = "local", workers: int | None = Non
 
     ``stop()``, asked before each item starts, ends the map early when true (a time
     budget): the items already running finish, and the results so far are returned, in
-    order, the first ``len(result)`` items'."""
+    order, the first ``len(result)`` items'. On ``pool`` and ``ray`` the items finish in any
+    order (a freed slot takes the next item at once), so ``on_done`` may see them out of order."""
     items = list(items)
     stop = stop or (lambda: False)
     if backend not in BACKENDS:
@@ -60,8 +61,8 @@ def map_tasks(fn, items: list, backend: str = "local", workers: int | None = Non
         counter = ctx.Value("i", 0)
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_pool_worker,
                                  initargs=(threads, counter, n_gpus)) as pool:
-            return _in_order(items, workers, lambda item: pool.submit(fn, item), lambda fut: fut.result(),
-                             on_done, stop)
+            return _in_order(items, workers, lambda item: pool.submit(fn, item), _finished_futures,
+                             lambda fut: fut.result(), on_done, stop)
     from .cluster import check_fits, ray_init
 
     ray = ray_init(address)
@@ -69,20 +70,33 @@ def map_tasks(fn, items: list, backend: str = "local", workers: int | None = Non
     gpus = 1 if ray.cluster_resources().get("GPU") else 0
     remote = ray.remote(num_cpus=threads or 1, num_gpus=gpus)(fn)
     slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1) // (threads or 1)))
-    return _in_order(items, slots, remote.remote, ray.get, on_done, stop)
+
+    def finished_refs(refs):
+        ready, _ = ray.wait(refs, num_returns=1)
+        return ready
+
+    return _in_order(items, slots, remote.remote, finished_refs, ray.get, on_done, stop)
 
 
-def _in_order(items, in_flight: int, submit, result, on_done, stop) -> list:
-    """Keep ``in_flight`` tasks submitted, collect them in order; submit no more once
-    ``stop()`` says so."""
-    pending, out, nxt = [], [], 0
-    while nxt < len(items) or pending:
-        while nxt < len(items) and len(pending) < in_flight and not stop():
-            pending.append(submit(items[nxt]))
+def _finished_futures(futures):
+    done, _ = wait(futures, return_when=FIRST_COMPLETED)
+    return done
+
+
+def _in_order(items, in_flight: int, submit, finished, result, on_done, stop) -> list:
+    """Keep ``in_flight`` tasks running, topping up as any one finishes (``finished(handles)``
+    blocks until at least one is done and returns those); submit no more once ``stop()`` says
+    so. Every submitted item is waited for, so the results are a prefix of ``items``."""
+    running, results, nxt = {}, {}, 0  # handle -> index, index -> result
+    while nxt < len(items) or running:
+        while nxt < len(items) and len(running) < in_flight and not stop():
+            running[submit(items[nxt])] = nxt
             nxt += 1
-        if not pending:
+        if not running:
             break
-        out.append(result(pending.pop(0)))
-        if on_done is not None:
-            on_done(len(out) - 1, out[-1])
-    return out
+        for handle in finished(list(running)):
+            i = running.pop(handle)
+            results[i] = result(handle)
+            if on_done is not None:
+                on_done(i, results[i])
+    return [results[i] for i in range(len(results))]
