@@ -86,7 +86,16 @@ def apply_threads() -> int:
     return n
 
 
-_launched = {"pid": None}  # the process whose parallel kernels started numba's thread pool
+# "launched": this process ran a parallel kernel; "forked": it was forked from one that had
+# (set once at fork, so a kernel call asks no system call)
+_fork = {"launched": False, "forked": False}
+
+
+def _after_fork_in_child() -> None:
+    _fork["forked"] = _fork["forked"] or _fork["launched"]
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def parallel_kernel(fn):
@@ -106,11 +115,9 @@ def parallel_kernel(fn):
 
     @functools.wraps(fn)
     def kernel(*args):
-        pid = os.getpid()
-        if _launched["pid"] is None:
-            _launched["pid"] = pid
-        elif _launched["pid"] != pid:
+        if _fork["forked"]:
             return one_thread(*args)
+        _fork["launched"] = True
         return parallel(*args)
 
     kernel.parallel, kernel.one_thread = parallel, one_thread
