@@ -16,15 +16,20 @@ from pathlib import Path
 def atomic_path(path: str | Path):
     """Yield a temporary path beside ``path`` (same suffix, for writers that read it);
     on success rename it to ``path``, on failure remove it and leave ``path`` as it was."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    tmp = temp_beside(path)
     try:
         yield tmp
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def temp_beside(path: str | Path) -> Path:
+    """A temporary name beside ``path`` (its folder made), with the same suffix."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:

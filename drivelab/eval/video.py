@@ -7,14 +7,13 @@ next frame renders, and a long drive never sits in memory whole.
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import sys
+import os
 from pathlib import Path
 
 import numpy as np
 
-from ..files import atomic_path
+from ..files import temp_beside
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 PRESET = "veryfast"  # libx264: ~2x the speed of its default for a few % more bytes on these frames
@@ -36,7 +35,6 @@ class VideoWriter:
         self._gif: list[np.ndarray] | None = [] if path.suffix.lower() == ".gif" else None
         self._encoder = None
         self._size: tuple[int, int] | None = None
-        self._stack = contextlib.ExitStack()
 
     def __enter__(self) -> "VideoWriter":
         if self._gif is None:
@@ -45,7 +43,7 @@ class VideoWriter:
                 imageio_ffmpeg.get_ffmpeg_exe()
             except Exception:  # noqa: BLE001 - no ffmpeg binary: a GIF instead
                 self.path, self._gif = self.path.with_suffix(".gif"), []
-        self._tmp = self._stack.enter_context(atomic_path(self.path))
+        self._tmp = temp_beside(self.path)
         return self
 
     def write(self, frame: np.ndarray) -> None:
@@ -69,19 +67,16 @@ class VideoWriter:
             if self._encoder is not None:
                 self._encoder.close()  # waits for ffmpeg to finish the file
             if exc_type is None:
-                if self._gif is not None:
-                    if not self._gif:
-                        raise ValueError(f"{self.path}: no frames to write")
+                if self._gif is not None and self._gif:
                     import imageio.v3 as iio
 
                     iio.imwrite(self._tmp, np.stack(self._gif), extension=".gif",
                                 duration=1000.0 / self.fps, loop=0)
                 elif self._encoder is None:
                     raise ValueError(f"{self.path}: no frames to write")
-        except BaseException:
-            self._stack.__exit__(*sys.exc_info())
-            raise
-        self._stack.__exit__(exc_type, exc, tb)
+                os.replace(self._tmp, self.path)
+        finally:
+            self._tmp.unlink(missing_ok=True)  # still there only when the video is not whole
 
 
 def write_video(frames, path: str | Path, fps: int = 20) -> Path:
