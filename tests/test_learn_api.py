@@ -34,7 +34,7 @@ def test_the_registry_is_the_one_list_of_methods():
     assert list(learn.METHODS) == ["bc", "es", "ga", "rs", "cmaes", "neat", "ddqn", "dagger", "agbc"]
     for name, method in learn.METHODS.items():
         assert method.config.model_fields["method"].default == name
-        assert callable(method.load().train) and callable(method.load().defaults)
+        assert callable(method.load().train)
     help_text = cli("train", "--help").stdout
     for name in learn.METHODS:
         assert name in help_text
@@ -294,9 +294,63 @@ def test_a_checkpoint_of_another_method_is_refused_for_every_method(method, tmp_
 
 
 def test_the_registry_says_what_each_method_offers_the_cli():
+    from drivelab.learn.presets import SWEEPS
+
     for name, entry in learn.METHODS.items():
-        module = entry.load()
-        assert entry.default_sweeps == hasattr(module, "default_sweep"), name
-        assert entry.own_config_file == hasattr(module, "write_config"), name
+        assert entry.own_config_file == hasattr(entry.load(), "write_config"), name
+        for preset in entry.presets:  # every preset of presets.py makes a valid config for its method
+            config = learn.make_config(name, preset, budget_minutes=1.0)
+            assert config.preset_name() == preset
+        assert not entry.presets or learn.make_config(name, budget_minutes=1.0).preset_name() == entry.presets[0]
+    for (preset, name), sweeps in SWEEPS.items():
+        for key in sweeps:
+            for value in learn.METHODS[name].default_sweep(preset, key):
+                learn.METHODS[name].config.model_validate(  # each default value is a valid setting
+                    {**learn.make_config(name, preset, budget_minutes=1.0, **({"init": "x"} if name == "dagger" else {})
+                                         ).model_dump(), key: value})
+    assert learn.METHODS["ddqn"].presets == ("seed001", "rays") and learn.METHODS["es"].presets == ("rays", "seed001")
     with pytest.raises(ValueError, match="give them"):
         learn.METHODS["bc"].default_sweep(None, "lr")
+    with pytest.raises(learn.ConfigError, match="bc has no presets"):
+        learn.make_config("bc", "rays", data=["x"])
+
+
+@pytest.mark.parametrize("method", list(learn.METHODS))
+def test_every_flag_of_a_method_is_a_cli_option_that_sets_its_field(method):
+    """The CLI's options are the config's flagged fields: each one's help is the field's
+    description, and giving it lands at the field's path."""
+    from drivelab.cli.train import _option_value, _overrides
+    from drivelab.learn.settings import flags
+
+    entry = learn.METHODS[method]
+    found = flags(entry.config)
+    assert {"seed", "eval-suite", "budget-minutes", "device", "threads", "eval-videos"} <= set(found)
+    result = cli("train", method, "--help")
+    help_text = " ".join(result.stdout.split())
+    for name, flag in found.items():
+        assert f"--{name}" in result.stdout, name
+        assert flag.help.split(":")[0].split()[0] in help_text, name
+        head, *rest = flag.path.split(".")
+        assert head in entry.config.model_fields, flag.path
+    tree = _overrides({"eval_suite": found["eval-suite"]}, {"eval_suite": "road/test,seed001"}, [])
+    assert tree == {"eval_suites": ["road/test", "seed001"]}
+    if "memory" in found:
+        assert _option_value(found["memory"], "2,4") == [2, 4]
+
+
+def test_settings_say_their_flags_and_what_a_resume_may_change():
+    from drivelab.learn.settings import flags, resumable
+
+    assert flags(learn.METHODS["ga"].config)["truncation"].path == "ga.truncation"  # a section's field
+    assert flags(learn.METHODS["es"].config)["lr"].path == "es.lr"
+    assert "sigma" in flags(learn.METHODS["rs"].config)  # redeclared with its own default: still a flag
+    assert "eval-suite" in flags(learn.METHODS["bc"].config)
+    assert "cte" in flags(learn.METHODS["ddqn"].config)["reward"].help  # the registry's names in the help
+    assert {"budget_minutes", "eval_suites", "threads", "generations"} <= resumable(learn.METHODS["neat"].config)
+    assert "pop" not in resumable(learn.METHODS["neat"].config)
+    with pytest.raises(learn.ConfigError, match="unknown reward 'eq3'; expected one of cte, cte_delta"):
+        learn.make_config("ddqn", reward="eq3")
+    with pytest.raises(learn.ConfigError, match="selection.reward: .*unknown reward 'eq3'"):
+        learn.make_config("es", selection={"reward": "eq3"})
+    with pytest.raises(learn.ConfigError, match="unknown style 'moon'; expected one of road, circuit, ninety"):
+        learn.make_config("neat", style="moon")

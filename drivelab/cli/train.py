@@ -1,7 +1,8 @@
 """``drivelab train METHOD``: one command per method of the registry, built from its config.
 
-Every command has the common options below plus the method's own flags (its
-``Config.FLAGS``: flag -> config path), ``--set KEY=VALUE`` for any other setting, and
+Every command has the options below plus one per config field marked as a flag
+(``learn.settings``: its help is the field's description), ``--set KEY=VALUE`` for any
+other setting, and
 ``--sweep KEY=a,b,c`` for one run per value. The command turns options into a config
 (``learn.make_config``), calls ``learn.run``, shows progress and prints the result.
 """
@@ -10,29 +11,20 @@ from __future__ import annotations
 
 import copy
 import inspect
+import types
+import typing
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
 import typer
 import yaml
 
 from .. import learn
+from ..learn import settings
+from ..learn.settings import Flag
 from .common import emit_json, err, fail, print_table, split_csv, summary_rows
 
 app = typer.Typer(help="Train a driver: drivelab train METHOD [--options] --out RUN_DIR.", no_args_is_help=True)
-
-# flag -> (config path, type, help); lists given as comma lists are split
-COMMON_FLAGS: dict[str, tuple[str, Any, str]] = {
-    "seed": ("seed", Optional[int], "the run's random seed (default 0)"),
-    "budget-minutes": ("budget_minutes", Optional[float], "stop at the first generation or epoch after this"),
-    "device": ("device", Optional[str], "where torch runs: auto (CUDA when present) | cpu | cuda"),
-    "threads": ("threads", Optional[int], "torch + numba threads (default: all cores locally, 1 per worker)"),
-    "eval-suite": ("eval_suites", Optional[str], "suites to evaluate the trained driver on (comma list)"),
-    "eval-videos": ("eval_videos", Optional[bool], "MP4s of the best and worst episode of each suite"),
-}
-LISTS = {"eval_suites": split_csv, "cameras": split_csv, "data": lambda v: [str(x) for x in v],
-         "memory": lambda v: [int(x) for x in split_csv(v)]}
-
 
 def set_path(tree: dict, path: str, value) -> None:
     """``set_path(d, "es.lr", 0.1)`` -> ``d["es"]["lr"] = 0.1``."""
@@ -49,23 +41,47 @@ def parse_assignment(text: str, option: str) -> tuple[str, str]:
     return key.strip(), value
 
 
-def _is_list(config_cls, path: str) -> bool:
-    field = config_cls.model_fields.get(path)
-    return field is not None and "list" in str(field.annotation)
+def _without_none(annotation):
+    """``X | None`` -> ``X``; a union of several kinds -> ``str`` (the config parses it)."""
+    if typing.get_origin(annotation) not in (typing.Union, types.UnionType):
+        return annotation
+    kinds = [a for a in typing.get_args(annotation) if a is not type(None)]
+    return kinds[0] if len(kinds) == 1 else str
 
 
-def _overrides(flags: dict, given: dict, sets: list[str], config_cls=None) -> dict:
+def _option_type(flag: Flag):
+    """The CLI type of a flag: lists as a comma list (or the flag repeated), numbers and
+    switches as themselves, anything else as text that the config validates."""
+    core = _without_none(flag.annotation)
+    if typing.get_origin(core) is list:
+        return Optional[list[str]] if flag.repeat else Optional[str]
+    return Optional[core] if core in (bool, int, float) else Optional[str]
+
+
+def _option_value(flag: Flag, value):
+    """A given option as the setting's value: a comma list split (and cast to whole numbers
+    for a list of them)."""
+    core = _without_none(flag.annotation)
+    if flag.repeat or typing.get_origin(core) is not list:
+        return value
+    items = split_csv(value)
+    if typing.get_args(core) == (int,):
+        try:
+            return [int(x) for x in items]
+        except ValueError:
+            fail(f"--{flag.name} {value!r}: expected a comma list of whole numbers, such as 2,4")
+    return items
+
+
+def _option_names(flag: Flag) -> str:
+    return f"--{flag.name}/--no-{flag.name}" if _without_none(flag.annotation) is bool else f"--{flag.name}"
+
+
+def _overrides(flags: dict[str, Flag], given: dict, sets: list[str]) -> dict:
     tree: dict = {}
     for name, value in given.items():
-        if value is None:
-            continue
-        path = flags[name][0]
-        try:
-            listed = path in LISTS and (config_cls is None or _is_list(config_cls, path))
-            value = LISTS[path](value) if listed else value
-        except ValueError:
-            fail(f"--{name} {value!r}: expected a comma list of whole numbers, such as 2,4")
-        set_path(tree, path, value)
+        if value is not None:
+            set_path(tree, flags[name].path, _option_value(flags[name], value))
     for item in sets:
         key, value = parse_assignment(item, "--set")
         set_path(tree, key, yaml.safe_load(value))
@@ -142,7 +158,7 @@ def _show(result: dict) -> None:
 def command_for(method: str):
     """The ``drivelab train METHOD`` command: common options + the method's flags."""
     entry = learn.METHODS[method]
-    flags = {**COMMON_FLAGS, **entry.config.FLAGS}
+    flags = {f.name.replace("-", "_"): f for f in settings.flags(entry.config).values()}
     params = [
         inspect.Parameter("out", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path], default=typer.Option(
             None, help="required: the run directory (config.yaml, metrics.jsonl, checkpoints/, driver.pt, eval/, "
@@ -153,8 +169,8 @@ def command_for(method: str):
                               else "none: this method has no presets (its experiment files are in configs/)"))),
         inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[Path],
                           default=typer.Option(None, "--config", help="experiment YAML, or the name of a shipped one (configs/); flags override it")),
-        *[inspect.Parameter(name.replace("-", "_"), inspect.Parameter.KEYWORD_ONLY, annotation=typ,
-                            default=typer.Option(None, help=text)) for name, (_, typ, text) in flags.items()],
+        *[inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=_option_type(f),
+                            default=typer.Option(None, _option_names(f), help=f.help)) for name, f in flags.items()],
         inspect.Parameter("set", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],
                           default=typer.Option(None, "--set", help="any other setting: KEY=VALUE (e.g. es.l2=0.01)")),
         inspect.Parameter("sweep", inspect.Parameter.KEYWORD_ONLY, annotation=Optional[list[str]],
@@ -181,7 +197,7 @@ def command_for(method: str):
         sets, sweep, resume, json_out = kw.pop("set") or [], kw.pop("sweep"), kw.pop("resume"), kw.pop("json_out")
         if resume and (preset or config_file):
             fail("--resume continues the run's saved config.yaml; drop --preset / --config")
-        overrides = _overrides({k.replace("-", "_"): v for k, v in flags.items()}, kw, sets, entry.config)
+        overrides = _overrides(flags, kw, sets)
         results = [_train_one(method, preset, config_file, run_out, tree, resume)
                    for run_out, tree in _sweep_runs(method, preset, out, sweep, overrides)]
         if json_out:

@@ -6,9 +6,9 @@
     result.result["eval"]["road/test"]["summary"]["mlhp_mean"]
 
 :data:`METHODS` is the only list of methods: name -> the module holding the method's
-config model (``Config``), its defaults (``defaults(preset)``) and its loop
-(``train``). Adding a method is one module in ``learn/`` plus one line here; the CLI's
-``drivelab train METHOD`` picks it up.
+config model (``Config``) and its loop (``train``); its presets and default sweeps are in
+``presets.py``. Adding a method is one module in ``learn/`` plus one line here; the CLI's
+``drivelab train METHOD`` picks it up, with one option per flagged setting (``settings.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import presets as _presets
 from .base import ConfigError, LearnerConfig, RunResult, Trained, make_config, run
 from .rundir import RunDir, RunDirError
 
@@ -25,8 +26,6 @@ from .rundir import RunDir, RunDirError
 class Method:
     module: str  # drivelab/learn/<module>.py
     title: str  # one line for --help
-    presets: tuple[str, ...] = ()  # the presets ``defaults`` knows, the default first
-    default_sweeps: bool = False  # the module's ``default_sweep(preset, key)`` gives values for ``--sweep KEY``
     own_config_file: bool = False  # the module's ``write_config(path)`` writes its own format's default (NEAT's INI)
 
     def load(self):
@@ -36,8 +35,22 @@ class Method:
     def config(self) -> type[LearnerConfig]:
         return self.load().Config
 
+    @property
+    def name(self) -> str:
+        return self.module
+
+    @property
+    def presets(self) -> tuple[str, ...]:
+        """The presets of presets.py that set this method, the default first."""
+        return _presets.presets_of(self.name)
+
+    @property
+    def default_sweeps(self) -> bool:
+        """Whether ``--sweep KEY`` alone has values (presets.SWEEPS)."""
+        return _presets.has_sweeps(self.name)
+
     def defaults(self, preset: str | None) -> dict:
-        return self.load().defaults(preset)
+        return _presets.defaults(self.name, preset)
 
     def train(self, *args, **kwargs) -> Trained:
         return self.load().train(*args, **kwargs)
@@ -46,7 +59,7 @@ class Method:
         """The values ``--sweep KEY`` (no values given) runs; ValueError for a method without them."""
         if not self.default_sweeps:
             raise ValueError(f"{self.module} has no default values to sweep: give them, e.g. --sweep {key}=a,b,c")
-        return self.load().default_sweep(preset, key)
+        return _presets.default_sweep(self.name, preset, key)
 
     def write_config(self, path) -> Path:
         return self.load().write_config(path)
@@ -54,18 +67,14 @@ class Method:
 
 METHODS: dict[str, Method] = {
     "bc": Method("bc", "Behavior cloning: a camera-to-steering network from recorded driving (the AGBC paper, the RC-car thesis)"),
-    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of the neuroevolution study (es.variant)",
-                 ("rays", "seed001"), default_sweeps=True),
-    "ga": Method("ga", "The simple genetic algorithm of Such et al. (the neuroevolution study)", ("rays", "seed001"),
-                 default_sweeps=True),
-    "rs": Method("rs", "Random search (the neuroevolution study)", ("rays", "seed001"), default_sweeps=True),
-    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks", ("rays", "seed001"), default_sweeps=True),
-    "neat": Method("neat", "NEAT on rays with the NEAT driving paper's reproduction schemes (neat-python, batched evaluator)",
-                   ("seed003",), own_config_file=True),
-    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, the neuroevolution study's baseline (Felix Yu's Donkey DDQN)",
-                   ("seed001", "rays")),
-    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (the RC-car thesis)",
-                     default_sweeps=True),
+    "es": Method("es", "Evolution strategies: OpenAI ES, or the plain ES of the neuroevolution study (es.variant)"),
+    "ga": Method("ga", "The simple genetic algorithm of Such et al. (the neuroevolution study)"),
+    "rs": Method("rs", "Random search (the neuroevolution study)"),
+    "cmaes": Method("cmaes", "CMA-ES through pycma; sep-CMA for big networks"),
+    "neat": Method("neat", "NEAT on rays with the NEAT driving paper's reproduction schemes (neat-python, batched "
+                           "evaluator)", own_config_file=True),
+    "ddqn": Method("ddqn", "Double DQN over 15 steering bins, the neuroevolution study's baseline (Felix Yu's Donkey DDQN)"),
+    "dagger": Method("dagger", "DAgger: fine-tune a behavior-cloning run with a programmed or human expert (the RC-car thesis)"),
     "agbc": Method("agbc", "AGBC: a genetic algorithm designs the behavior-cloning CNN (the AGBC paper); --search random"),
 }
 

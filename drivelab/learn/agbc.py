@@ -41,7 +41,7 @@ import json
 import shutil
 import time
 from pathlib import Path
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
 import torch
@@ -49,6 +49,7 @@ from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
 from .base import ConfigError, LearnerConfig, Trained
+from .settings import setting
 from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
 
@@ -56,10 +57,11 @@ class Config(LearnerConfig):
     """Every setting of an AGBC search (``config.yaml`` holds exactly this)."""
 
     method: Literal["agbc"] = "agbc"
-    data: list[str]
-    search: Literal["ga", "random"] = "ga"
-    pop: int = Field(20, ge=2)
-    generations: int = Field(20, ge=1, description="the budget (a resumed run may raise it)")
+    data: list[str] = setting(help="recordings to learn from; repeat for several", flag=True, repeat=True)
+    search: Literal["ga", "random"] = setting("ga", "ga is AGBC, random its control", flag=True)
+    pop: int = setting(20, "genomes per generation", flag=True, ge=2)
+    generations: int = setting(20, "the budget: generations to search (a resumed run may raise it)", flag=True,
+                               resumable=True, ge=1)
     pc: float = Field(0.9, ge=0, le=1, description="crossover probability")
     pm: float = Field(0.2, ge=0, le=1, description="mutation probability")
     min_units: int = Field(3, ge=1)
@@ -69,44 +71,26 @@ class Config(LearnerConfig):
     crop_bottom: int = 25
     val_fraction: float = Field(0.2, gt=0, lt=1, description="drives that score the search; as many others pick "
                                                               "the final training's epoch")
-    test_data: list[str] = Field([], description="recordings on tracks never trained or selected on: the reported "
-                                                 "offline metrics")
-    proxy_epochs: int = Field(2, ge=1, description="epochs of a genome's proxy training")
+    test_data: list[str] = setting([], "recordings on tracks never trained or selected on: the reported offline "
+                                       "metrics; repeat for several", flag=True, repeat=True)
+    proxy_epochs: int = setting(2, "epochs of a genome's proxy training", flag=True, ge=1)
     proxy_rows: int = Field(3000, ge=1, description="training rows a proxy training sees (a fixed subset)")
     proxy_lr: float = Field(1e-3, gt=0)
     batch_size: int = Field(64, ge=1)
-    fitness: Literal["mae", "accuracy"] = "mae"
+    fitness: Literal["mae", "accuracy"] = setting("mae", "the search's score (accuracy: within --set tolerance=0.1)",
+                                                  flag=True)
     tolerance: float = Field(0.1, gt=0, description="accuracy: |error| within this counts as right")
     final_epochs: int = Field(6, ge=1, description="the best genome's training with the full BC recipe")
-    max_macs: float | None = Field(1e9, gt=0, description="multiply-accumulates per image a genome may cost; a "
+    max_macs: float | None = setting(1e9, flag=True, gt=0, help="multiply-accumulates per image a genome may cost; a "
                                    "costlier one is over budget: never trained, it loses every tournament "
                                    "(1 G, what a CPU trains in minutes; null: no cap)")
-    cache: str | None = Field(None, description="the fitness cache (JSON lines); default RUN_DIR/cache.jsonl")
-    backend: Literal["local", "pool", "ray"] = "local"
-    workers: int | None = Field(None, ge=1)
-    address: str | None = None
+    cache: str | None = setting(None, "the fitness cache (JSON lines); default RUN_DIR/cache.jsonl", resumable=True)
+    backend: Literal["local", "pool", "ray"] = setting("local", "where genomes train (one GPU per worker where there "
+                                                                "are GPUs)", flag=True, resumable=True)
+    workers: int | None = setting(None, "pool / ray workers", flag=True, resumable=True, ge=1)
+    address: str | None = setting(None, "ray: the cluster to join", flag=True, resumable=True)
     eval_suites: SuiteNames = ["seed002-laps"]
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("generations", "cache")
-    FLAGS: ClassVar[dict] = {
-        "data": ("data", Optional[list[str]], "recordings to learn from (repeat for several)"),
-        "test-data": ("test_data", Optional[list[str]], "recordings the reported offline metrics come from"),
-        "search": ("search", Optional[str], "ga (AGBC) | random (the control)"),
-        "pop": ("pop", Optional[int], "genomes per generation"),
-        "generations": ("generations", Optional[int], "generations to search"),
-        "proxy-epochs": ("proxy_epochs", Optional[int], "epochs of each genome's proxy training"),
-        "fitness": ("fitness", Optional[str], "mae | accuracy (within --set tolerance=0.1)"),
-        "max-macs": ("max_macs", Optional[float], "multiply-accumulates per image a genome may cost (e.g. 1e9)"),
-        "backend": ("backend", Optional[str], "local | pool | ray (one GPU per worker where there are GPUs)"),
-        "workers": ("workers", Optional[int], "pool / ray workers"),
-        "address": ("address", Optional[str], "ray: the cluster to join"),
-    }
-
-
-def defaults(preset: str | None) -> dict:
-    if preset is not None:
-        raise ConfigError(f"agbc has no presets (got {preset!r})")
-    return {}
 
 
 # -- the genetic operators (pure functions of a generator; every result keeps the invariants) --

@@ -19,14 +19,15 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, ClassVar, Literal
+from typing import Any, Callable, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import Field, ValidationError
 
 import drivelab
 
 from ..files import atomic_write
 from .rundir import RunDir, RunDirError, SuiteNames, read_config_file
+from .settings import RewardName, Section, resumable, setting
 
 Progress = Callable[[float, float | None, str], None]  # (done, total or None, status)
 MAX_SEED = 2**32 - 1  # seeds feed numpy's and torch's generators, and seed * constants stay in 64 bits
@@ -36,7 +37,7 @@ class ConfigError(ValueError):
     """A config that does not validate, or a resumed run that changes a fixed setting."""
 
 
-class Selection(BaseModel):
+class Selection(Section):
     """How a run picks the network it hands back: the same rule for every method that selects.
 
     The candidate (ES's mean, the GA's elite candidates, CMA-ES's mean, random search's
@@ -47,23 +48,13 @@ class Selection(BaseModel):
     its learners.
     """
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     tracks: str | None = Field(None, description="track set of the selection episodes (default: <style>/val)")
     episodes: int = Field(4, ge=1, le=20, description="selection episodes: the set's first tracks")
     steps: int = Field(1200, ge=1, description="steps per selection episode")
     every: int | None = Field(None, ge=1, description="environment steps between selections (default: the "
                                                       "method's own: each generation; DDQN 20,000)")
-    reward: str | None = Field(None, description="reward the episodes are scored with (default: the run's "
-                                                 "training reward)")
-
-    @field_validator("reward")
-    @classmethod
-    def _known_reward(cls, v):
-        from ..envs.rewards import REWARDS
-
-        if v is not None and v not in REWARDS:
-            raise ValueError(f"unknown reward {v!r}; expected one of {', '.join(REWARDS)}")
-        return v
+    reward: RewardName | None = Field(None, description="reward the episodes are scored with (default: the run's "
+                                                        "training reward)")
 
     def reward_of(self, config) -> str:
         return self.reward or config.reward
@@ -74,24 +65,22 @@ class Selection(BaseModel):
         return track_set(style, self.tracks or f"{style}/val")[:self.episodes]
 
 
-class LearnerConfig(BaseModel):
+class LearnerConfig(Section):
     """The fields every method has; a method's own settings live in its section."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
     method: str
-    seed: int = Field(0, ge=0, le=MAX_SEED, description="the run's random seed")
-    budget_minutes: float | None = Field(None, gt=0, description="stop at the first generation or epoch after this")
-    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="where torch runs; auto: CUDA when torch sees it")
-    threads: int | None = Field(None, ge=1, description="torch + numba threads (default: all cores locally)")
-    eval_suites: SuiteNames = Field(["road/test"], description="suites the trained driver is evaluated on")
-    eval_videos: bool = Field(False, description="MP4s of the best and worst episode of each suite")
-
-    # Settings a resumed run may change: the budget, the evaluation and how it computes
-    # (results do not depend on the device, the threads or the backend). Methods add theirs.
-    RESUMABLE: ClassVar[tuple[str, ...]] = ("budget_steps", "budget_minutes", "epochs", "eval_suites", "eval_videos",
-                                            "device", "threads", "backend", "workers", "address")
-    # CLI flags of the method beyond the common ones: flag -> (config path, type, help)
-    FLAGS: ClassVar[dict[str, tuple[str, Any, str]]] = {}
+    seed: int = setting(0, "the run's random seed", flag=True, ge=0, le=MAX_SEED)
+    # budget, evaluation and compute may change on resume (results do not depend on the
+    # device, the threads or the backend)
+    budget_minutes: float | None = setting(None, "stop at the first generation or epoch after this many minutes",
+                                           flag=True, resumable=True, gt=0)
+    device: Literal["auto", "cpu", "cuda"] = setting("auto", "where torch runs (auto: CUDA when torch sees it)",
+                                                     flag=True, resumable=True)
+    threads: int | None = setting(None, "torch + numba threads (default: all cores locally, 1 per worker)",
+                                  flag=True, resumable=True, ge=1)
+    eval_suites: SuiteNames = setting(["road/test"], "suites the trained driver is evaluated on (comma list)",
+                                      flag="eval-suite", resumable=True)
+    eval_videos: bool = setting(False, "MP4s of the best and worst episode of each suite", flag=True, resumable=True)
 
     def preset_name(self) -> str | None:
         return getattr(self, "preset", None)
@@ -151,9 +140,11 @@ def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
 
 
 def check_resume(saved: LearnerConfig, config: LearnerConfig, where: Path) -> None:
-    """A resumed run continues the saved one: only RESUMABLE settings may differ."""
+    """A resumed run continues the saved one: only settings marked resumable may differ."""
     a, b = flatten(saved.model_dump()), flatten(config.model_dump())
-    changed = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k) and k.split(".")[0] not in config.RESUMABLE]
+    free = resumable(type(config))
+    changed = [k for k in sorted(set(a) | set(b))
+               if a.get(k) != b.get(k) and not any(k == p or k.startswith(p + ".") for p in free)]
     if changed:
         k = changed[0]
         raise ConfigError(f"{where}: a resumed run may change only its budget, evaluation and compute settings; "

@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
 import torch
@@ -36,7 +36,8 @@ from ..drivers.preprocess import Preprocess
 from ..eval.metrics import steering_metrics
 from ..files import atomic_write
 from ..models import build_model, count_parameters, resolve_device
-from .base import ConfigError, LearnerConfig, Trained
+from .base import LearnerConfig, Trained
+from .settings import setting
 from .rundir import RunDirError, SuiteNames
 
 MODEL_INPUTS = {"cnn_mlp": "image_vector"}
@@ -46,61 +47,46 @@ class Config(LearnerConfig):
     """Every setting of a behavior-cloning run (``config.yaml`` holds exactly this)."""
 
     method: Literal["bc"] = "bc"
-    data: list[str]
-    model: str = "pilotnet"
+    data: list[str] = setting(help="recordings (Udacity layout or Donkey tubs); repeat for several", flag=True, repeat=True)
+    model: str = setting("pilotnet", "the network (models.MODELS: pilotnet, cnn_mlp, resnet50_frozen, resnet, vgg, "
+                                     "densenet_bc, agbc)", flag=True)
     model_kwargs: dict = {}
-    targets: Literal["steering", "steering_throttle"] = "steering"
-    cameras: list[str] = ["center", "left", "right"]
+    targets: Literal["steering", "steering_throttle"] = setting("steering", "what the network predicts", flag=True)
+    cameras: list[str] = setting(["center", "left", "right"], "cameras to train on (comma list of center, left, "
+                                                                           "right)", flag=True)
     side_correction: float = 0.2
     crop_top: int = 70
     crop_bottom: int = 25
     input_shape: list[int] = [66, 200]
-    memory: list[int] = Field([1, 1], description="n frames, m rows apart, stacked on channels")
-    augment: bool = True
-    balance: Literal["none", "flatten", "upsample"] = "upsample"
+    memory: list[int] = setting([1, 1], "n,m: n frames, m rows apart, stacked on channels (the RC-car thesis's §3.4)",
+                                flag=True)
+    augment: bool = setting(True, "augment the training images", flag=True)
+    balance: Literal["none", "flatten", "upsample"] = setting("upsample", "steering balance of the training rows",
+                                                              flag=True)
     recovery_drop: int = Field(0, ge=0, description="rows dropped before each recovery (the RC-car thesis's §3.1.7)")
-    optimizer: Literal["adam", "sgd"] = "adam"
-    lr: float = Field(3e-4, gt=0)
+    optimizer: Literal["adam", "sgd"] = setting("adam", "optimizer", flag=True)
+    lr: float = setting(3e-4, "learning rate", flag=True, gt=0)
     momentum: float = 0.9
-    weight_decay: float = Field(5e-4, ge=0, description="L2 on every layer (the RC-car thesis)")
-    loss: Literal["mae", "mse"] = "mae"
-    epochs: int = Field(10, ge=1, description="the budget: epochs to train (a resumed run may raise it)")
-    batch_size: int = Field(128, ge=1)
+    weight_decay: float = setting(5e-4, "L2 on every layer (the RC-car thesis)", flag=True, ge=0)
+    loss: Literal["mae", "mse"] = setting("mae", "training loss", flag=True)
+    epochs: int = setting(10, "the budget: epochs to train (a resumed run may raise it)", flag=True, resumable=True, ge=1)
+    batch_size: int = setting(128, "images per step", flag=True, ge=1)
     val_fraction: float = Field(0.2, gt=0, lt=1)
     val_drives: list[int] | None = Field(None, description="drive ids of the selection split (default: val_fraction "
                                                            "of the drives, drawn by the seed)")
-    test_data: list[str] = Field([], description="recordings on tracks never trained or selected on: the reported "
-                                                 "offline metrics (without it only the selection split's are given)")
-    patience: int = Field(3, ge=1, description="epochs without a better validation loss before stopping")
+    test_data: list[str] = setting([], "recordings on tracks never trained or selected on: the reported offline "
+                                       "metrics (without it only the selection split's are given); repeat for several",
+                                   flag=True, repeat=True)
+    patience: int = setting(3, "epochs without a better validation loss before stopping", flag=True, ge=1)
     # seed: the common field (learn.base), checked there
-    skip_bad: bool = False
+    skip_bad: bool = setting(False, "skip malformed rows and missing images", flag=True)
     cache_dir: str | None = None
     eval_suites: SuiteNames = ["circuit/val"]
 
-    FLAGS: ClassVar[dict] = {
-        "data": ("data", Optional[list[str]], "recordings (Udacity layout or Donkey tubs); repeat for several"),
-        "test-data": ("test_data", Optional[list[str]], "recordings the reported offline metrics come from "
-                                                        "(other tracks than --data's); repeat for several"),
-        "model": ("model", Optional[str], "pilotnet | cnn_mlp | resnet50_frozen | resnet | vgg | densenet_bc | agbc"),
-        "backbone-weights": ("backbone_weights", Optional[str],
-                             "resnet50_frozen: a torchvision ResNet-50 state dict to freeze (see pretrain-backbone)"),
-        "targets": ("targets", Optional[str], "steering | steering_throttle"),
-        "cameras": ("cameras", Optional[str], "cameras to train on, comma list of center,left,right"),
-        "memory": ("memory", Optional[str], "n,m: n frames m rows apart (the RC-car thesis's §3.4)"),
-        "epochs": ("epochs", Optional[int], "epochs to train"),
-        "batch-size": ("batch_size", Optional[int], "images per step"),
-        "lr": ("lr", Optional[float], "learning rate"),
-        "optimizer": ("optimizer", Optional[str], "adam | sgd"),
-        "loss": ("loss", Optional[str], "mae | mse"),
-        "weight-decay": ("weight_decay", Optional[float], "L2 on every layer"),
-        "balance": ("balance", Optional[str], "upsample | flatten | none"),
-        "augment": ("augment", Optional[bool], "augment the training images"),
-        "patience": ("patience", Optional[int], "epochs without a better validation loss before stopping"),
-        "skip-bad": ("skip_bad", Optional[bool], "skip malformed rows and missing images"),
-    }
 
     throttle: Literal["controller", "model"] | None = None  # None: model if it predicts throttle
-    backbone_weights: str | None = None  # resnet50_frozen: the ResNet-50 state dict it freezes
+    backbone_weights: str | None = setting(None, "resnet50_frozen: a torchvision ResNet-50 state dict to freeze "
+                                                 "(see pretrain-backbone)", flag=True)
 
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:
         return Preprocess(self.crop_top, self.crop_bottom, tuple(self.input_shape), jpeg_quality)
@@ -188,12 +174,6 @@ def _predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.nda
             preds.append(model(*inputs).cpu().numpy())
             trues.append(y.cpu().numpy())
     return np.concatenate(preds), np.concatenate(trues)
-
-
-def defaults(preset: str | None) -> dict:
-    if preset is not None:
-        raise ConfigError(f"bc has no presets (got {preset!r}); its experiment files are in configs/")
-    return {}
 
 
 def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:

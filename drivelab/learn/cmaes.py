@@ -13,15 +13,15 @@ import pickle
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from ..parallel import Genome
-from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng
+from .evolution import SAMPLE, EvolutionConfig, Strategy, rng
 from .evolution import train  # the shared loop is this method's loop
+from .settings import Section
 
 
-class CMAESSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
+class CMAESSettings(Section):
     diagonal_above: int = Field(1000, ge=0, description="sep-CMA (diagonal covariance) above this many parameters")
 
 
@@ -31,10 +31,6 @@ class Config(EvolutionConfig):
 
     def make_strategy(self, flat):
         return CMAES(self, flat)
-
-
-defaults = defaults_for("cmaes")
-default_sweep = default_sweep_for("cmaes")
 
 
 class _Randn:
@@ -89,4 +85,4 @@ class CMAES(Strategy):
         self.es = pickle.loads(state["es"])
         self.randn = self.es.opts["randn"]  # the one object pycma's sampler also holds
 
-__all__ = ["Config", "defaults", "default_sweep", "train", "CMAES"]
+__all__ = ["Config", "train", "CMAES"]

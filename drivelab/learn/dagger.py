@@ -31,7 +31,7 @@ import math
 import shutil
 import time
 from pathlib import Path
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
 import torch
@@ -52,7 +52,8 @@ from ..drivers.speed import SpeedController
 from ..sim import world as W
 from ..sim.tracks import track_set
 from . import bc
-from .base import ConfigError, LearnerConfig, Trained, validate
+from .base import LearnerConfig, Trained, validate
+from .settings import setting
 from .rundir import RunDir, RunDirError, SuiteNames
 
 
@@ -60,53 +61,39 @@ class Config(LearnerConfig):
     """Every setting of a DAgger run (``config.yaml`` holds exactly this)."""
 
     method: Literal["dagger"] = "dagger"
-    init: str = Field(description="the behavior-cloning run directory DAgger starts from (its driver and data)")
-    iterations: int = Field(8, ge=1, description="N: DAgger iterations (the RC-car thesis: 4, 8, 12)")
-    iteration_length: int = Field(800, ge=1, description="m: states stored per iteration (800 ~ one lap)")
-    schedule: Literal["exponential", "linear", "constant"] = "exponential"
-    decay: float = Field(-0.05, le=0, description="exponential: beta_i = exp(decay * i) (the RC-car thesis: -0.02, -0.05, -0.08)")
+    init: str = setting(help="the behavior-cloning run directory DAgger starts from (its driver and data)", flag=True)
+    iterations: int = setting(8, "N: DAgger iterations (the RC-car thesis: 4, 8, 12)", flag=True, resumable=True, ge=1)
+    iteration_length: int = setting(800, "m: states stored per iteration (800 ~ one lap)", flag=True, ge=1)
+    schedule: Literal["exponential", "linear", "constant"] = setting("exponential", "how beta falls", flag=True)
+    decay: float = setting(-0.05, flag=True, le=0, help="exponential: beta_i = exp(decay * i) (the RC-car thesis: -0.02, -0.05, -0.08)")
     rampdown: int | None = Field(None, ge=1, description="linear: beta falls from 1 to 0 over this many iterations "
                                                           "(default: all of them)")
-    beta: float = Field(0.5, ge=0, le=1, description="constant: beta every iteration")
-    expert: Literal["human-like", "pure-pursuit", "stanley", "human"] = "human-like"
-    takeover: Literal["none", "gated"] = Field("none", description="gated: HG-DAgger, the expert labels only "
-                                                                   "while it takes over")
+    beta: float = setting(0.5, "constant: beta every iteration", flag=True, ge=0, le=1)
+    expert: Literal["human-like", "pure-pursuit", "stanley", "human"] = setting(
+        "human-like", "the labelling expert (human: a pygame window)", flag=True)
+    takeover: Literal["none", "gated"] = setting("none", "gated: HG-DAgger, the expert labels only while it takes "
+                                                         "over", flag=True)
     gate_cte: float = Field(1.0, gt=0, description="gated, programmed expert: take over beyond this |cte| (m), "
                                                    "hand back within a third of it")
-    control: Literal["model_drives", "model_steers", "expert", "shared"] = Field(
-        "model_drives", description="the RC-car thesis's §3.6: what the learner's turn executes")
+    control: Literal["model_drives", "model_steers", "expert", "shared"] = setting(
+        "model_drives", "the RC-car thesis's §3.6: what the learner's turn executes", flag=True)
     share: float = Field(0.5, ge=0, le=1, description="shared control: the learner's weight")
-    baseline: Literal["none", "incremental"] = "none"
-    data: str | None = Field(None, description="incremental baseline: the static recording its frames come from")
-    retrain: Literal["finetune", "scratch"] = "finetune"
-    epochs: int = Field(1, ge=1, description="epochs on the aggregate after each iteration (a fine-tune: one pass)")
+    baseline: Literal["none", "incremental"] = setting("none", "incremental: the RC-car thesis's baseline, frames "
+                                                               "from --data", flag=True)
+    data: str | None = setting(None, "incremental baseline: the static recording its frames come from", flag=True)
+    retrain: Literal["finetune", "scratch"] = setting("finetune", "after each iteration", flag=True)
+    epochs: int = setting(1, "epochs on the aggregate after each iteration (a fine-tune: one pass)", flag=True,
+                          resumable=True, ge=1)
     include_init_data: bool = Field(True, description="aggregate the initial run's recordings too")
     cars: int = Field(1, ge=1, description="cars driving at once, each on its own track")
     tracks: str = "circuit/train"
-    realism: Literal["none", "rc"] = "rc"
+    realism: Literal["none", "rc"] = setting("rc", "rc: the RC car's delays and noise", flag=True)
     every: int = Field(2, ge=1, description="store every k-th step (2: 10 Hz)")
     val_suite: str = Field("seed002-val", description="the suite the best policy is kept by")
     keep_best: bool = Field(True, description="score every iteration on val_suite and keep the best policy; "
                                               "False: keep the last, no validation drives")
     eval_suites: SuiteNames = ["seed002-laps"]
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("iterations",)
-    FLAGS: ClassVar[dict] = {
-        "init": ("init", Optional[str], "the behavior-cloning run directory to start from"),
-        "iterations": ("iterations", Optional[int], "N: DAgger iterations"),
-        "iteration-length": ("iteration_length", Optional[int], "m: states stored per iteration"),
-        "schedule": ("schedule", Optional[str], "exponential | linear | constant"),
-        "decay": ("decay", Optional[float], "exponential schedule: beta_i = exp(decay * i)"),
-        "beta": ("beta", Optional[float], "constant schedule: beta"),
-        "expert": ("expert", Optional[str], "human-like | pure-pursuit | stanley | human (pygame window)"),
-        "takeover": ("takeover", Optional[str], "none | gated (HG-DAgger: the expert labels only when it takes over)"),
-        "control": ("control", Optional[str], "model_drives | model_steers | expert | shared"),
-        "baseline": ("baseline", Optional[str], "none | incremental (the RC-car thesis's baseline, frames from --data)"),
-        "data": ("data", Optional[str], "incremental baseline: the static recording"),
-        "retrain": ("retrain", Optional[str], "finetune | scratch"),
-        "epochs": ("epochs", Optional[int], "epochs on the aggregate after each iteration"),
-        "realism": ("realism", Optional[str], "none | rc"),
-    }
 
     @model_validator(mode="after")
     def _check(self):
@@ -129,24 +116,6 @@ def betas(config: Config) -> list[float]:
         r = config.rampdown or n
         return [min(1.0, max(0.0, (r - i) / r)) for i in range(n)]
     return [config.beta] * n
-
-
-def defaults(preset: str | None) -> dict:
-    if preset is not None:
-        raise ConfigError(f"dagger has no presets (got {preset!r}); the RC-car thesis's grids: --sweep iterations, "
-                          "--sweep decay, --sweep iteration_length")
-    return {}
-
-
-SWEEPS = {"iterations": [4, 8, 12], "decay": [-0.02, -0.05, -0.08],
-          "iteration_length": [400, 600, 800, 1200, 1600, 2000]}
-
-
-def default_sweep(preset: str | None, key: str) -> list:
-    """The RC-car thesis's grid values (§3.5)."""
-    if key not in SWEEPS:
-        raise ValueError(f"--sweep {key}: the RC-car thesis's grid sweeps {', '.join(SWEEPS)}; give other values as KEY=a,b,c")
-    return SWEEPS[key]
 
 
 # -- the expert and the control modes ----------------------------------------------------

@@ -36,7 +36,7 @@ resumed run is not bit-identical to an uninterrupted one.
 from __future__ import annotations
 
 import time
-from typing import ClassVar, Literal, Optional
+from typing import ClassVar, Literal
 
 import numpy as np
 import torch
@@ -48,22 +48,9 @@ from ..drivers.preprocess import grey
 from ..envs.drive import DriveVectorEnv
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
-from .base import ConfigError, LearnerConfig, Selection, Trained
+from .base import LearnerConfig, Selection, Trained
+from .settings import RewardName, StyleName, setting
 from .rundir import RunDirError
-
-# fixed input scaling for the rays preset: 12 rays in [0, 1], then speed (m/s), steering
-# angle (rad), yaw rate (rad/s), longitudinal acceleration (m/s^2)
-RAYS_NORM = [[0.5] * 12 + [8.0, 0.0, 0.0, 0.0], [0.3] * 12 + [3.0, 0.2, 0.5, 2.0]]
-
-PRESETS = {
-    "seed001": {"model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}, "obs_mode": "camera",
-                "eval_suites": ["seed001", "road/test"], "budget_steps": 300_000},
-    "rays": {"model": {"name": "mlp", "sizes": [16, 64, 64, 15], "norm": RAYS_NORM}, "obs_mode": ["rays", "proprio"],
-             "num_envs": 8, "lr": 3e-4, "buffer_size": 100_000, "learning_starts": 1_000, "eps_steps": 50_000,
-             "target_sync": 1_000, "train_every": 2, "random_start": True, "selection": {"every": 25_000},
-             "checkpoint_every": 200_000, "eval_suites": ["road/test", "seed001"], "budget_steps": 3_000_000},
-}
-
 
 class Config(LearnerConfig):
     """Every setting of a DDQN run (``config.yaml`` holds exactly this)."""
@@ -76,40 +63,33 @@ class Config(LearnerConfig):
     frame_stack: int = Field(1, ge=1, description="frames stacked on channels (Felix Yu: 4)")
     grey: bool = Field(False, description="grey frames (Felix Yu); RGB otherwise (the neuroevolution study)")
     # episodes
-    style: Literal["road", "circuit", "ninety"] = "road"
-    reward: Literal["cte", "cte_delta", "donkey", "checkpoints", "safe"] = "cte"
+    style: StyleName = "road"
+    reward: RewardName = setting("cte", "training reward (cte is Eq. 1, cte_delta Eq. 2)", flag=True)
     episode_steps: int = Field(1200, ge=1)
     cte_limit: float | None = 1.75
     random_start: bool = False
-    num_envs: int = Field(1, ge=1, description="cars collecting at once (one World)")
+    num_envs: int = setting(1, "cars collecting at once (one World)", flag=True, ge=1)
     # DQN
     buffer_size: int = Field(10_000, ge=2)
     batch_size: int = Field(64, ge=1)
     learning_starts: int = Field(100, ge=1, description="transitions before the first update")
     gamma: float = Field(0.99, ge=0.0, le=1.0)
-    lr: float = Field(1e-4, gt=0.0)
+    lr: float = setting(1e-4, "Adam learning rate", flag=True, gt=0.0)
     eps_start: float = Field(1.0, ge=0.0, le=1.0)
     eps_end: float = Field(0.02, ge=0.0, le=1.0)
     eps_steps: int = Field(10_000, ge=1, description="environment steps of the linear epsilon decay")
-    target_sync: Literal["episode"] | int = Field("episode", description="'episode' (car 0's) or every K steps")
-    loss: Literal["mse", "huber"] = "mse"
+    target_sync: Literal["episode"] | int = setting("episode", "target network sync: 'episode' (car 0's) or every K "
+                                                               "steps", flag=True)
+    loss: Literal["mse", "huber"] = setting("mse", "TD loss", flag=True)
     train_every: int = Field(1, ge=1, description="vector steps between updates")
     grad_clip: float | None = Field(10.0, description="max gradient norm (None: no clipping)")
     # budget, validation, checkpoints
-    budget_steps: int | None = Field(None, ge=1)
+    budget_steps: int | None = setting(None, "environment steps to spend", flag=True, resumable=True, ge=1)
     selection: Selection = Field(Selection(), description="greedy selection episodes (learn.base.Selection); "
                                                           "every 20,000 steps unless it says")
     checkpoint_every: int = Field(20_000, ge=1)
     SELECT_EVERY: ClassVar[int] = 20_000  # environment steps between selections when selection.every does not say
 
-    FLAGS: ClassVar[dict] = {
-        "reward": ("reward", Optional[str], "training reward: cte (Eq. 1) | cte_delta (Eq. 2) | donkey | checkpoints | safe"),
-        "budget-steps": ("budget_steps", Optional[int], "environment steps to spend"),
-        "num-envs": ("num_envs", Optional[int], "cars collecting at once"),
-        "lr": ("lr", Optional[float], "Adam learning rate"),
-        "loss": ("loss", Optional[str], "mse | huber"),
-        "target-sync": ("target_sync", Optional[str], "episode | K (steps)"),
-    }
 
     @model_validator(mode="after")
     def _checks(self):
@@ -129,13 +109,6 @@ class Config(LearnerConfig):
         if self.model.get("name") == "mlp":
             return dict(self.model)
         return {**self.model, "channels": self.channels}
-
-
-def defaults(preset: str | None) -> dict:
-    preset = preset or "seed001"
-    if preset not in PRESETS:
-        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
-    return {"preset": preset, **PRESETS[preset]}
 
 
 # -- observations ---------------------------------------------------------------------

@@ -13,27 +13,26 @@ generation, the individuals as seeds.
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from ..parallel import Genome, noise
-from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, ranks_centered, rng, seeds
+from .evolution import SAMPLE, EvolutionConfig, Strategy, ranks_centered, rng, seeds
 from .evolution import train  # the shared loop is this method's loop
+from .settings import Section, setting
 
 
-class ESSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
+class ESSettings(Section):
     variant: Literal["openai", "plain"] = "openai"
-    lr: float = Field(0.01, gt=0.0, description="step size (Adam for openai, plain SGD for plain)")
+    lr: float = setting(0.01, "ES step size (Adam for openai, plain SGD for plain)", flag=True, gt=0.0)
     l2: float = Field(0.005, ge=0.0, description="weight decay (openai)")
 
 
 class Config(EvolutionConfig):
     method: Literal["es"] = "es"
     es: ESSettings = ESSettings()
-    FLAGS: ClassVar[dict] = {**EvolutionConfig.FLAGS, "lr": ("es.lr", Optional[float], "ES step size")}
 
     @model_validator(mode="after")
     def _mirrored(self):
@@ -43,10 +42,6 @@ class Config(EvolutionConfig):
 
     def make_strategy(self, flat):
         return ES(self, flat)
-
-
-defaults = defaults_for("es")
-default_sweep = default_sweep_for("es")
 
 
 class Adam:
@@ -113,4 +108,4 @@ class ES(Strategy):
     def load_state(self, state):
         self.center, self.adam.m, self.adam.v, self.adam.t = state["center"], state["m"], state["v"], state["t"]
 
-__all__ = ["Config", "defaults", "default_sweep", "train", "ES"]
+__all__ = ["Config", "train", "ES"]

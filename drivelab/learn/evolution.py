@@ -20,23 +20,22 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable, ClassVar, Literal, Optional
+from typing import Callable, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Selection, Trained
-from .presets import PRESETS
 from .rundir import RunDirError
+from .settings import RewardName, Section, StyleName, setting
 
 # rng purposes: one independent stream per use within a generation
 TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
 
 
-class PolicyConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
+class PolicyConfig(Section):
     model: dict
     normalize: bool = Field(False, description="standardise vector inputs by moments measured at the start")
     obs_mode: str | list[str] = "rays"
@@ -58,32 +57,24 @@ class EvolutionConfig(LearnerConfig):
     preset: str
     policy: PolicyConfig
     # episodes
-    style: Literal["road", "circuit", "ninety"] = "road"
-    reward: Literal["cte", "cte_delta", "donkey", "checkpoints", "safe"] = "cte"
+    style: StyleName = "road"
+    reward: RewardName = setting("cte", "training reward (cte is Eq. 1, cte_delta Eq. 2)", flag=True)
     episodes: int = Field(2, ge=1, description="training episodes per individual per generation")
     episode_steps: int = Field(600, ge=1)
     cte_limit: float | None = 1.75
     random_start: bool = False
     selection: Selection = Field(Selection(), description="how the kept network is chosen (learn.base.Selection)")
     # population
-    pop: int = Field(32, ge=2)
-    sigma: float = Field(0.02, ge=0.0, description="mutation / sampling noise")
+    pop: int = setting(32, "population size", flag=True, ge=2)
+    sigma: float = setting(0.02, "mutation / sampling noise", flag=True, ge=0.0)
     # budget and compute
-    budget_steps: int | None = Field(None, ge=1)
-    backend: Literal["local", "pool", "ray"] = "local"
-    workers: int | None = Field(None, ge=1)
-    address: str | None = None
+    budget_steps: int | None = setting(None, "environment steps to spend", flag=True, resumable=True, ge=1)
+    backend: Literal["local", "pool", "ray"] = setting("local", "where the population is evaluated", flag=True,
+                                                       resumable=True)
+    workers: int | None = setting(None, "pool / ray workers (default: one per core)", flag=True, resumable=True, ge=1)
+    address: str | None = setting(None, "ray: address of a running cluster", flag=True, resumable=True)
     chunk: int = Field(16, ge=1, description="individuals per batched network call (fixed batch shape)")
 
-    FLAGS: ClassVar[dict] = {
-        "sigma": ("sigma", Optional[float], "mutation / sampling noise"),
-        "pop": ("pop", Optional[int], "population size"),
-        "reward": ("reward", Optional[str], "training reward: cte (Eq. 1) | cte_delta (Eq. 2) | donkey | checkpoints | safe"),
-        "budget-steps": ("budget_steps", Optional[int], "environment steps to spend"),
-        "backend": ("backend", Optional[str], "local | pool | ray"),
-        "workers": ("workers", Optional[int], "pool / ray workers (default: one per core)"),
-        "address": ("address", Optional[str], "ray: address of a running cluster"),
-    }
     NEEDS_SIGMA: ClassVar[bool] = True
 
     @model_validator(mode="after")
@@ -100,28 +91,6 @@ class EvolutionConfig(LearnerConfig):
 
     def make_strategy(self, flat: FlatParams) -> "Strategy":
         raise NotImplementedError
-
-
-def defaults_for(method: str):
-    """The ``defaults(preset)`` of a method module: the preset's common settings and
-    the method's own (see presets.py)."""
-    def defaults(preset: str | None) -> dict:
-        preset = preset or "rays"
-        if preset not in PRESETS:
-            raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
-        p = PRESETS[preset]
-        return {"preset": preset, **{k: v for k, v in p.items() if k not in ("methods", "sweep")},
-                **p["methods"].get(method, {})}
-    return defaults
-
-
-def default_sweep_for(method: str):
-    def default_sweep(preset: str | None, key: str) -> list:
-        sweeps = PRESETS[preset or "rays"].get("sweep", {}).get(method, {})
-        if key not in sweeps:
-            raise ConfigError(f"--sweep {key}: the preset has no default values for {key}; give them: {key}=a,b,c")
-        return list(sweeps[key])
-    return default_sweep
 
 
 # -- the pieces strategies see ------------------------------------------------------

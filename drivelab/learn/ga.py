@@ -12,27 +12,25 @@ integers, and the checkpoint stores only the chains.
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from ..parallel import Genome
-from .evolution import PARENTS, SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng, seeds
+from .evolution import PARENTS, SAMPLE, EvolutionConfig, Strategy, rng, seeds
 from .evolution import train  # the shared loop is this method's loop
+from .settings import Section, setting
 
 
-class GASettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)  # inf and nan are never a setting
-    truncation: int = Field(10, ge=1, description="parents are the top T")
+class GASettings(Section):
+    truncation: int = setting(10, "parents are the top T", flag=True, ge=1)
     elite_candidates: int = Field(3, ge=1, description="top candidates re-evaluated on val episodes for the elite")
 
 
 class Config(EvolutionConfig):
     method: Literal["ga"] = "ga"
     ga: GASettings = GASettings()
-    FLAGS: ClassVar[dict] = {**EvolutionConfig.FLAGS,
-                             "truncation": ("ga.truncation", Optional[int], "parents are the top T")}
 
     @model_validator(mode="after")
     def _truncation(self):
@@ -42,10 +40,6 @@ class Config(EvolutionConfig):
 
     def make_strategy(self, flat):
         return GA(self, flat)
-
-
-defaults = defaults_for("ga")
-default_sweep = default_sweep_for("ga")
 
 
 class GA(Strategy):
@@ -86,4 +80,4 @@ class GA(Strategy):
         self.parents = [Genome.from_list(g) for g in state["parents"]]
         self.elite, self.elite_val = Genome.from_list(state["elite"]), state["elite_val"]
 
-__all__ = ["Config", "defaults", "default_sweep", "train", "GA"]
+__all__ = ["Config", "train", "GA"]

@@ -35,7 +35,7 @@ import time
 import configparser
 from configparser import ConfigParser
 from pathlib import Path
-from typing import ClassVar, Literal, Optional
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -46,6 +46,7 @@ from ..files import atomic_write
 from ..sim import world as W
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Trained
+from .settings import StyleName, setting
 from .neat_reproduction import SCHEMES
 from .rundir import RunDirError
 
@@ -141,36 +142,23 @@ class Config(LearnerConfig):
 
     method: Literal["neat"] = "neat"
     preset: str = "seed003"
-    reproduction: Literal["default", "purge", "nopurge"] = "purge"
-    neat_config: str | None = Field(None, description="an INI file of neat-python (default: the NEAT driving paper's)")
+    reproduction: Literal["default", "purge", "nopurge"] = setting(
+        "purge", "default is neat-python's; purge and nopurge the NEAT driving paper's", flag=True)
+    neat_config: str | None = setting(None, "an INI file of neat-python (default: the NEAT driving paper's)", flag=True)
     neat_params: dict[str, dict[str, str | float | int | bool]] = Field(
         {}, description="INI overrides by section: {DefaultGenome: {conn_add_prob: 0.3}}")
-    pop: int | None = Field(None, ge=4, description="population size (default: the INI's pop_size; the default INI's "
+    pop: int | None = setting(None, flag=True, ge=4, help="population size (default: the INI's pop_size; the default INI's "
                                                     "is 50)")
-    generations: int = Field(10, ge=1, description="the budget: generations to evolve (a resumed run may raise it)")
-    style: Literal["road", "circuit", "ninety"] = "ninety"
-    reward: Literal["checkpoints", "safe"] = "checkpoints"
+    generations: int = setting(10, "the budget: generations to evolve (a resumed run may raise it)", flag=True,
+                               resumable=True, ge=1)
+    style: StyleName = setting("ninety", "track style of the training episodes", flag=True)
+    reward: Literal["checkpoints", "safe"] = setting("checkpoints", "training reward", flag=True)
     episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: the NEAT driving paper "
                                                "trained on one track)")
     episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
     heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps)")
     eval_suites: list[str] = ["seed003"]
 
-    RESUMABLE: ClassVar[tuple[str, ...]] = LearnerConfig.RESUMABLE + ("generations",)
-    FLAGS: ClassVar[dict] = {
-        "pop": ("pop", Optional[int], "population size"),
-        "generations": ("generations", Optional[int], "generations to evolve"),
-        "reproduction": ("reproduction", Optional[str], "default (neat-python) | purge | nopurge (the NEAT driving paper)"),
-        "reward": ("reward", Optional[str], "checkpoints | safe"),
-        "style": ("style", Optional[str], "ninety | circuit | road"),
-        "neat-config": ("neat_config", Optional[str], "a neat-python INI file"),
-    }
-
-
-def defaults(preset: str | None) -> dict:
-    if preset not in (None, "seed003"):
-        raise ConfigError(f"unknown preset {preset!r}; expected seed003")
-    return {"preset": "seed003"}
 
 
 def write_config(path: str | Path) -> Path:

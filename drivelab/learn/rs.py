@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import Field
 
 from ..parallel import Genome
-from .evolution import SAMPLE, EvolutionConfig, Strategy, default_sweep_for, defaults_for, rng, seeds
+from .evolution import SAMPLE, EvolutionConfig, Strategy, rng, seeds
 from .evolution import train  # the shared loop is this method's loop
 
 
@@ -25,10 +25,6 @@ class Config(EvolutionConfig):
 
     def make_strategy(self, flat):
         return RandomSearch(self, flat)
-
-
-defaults = defaults_for("rs")
-default_sweep = default_sweep_for("rs")
 
 
 class RandomSearch(Strategy):
@@ -58,4 +54,4 @@ class RandomSearch(Strategy):
     def load_state(self, state):
         self.best = Genome.from_list(state["best"])
 
-__all__ = ["Config", "defaults", "default_sweep", "train", "RandomSearch"]
+__all__ = ["Config", "train", "RandomSearch"]

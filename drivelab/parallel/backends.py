@@ -26,8 +26,7 @@ from .. import sim
 from ..sim.bank import TrackBank
 from .genome import Genome
 from .rollout import BatchedPolicy, PolicySpec, RolloutResult, RolloutTask, rollout
-
-BACKENDS = ("local", "pool", "ray")
+from .tasks import BACKENDS
 
 
 class GenomeCache:
