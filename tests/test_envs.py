@@ -371,3 +371,17 @@ def test_gymnasiums_async_vector_env_forks_after_drivelab_ran():
 
     proc = subprocess.run([sys.executable, "-c", ASYNC_CHECK], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0 and proc.stdout.strip() == "same", proc.stderr[-2000:]
+
+
+def test_the_state_and_event_rows_are_read_by_name():
+    from drivelab.sim import world as W
+
+    assert [getattr(W, n.upper()) for n in W.STATE_NAMES] == list(range(W.NSTATE))
+    assert [getattr(W, "E_" + n.upper()) for n in W.EVENT_NAMES] == list(range(W.NEVENT))
+    world = W.World(2)
+    world.reset([0, 1], [("road", 0), ("road", 1)])
+    for _ in range(30):
+        world.step([0.0, 0.3], [0.5, 0.5])
+    assert np.shares_memory(world.car.cte, world.state)  # a view: it follows the World as it steps
+    assert np.array_equal(world.car.steps, world.state[W.STEPS]) and world.car.steps[0] == 30
+    assert np.array_equal(world.event.off_road, world.events[W.E_OFF_ROAD])

@@ -22,7 +22,6 @@ import numpy as np
 from ..drivers.base import StopDriving, driver_env_kwargs
 from ..envs.drive import DriveCore
 from ..sim.tracks import track_set
-from ..sim import world as W
 from .udacity import UdacityWriter
 
 NORMAL, DRIFT, CORRECT = 0, 1, 2
@@ -82,7 +81,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     phase = np.zeros(n, dtype=np.int64)
     drift_dir = np.zeros(n)
     drift_steps = np.zeros(n, dtype=np.int64)
-    st = core.world.state
+    car = core.world.car
     live = np.ones(n, dtype=bool)
     cam_keys = ["camera"] if len(cameras) == 1 else [f"camera_{c}" for c in cameras]
     written = recovery_rows = 0
@@ -102,7 +101,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
             steer_cmd, throttle_cmd = _controls(driver.action_mode, actions, n)
             executed = actions.copy()
             if recovery:
-                phase, drift_steps = _advance(phase, drift_dir, drift_steps, st[W.CTE], rng, plan, live)
+                phase, drift_steps = _advance(phase, drift_dir, drift_steps, car.cte, rng, plan, live)
                 drifting = phase == DRIFT
                 executed = _with_bias(executed, drift_dir * plan.bias * drifting)
             frames = obs if isinstance(obs, dict) else {cam_keys[0]: obs}
@@ -110,12 +109,12 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
                 for i in np.flatnonzero(live & (phase != DRIFT)):
                     images = {c: frames[k][i] for c, k in zip(cameras, cam_keys)}
                     writer.write(i * EPISODE_CLOCK + step, images, float(steer_cmd[i]), float(max(throttle_cmd[i], 0.0)),
-                                 float(max(-throttle_cmd[i], 0.0)), float(st[W.SPEED, i]),
+                                 float(max(-throttle_cmd[i], 0.0)), float(car.speed[i]),
                                  recovery=bool(phase[i] == CORRECT), episode=i, track_seed=chosen[i])
                     written += 1
                     recovery_rows += int(phase[i] == CORRECT)
             core.step(executed)
-            done = live & ((st[W.LAPS] >= 1) | (st[W.FINISHED] != 0))
+            done = live & ((car.laps >= 1) | (car.finished != 0))
             core.world.freeze(done)
             live &= ~done
             obs = core.observe()
@@ -124,7 +123,7 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
             if progress is not None:
                 progress(1)
     return {"rows": written, "recovery_rows": recovery_rows, "drives": n, "track_seeds": chosen,
-            "interventions": int(st[W.INTERVENTIONS].sum()), "steps": int(st[W.STEPS].max()),
+            "interventions": int(car.interventions.sum()), "steps": int(car.steps.max()),
             "completed": int((~live).sum())}
 
 

@@ -6,7 +6,6 @@ import numpy as np
 
 from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveVectorEnv
-from ..sim.world import STEER, X, Y
 from .video import overlay
 
 
@@ -36,7 +35,7 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     keep = on_frame or frames.append
     if record:
         keep(env.render())
-    traj = [env.core.world.state[[X, Y], 0].copy()]
+    traj = [np.array([env.core.world.car.x[0], env.core.world.car.y[0]])]
     abs_cte, off_events, done_steps = [], 0, 0
     for k in range(steps):
         state = env.privileged() if getattr(driver, "uses_privileged", False) else None
@@ -44,10 +43,10 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         done_steps = k + 1
         abs_cte.append(abs(float(info["cte"][0])))
         off_events += int(info["off_track"][0])
-        traj.append(env.core.world.state[[X, Y], 0].copy())
+        traj.append(np.array([env.core.world.car.x[0], env.core.world.car.y[0]]))
         if record:
             keep(overlay(env.render(), f"step {k + 1} | {float(info['speed'][0]):4.1f} m/s | "
-                                                f"steer {float(env.core.world.state[STEER, 0]):+.2f} rad | "
+                                                f"steer {float(env.core.world.car.steer[0]):+.2f} rad | "
                                                 f"cte {float(info['cte'][0]):+.2f} m | "
                                                 f"interventions: {int(info['interventions'][0])}"))
         if progress is not None:

@@ -16,7 +16,6 @@ import drivelab
 
 from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
-from ..sim import world as W
 from . import metrics as M
 from .suites import Suite
 
@@ -72,7 +71,7 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     core = DriveCore(n, first.style, **suite_env_kwargs(suite), **driver_env_kwargs(driver))
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], episode_options(eps))
     driver.reset(n)
-    st = core.world.state
+    car, happened = core.world.car, core.world.event  # the state and this step's events, by name
     max_cte = np.array([e.max_cte for e in eps])
     max_steps = np.array([e.max_steps for e in eps])
     laps_goal = np.array([e.laps if e.laps is not None else np.inf for e in eps], dtype=np.float64)
@@ -84,15 +83,15 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     obs = core.observe()
     while live.any():
         state = core.privileged() if getattr(driver, "uses_privileged", False) else None
-        _, terminated, _, ev = core.step(driver.act(obs, state))
-        cte = np.abs(st[W.STEP_CTE])
+        _, terminated, _, _ = core.step(driver.act(obs, state))
+        cte = np.abs(car.step_cte)
         eq1_sum[live] += M.eq1(cte[live], max_cte[live])
         if keep_trajectories:
-            steps_log.append((live.copy(), np.stack([st[W.X], st[W.Y], np.minimum(cte, 99.0)], axis=1),
-                              ev[W.E_INTERVENED] != 0))
-        lap_steps = np.where(live & (ev[W.E_LAP] != 0), st[W.STEPS], lap_steps)
-        crashed |= live & terminated & (st[W.FINISHED] == 0)
-        ended = live & (terminated | (st[W.LAPS] >= laps_goal) | (st[W.STEPS] >= max_steps))
+            steps_log.append((live.copy(), np.stack([car.x, car.y, np.minimum(cte, 99.0)], axis=1),
+                              happened.intervened != 0))
+        lap_steps = np.where(live & (happened.lap != 0), car.steps, lap_steps)
+        crashed |= live & terminated & (car.finished == 0)
+        ended = live & (terminated | (car.laps >= laps_goal) | (car.steps >= max_steps))
         core.world.freeze(ended)  # finished episodes wait in place
         live &= ~ended
         if progress is not None:
@@ -100,20 +99,20 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         obs = core.observe()
     rows = []
     for i, e in enumerate(eps):
-        steps = int(st[W.STEPS, i])
+        steps = int(car.steps[i])
         closed = bool(core.closed[i])
-        laps = int(st[W.LAPS, i]) if closed else None
+        laps = int(car.laps[i]) if closed else None
         m = eq1_sum[i] / steps if steps else None
         rows.append({
-            "track_seed": e.track_seed, "steps": steps, "distance": float(st[W.DISTANCE, i]),
-            "progress": float(st[W.PROGRESS, i]), "mlhp": m, "eval": M.eval_score(st[W.DISTANCE, i], m),
+            "track_seed": e.track_seed, "steps": steps, "distance": float(car.distance[i]),
+            "progress": float(car.progress[i]), "mlhp": m, "eval": M.eval_score(car.distance[i], m),
             "laps": laps, "lap_time": M.lap_time(int(lap_steps[i]), laps) if closed else None,
             "lap_steps": int(lap_steps[i]),
-            "interventions": int(st[W.INTERVENTIONS, i]), "finished": bool(st[W.FINISHED, i]),
-            "crashed": bool(crashed[i]), "checkpoints": int(st[W.CHECKPOINTS, i]),
-            "end": end_reason(e, steps, laps, bool(st[W.FINISHED, i]), bool(crashed[i])),
+            "interventions": int(car.interventions[i]), "finished": bool(car.finished[i]),
+            "crashed": bool(crashed[i]), "checkpoints": int(car.checkpoints[i]),
+            "end": end_reason(e, steps, laps, bool(car.finished[i]), bool(crashed[i])),
             "progress_vs_expert": None if expert is None else
-            M.relative_progress(st[W.PROGRESS, i], expert.episodes[i]["progress"]),
+            M.relative_progress(car.progress[i], expert.episodes[i]["progress"]),
         })
     result = EvaluationResult(suite, name or type(driver).__name__, seed, rows, _summary(rows, suite))
     if keep_trajectories and steps_log:

@@ -49,7 +49,6 @@ from ..drivers.saved import load_driver
 from ..envs.drive import DriveCore
 from ..models import build_model, resolve_device
 from ..drivers.speed import SpeedController
-from ..sim import world as W
 from ..sim.tracks import track_set
 from . import bc
 from .base import LearnerConfig, Trained, validate
@@ -167,7 +166,7 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
     expert.reset(n)
     learner.reset(n)
     speed_hold = SpeedController(core.target_speed)
-    st = core.world.state
+    car = core.world.car
     human = config.expert == "human"
     gated = config.takeover == "gated"
     taking_over = np.zeros(n, dtype=bool)
@@ -180,14 +179,14 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
         while written < config.iteration_length:
             state = core.privileged()
             e = np.asarray(expert.act(obs, state), dtype=np.float64).reshape(n, 2)
-            mine = learner_controls(learner, obs, st[W.SPEED], speed_hold)
+            mine = learner_controls(learner, obs, car.speed, speed_hold)
             ls, lt = executed_controls(config.control, config.share, mine, (e[:, 0], e[:, 1]))
             if gated:  # HG-DAgger: the expert takes over beyond the gate (or while the human holds Space)
                 was = taking_over.copy()
                 if human:
                     taking_over[:] = expert.takeover
                 else:
-                    cte = np.abs(st[W.CTE])
+                    cte = np.abs(car.cte)
                     taking_over = (cte > config.gate_cte) | (taking_over & (cte > config.gate_cte / 3))
                 takeovers += int((taking_over & ~was).sum())
                 use_expert = taking_over.copy()
@@ -205,7 +204,7 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
                         break
                     images = {c: frames[k][i] for c, k in keys.items()}
                     writer.write(i * EPISODE_CLOCK + steps, images, float(e[i, 0]), float(max(e[i, 1], 0.0)),
-                                 float(max(-e[i, 1], 0.0)), float(st[W.SPEED, i]), episode=i,
+                                 float(max(-e[i, 1], 0.0)), float(car.speed[i]), episode=i,
                                  track_seed=chosen[i])
                     written += 1
             core.step(np.stack([steer, throttle], axis=1).astype(np.float32))
@@ -217,9 +216,9 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
                 progress(written)
             if gated and steps > 200 * config.iteration_length:
                 break  # a learner that needs no takeover stores nothing: stop looking
-    laps = float(st[W.LAPS].sum())
+    laps = float(car.laps.sum())
     return {"states": written, "steps": steps, "expert_share": expert_steps / max(steps * n, 1),
-            "interventions": int(st[W.INTERVENTIONS].sum()), "takeovers": takeovers if gated else None,
+            "interventions": int(car.interventions.sum()), "takeovers": takeovers if gated else None,
             "laps_driven": laps, "track_seeds": chosen}
 
 

@@ -43,7 +43,6 @@ from pydantic import Field
 from ..drivers.neat_net import NEATDriver, activate, check_config, compile_genomes, neat_inputs
 from ..envs.drive import DriveCore
 from ..files import atomic_write
-from ..sim import world as W
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Trained
 from .settings import StyleName, setting
@@ -230,7 +229,7 @@ def drive_population(genomes, cfg, style: str, tracks: list[int], steps: int, re
                      termination="terminate", tracks=sorted(set(tracks)))
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [t for _ in range(g) for t in tracks]})
     car_genome = np.repeat(np.arange(g), e)
-    st = core.world.state
+    car = core.world.car
     total = np.zeros(n)
     live = np.ones(n, dtype=bool)
     obs = core.observe()
@@ -243,7 +242,7 @@ def drive_population(genomes, cfg, style: str, tracks: list[int], steps: int, re
         if not live.any():
             break
         obs = core.observe()
-    laps = st[W.LAPS].reshape(g, e)
+    laps = car.laps.reshape(g, e)
     return total.reshape(g, e).mean(axis=1), (laps >= 1).any(axis=1), used
 
 

@@ -25,7 +25,6 @@ from ..drivers.preprocess import Preprocess, normalize
 from ..envs.drive import DriveCore
 from ..files import atomic_path
 from ..models.resnet50 import IMAGENET_MEAN, IMAGENET_STD, ResNet50Backbone
-from ..sim import world as W
 
 TARGETS = ("cte / half width", "heading error (rad) x 5", "curvature 5 m x 20", "curvature 10 m x 20",
            "curvature 20 m x 20")
@@ -39,11 +38,11 @@ def _batch(cores: list[DriveCore], rng: np.random.Generator, pre: Preprocess):
         seeds = rng.integers(0, 2**31, size=n)
         core.reset_cars(np.arange(n), list(seeds), {"start_offset": rng.uniform(-1.0, 1.0, n) * core.lane_half.mean(),
                                                     "start_heading": rng.uniform(-0.35, 0.35, n)})
-        st = core.world.state
+        car = core.world.car
         frames = core.observe()
         images.append(pre(frames))
-        targets.append(np.stack([st[W.CTE] / core.half_width, 5.0 * st[W.HEADING_ERROR], 20.0 * st[W.CURV5],
-                                 20.0 * st[W.CURV10], 20.0 * st[W.CURV20]], axis=1))
+        targets.append(np.stack([car.cte / core.half_width, 5.0 * car.heading_error, 20.0 * car.curv5,
+                                 20.0 * car.curv10, 20.0 * car.curv20], axis=1))
     x = torch.from_numpy(normalize(np.concatenate(images))).permute(0, 3, 1, 2).contiguous()
     return x, torch.from_numpy(np.concatenate(targets).astype(np.float32))
 

@@ -34,7 +34,8 @@ from .bank import TrackBank
 from .tracks import CHECKPOINT_SPACING
 
 # State rows: ``world.state[ROW]`` is that quantity for every car. Upper layers read
-# them; only the World writes them (use World.freeze to end an episode in place).
+# them by name (``world.car.cte``, ``world.event.lap``); only the World writes them (use
+# World.freeze to end an episode in place).
 (X, Y, YAW,                      # pose: metres, radians (world frame)
  SPEED, STEER,                   # m/s (negative: reversing); front-wheel angle, radians
  SPEED_INTEGRAL,                 # the PI speed controller's integral term
@@ -55,6 +56,27 @@ CURV_AHEAD = (5.0, 10.0, 20.0)
 # event rows (this step only)
 E_OFF_ROAD, E_COLLISION, E_CTE_LIMIT, E_LAP, E_CHECKPOINT, E_FINISH, E_INTERVENED = range(7)
 NEVENT = 7
+
+STATE_NAMES = ("x", "y", "yaw", "speed", "steer", "speed_integral", "yaw_rate", "accel", "offset", "arc_s", "cte",
+               "heading_error", "curv5", "curv10", "curv20", "edge_dist", "progress", "distance", "laps",
+               "checkpoints", "interventions", "steps", "done", "finished", "prev_cte", "arc_valid", "step_cte")
+EVENT_NAMES = ("off_road", "collision", "cte_limit", "lap", "checkpoint", "finish", "intervened")
+
+
+def _named_rows(class_name: str, names: tuple[str, ...], doc: str) -> type:
+    """A class whose attributes are the rows of a (rows x cars) array, by name: views, never
+    copies, so they follow the array as the World steps."""
+    def row(i):
+        return property(lambda self: self.array[i], doc=f"row {i} ({names[i]}) for every car")
+
+    return type(class_name, (), {"__slots__": ("array",), "__doc__": doc,
+                                 "__init__": lambda self, array: setattr(self, "array", array),
+                                 **{name: row(i) for i, name in enumerate(names)}})
+
+
+CarState = _named_rows("CarState", STATE_NAMES, "``world.car.cte``: the state rows by name (``world.state[CTE]``).")
+Events = _named_rows("Events", EVENT_NAMES, "``world.event.lap``: this step's event rows by name "
+                                            "(``world.events[E_LAP]``; nonzero: it happened).")
 
 TERMINATIONS = ("terminate", "intervene")
 OUTSIDE = 1.0e4  # offset and cte recorded for a car outside its track's raster band
@@ -300,6 +322,7 @@ class World:
         self.params = self.vehicle.packed(cte_limit, termination == "intervene")
         self.state = np.zeros((NSTATE, self.n), dtype=np.float64)
         self.events = np.zeros((NEVENT, self.n), dtype=np.int32)
+        self.car, self.event = CarState(self.state), Events(self.events)  # the rows by name, for readers
         self.slots = np.zeros(self.n, dtype=np.int64)
         self._placed = np.zeros(self.n, dtype=bool)
         self._nan_hold = np.full(self.n, np.nan)
