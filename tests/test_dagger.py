@@ -38,9 +38,9 @@ def test_schedules_start_with_the_expert_and_follow_their_formula():
     lin = dagger.betas(learn.make_config("dagger", init="x", iterations=4, schedule="linear"))
     assert lin == [1.0, 0.75, 0.5, 0.25]
     assert dagger.betas(learn.make_config("dagger", init="x", iterations=3, schedule="constant", beta=0.3)) == [0.3] * 3
-    assert dagger.default_sweep(None, "decay") == [-0.02, -0.05, -0.08]
-    with pytest.raises(ValueError, match="sweeps iterations, decay, iteration_length"):
-        dagger.default_sweep(None, "lr")
+    assert learn.METHODS["dagger"].default_sweep(None, "decay") == [-0.02, -0.05, -0.08]
+    with pytest.raises(ValueError, match="no default values for lr .it has iterations, decay, iteration_length"):
+        learn.METHODS["dagger"].default_sweep(None, "lr")
 
 
 def test_control_modes_mix_learner_and_expert_as_seed_002_describes():

@@ -125,7 +125,7 @@ def test_config_errors_name_the_field():
         learn.make_config("es", preset="atari", budget_steps=1)
     with pytest.raises(ConfigError, match="unknown method 'neet'"):
         learn.make_config("neet")
-    assert len(learn.METHODS["ga"].load().default_sweep("seed001", "sigma")) == 3
+    assert len(learn.METHODS["ga"].default_sweep("seed001", "sigma")) == 3
 
 
 def test_every_experiment_file_in_configs_validates():
