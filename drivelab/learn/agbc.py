@@ -238,7 +238,7 @@ def proxy_fitness(task: dict) -> dict:
         for epoch in range(rec["proxy_epochs"]):
             train_ds.set_epoch(epoch)
             bc.train_epoch(model, opt, loss_fn, train_ds, rng.permutation(len(train_ds)), rec["batch_size"], device)
-        pred, true = bc._predict(model, val_ds, device)
+        pred, true = bc.predict(model, val_ds, device)
         err = np.abs(pred[:, 0] - true[:, 0])
         out.update(mae=float(err.mean()), accuracy=float(np.mean(err <= rec["tolerance"])),
                    parameters=count_parameters(model), error=None)
@@ -281,7 +281,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     train_rows, val_rows = bc.split_by_drive(data.drives, config.val_fraction, config.seed)
     final_drives = final_selection_drives(data.drives, val_rows, config.val_fraction, config.seed)
     subset = np.sort(np.random.default_rng([config.seed, 12]).permutation(train_rows)[:config.proxy_rows])
-    jpeg = bc._jpeg_quality(config.data)
+    jpeg = bc.recorded_jpeg_quality(config.data)
     cache_dir = str(Path(config.data[0]) / ".drivelab_cache")
     pre = Preprocess(config.crop_top, config.crop_bottom, tuple(config.input_shape), jpeg)
     DecodedCache(data, ["center"], pre, cache_dir)  # decoded once here, read by every worker

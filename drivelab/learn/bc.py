@@ -14,6 +14,11 @@
     eval/     <- the closed-loop evaluation on circuit/val
 
 Every epoch is a pure function of (seed, epoch): resume continues bit for bit.
+
+DAgger and AGBC build on this module through its public pieces: :func:`split_by_drive`,
+:func:`make_optimizer`, :func:`loss_function`, :func:`train_epoch`, :func:`predict`
+(outputs and targets over a dataset) and :func:`recorded_jpeg_quality` (the quality a
+recording was written with); nothing private is reached from outside.
 """
 
 from __future__ import annotations
@@ -116,7 +121,7 @@ def split_by_drive(drives: np.ndarray, fraction: float, seed: int) -> tuple[np.n
     return np.flatnonzero(~val), np.flatnonzero(val)
 
 
-def _jpeg_quality(data: list[str]) -> int | None:
+def recorded_jpeg_quality(data: list[str]) -> int | None:
     """The JPEG quality drivelab recorded with (from drivelab.json), else None."""
     for d in data:
         side = Path(d) / "drivelab.json"
@@ -166,7 +171,8 @@ def train_epoch(model, opt, loss_fn, ds, order, batch_size, device, on_batch=Non
     return total, seen
 
 
-def _predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
+def predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.ndarray]:
+    """The model's outputs and the targets over a dataset, in its order (evaluation mode)."""
     model.eval()
     preds, trues = [], []
     with torch.no_grad():
@@ -188,7 +194,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     cameras = [c for c in config.cameras if c in data.cameras]
     if "center" not in cameras:
         raise ValueError(f"the data has no center camera images (it has: {', '.join(data.cameras)})")
-    pre = config.preprocess(_jpeg_quality(config.data))
+    pre = config.preprocess(recorded_jpeg_quality(config.data))
     if config.val_drives is not None:
         held = np.isin(data.drives, config.val_drives)
         if not held.any() or held.all():
@@ -244,7 +250,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         total, seen = train_epoch(model, opt, loss_fn, train_ds, order, config.batch_size, device,
                                   lambda seen: progress(epoch * len(train_ds) + seen, total_images,
                                                         f"epoch {epoch + 1}/{config.epochs}"))
-        pred, true = _predict(model, val_ds, device)
+        pred, true = predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
         train_s = time.perf_counter() - t_epoch
         elapsed += train_s
@@ -265,7 +271,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     if best_state is None:
         raise RunDirError(f"{run_dir.path}: no epoch finished")
     model.load_state_dict(best_state)
-    pred, true = _predict(model, val_ds, device)
+    pred, true = predict(model, val_ds, device)
     selection_offline = steering_metrics(pred[:, 0], true[:, 0])  # the data that chose the epoch
     offline = test_metrics(model, config, pre, inputs, device) if config.test_data else None
     atomic_write(run_dir.path / "offline.json", json.dumps({"test": offline, "selection": selection_offline},
@@ -295,7 +301,7 @@ def test_metrics(model, config: Config, pre: Preprocess, inputs: str, device) ->
     cache = DecodedCache(data, ["center"], pre, str(Path(config.test_data[0]) / ".drivelab_cache"))
     ds = DrivingDataset(data, pre, ["center"], cache, targets=config.targets, memory=tuple(config.memory),
                         rows=np.arange(len(data.steering)), inputs=inputs)
-    pred, true = _predict(model, ds, device)
+    pred, true = predict(model, ds, device)
     return {**steering_metrics(pred[:, 0], true[:, 0]), "rows": len(ds)}
 
 

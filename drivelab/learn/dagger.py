@@ -266,7 +266,7 @@ def fine_tune(model, opt, recipe: bc.Config, config: Config, run_dir: RunDir, in
     """``epochs`` epochs of the behavior-cloning recipe on the aggregate after ``iteration``."""
     logs, dirs, rows = aggregate(config, init_data, run_dir, iteration)
     log = concat(logs)
-    pre = recipe.preprocess(bc._jpeg_quality(recipe.data))
+    pre = recipe.preprocess(bc.recorded_jpeg_quality(recipe.data))
     cache = DecodedCaches(logs, dirs, ["center"], pre)
     rng = np.random.default_rng([config.seed, 1, iteration])
     if recipe.balance == "flatten":
