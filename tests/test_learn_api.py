@@ -58,7 +58,7 @@ def test_python_api_and_cli_write_the_same_run(method, tmp_path):
     assert printed["selection"] == "2 episode(s) of 100 steps on road/val, reward cte, each generation"
 
 
-@pytest.mark.parametrize("method", ["es", "ddqn", "bc"])
+@pytest.mark.parametrize("method", ["es", "ddqn", "neat", "bc"])
 def test_a_run_reported_on_tracks_it_learned_on_is_refused_before_any_work(method, tmp_path):
     from drivelab.data.record import record
     from drivelab.drivers import PurePursuit
@@ -68,6 +68,9 @@ def test_a_run_reported_on_tracks_it_learned_on_is_refused_before_any_work(metho
         record(PurePursuit(), tmp_path / "rec", style="circuit", tracks=[1003], max_steps=20, camera_shape=(66, 200))
         settings, flags = {"data": [str(tmp_path / "rec")]}, ["--data", str(tmp_path / "rec")]
         suite, message = "circuit/val", "circuit tracks the run uses for train: seeds 1003 (1 of 20)"
+    elif method == "neat":  # selected on the first 4 val ninety tracks, reported on all 20
+        settings, flags = {"generations": 1}, ["--generations", "1"]
+        suite, message = "ninety/val", "ninety tracks the run uses for selection: seeds 1000, 1001, 1002, 1003 (4 of 20)"
     else:  # selected on the first 4 val roads, reported on all 20
         settings, flags = {"preset": "rays", "budget_steps": 400}, ["--preset", "rays", "--budget-steps", "400"]
         suite, message = "road/val", "road tracks the run uses for selection: seeds 1000, 1001, 1002, 1003 (4 of 20)"

@@ -109,6 +109,20 @@ def test_same_seed_same_best_genome_and_resume_ends_with_it(tmp_path):
     assert drv.act(obs).shape == (3, 4)
 
 
+def test_neat_keeps_the_generation_best_that_drives_the_selection_episodes_best(tmp_path):
+    run = learn.run(learn.make_config("neat", reproduction="purge", seed=1, selection={"episodes": 2, "steps": 300},
+                                      **QUICK), tmp_path / "run")
+    rows = RunDir(tmp_path / "run").metrics()
+    scores = [r["selection"] for r in rows]
+    assert len(scores) == 3 and all(s is not None for s in scores)
+    assert run.result["best_selection"] == max(scores) == rows[-1]["selection_best"]
+    kept = pickle.loads((tmp_path / "run" / "best_genome.pickle").read_bytes())
+    first = scores.index(max(scores))  # the earliest generation with the best score
+    assert kept.fitness == run.result["best_fitness"] == rows[first]["fitness_best"]
+    assert run.result["selection"] == "2 episode(s) of 300 steps on ninety/val, reward checkpoints, each generation"
+    assert run.result["tracks"]["selection"] == {"ninety": [[1000, 1001]]}
+
+
 def test_neat_cli_writes_its_ini_and_trains(tmp_path):
     ini = tmp_path / "seed003.ini"
     cli("train", "neat", "--write-config", str(ini))

@@ -9,7 +9,10 @@ The loop, top to bottom:
             the NEAT driving paper trained on one track): pop x episodes cars in one World, fixed-length episodes
             (ending early on wall contact), the whole population's networks in one kernel
         fitness = mean training return (reward "checkpoints", or "safe")
-        the generation's best genome drives the held-out seed003 suite (clean laps counted)
+        the generation's best genome drives the selection episodes (learn.base.Selection: the
+            first ninety/val tracks, the training reward); the best of them so far is kept
+        it also drives the held-out seed003 suite (clean laps counted: a learning curve, never
+            a choice)
         reproduce with the chosen scheme (default | purge | nopurge), speciate
         checkpoint: the population, its species and reproduction state, Python's random state
 
@@ -44,7 +47,7 @@ from ..drivers.neat_net import NEATDriver, activate, check_config, compile_genom
 from ..envs.drive import DriveCore
 from ..files import atomic_write
 from ..sim.tracks import track_set
-from .base import ConfigError, LearnerConfig, Trained
+from .base import ConfigError, LearnerConfig, Selection, Trained
 from .settings import StyleName, setting
 from .neat_reproduction import SCHEMES
 from .rundir import RunDirError
@@ -155,7 +158,10 @@ class Config(LearnerConfig):
     episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: the NEAT driving paper "
                                                "trained on one track)")
     episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
-    heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps)")
+    selection: Selection = Field(Selection(), description="how the kept genome is chosen among the generations' "
+                                                          "best (learn.base.Selection)")
+    heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps): a "
+                                                      "learning curve, never a choice")
     eval_suites: list[str] = ["seed003"]
 
 
@@ -264,14 +270,17 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     cfg = neat_config(config, ini)
     pool = track_set(config.style, f"{config.style}/train")
     tracks = [int(pool[i]) for i in np.random.default_rng([config.seed, 0]).integers(0, len(pool), size=config.episodes)]
-    steps = 0
+    sel = config.selection
+    sel_tracks = [int(t) for t in sel.track_seeds(config.style)]
+    steps, last_selection = 0, 0
     elapsed = 0.0
-    best, best_fitness, first_train_lap, first_heldout_lap = None, -np.inf, None, None
+    best, best_fitness, best_selection, first_train_lap, first_heldout_lap = None, -np.inf, -np.inf, None, None
     if resume:
         ck = run_dir.load_checkpoint()
         pop = ck["population"]
         random.setstate(ck["random"])
         steps, elapsed, best, best_fitness = ck["steps"], ck["elapsed"], ck["best"], ck["best_fitness"]
+        best_selection, last_selection = ck["best_selection"], ck["last_selection"]
         first_train_lap, first_heldout_lap = ck["first_train_lap"], ck["first_heldout_lap"]
         run_dir.truncate_metrics(lambda r: r["generation"] < pop.generation)
     else:
@@ -289,8 +298,15 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         for (_, genome), f in zip(items, fitness):
             genome.fitness = float(f)
         gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
-        if gen_best.fitness > best_fitness:
-            best, best_fitness = copy.deepcopy(gen_best), gen_best.fitness
+        selected = None
+        final = gen + 1 >= config.generations or (  # the last generation always selects
+            config.budget_minutes is not None and elapsed + time.perf_counter() - t0 >= 60.0 * config.budget_minutes)
+        if sel.every is None or steps - last_selection >= sel.every or final or best is None:
+            score, _, _ = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
+                                           sel.reward_of(config), 7_919 * config.seed + gen)
+            selected, last_selection = float(score[0]), steps
+            if selected > best_selection:  # the earlier generation keeps a tie
+                best, best_fitness, best_selection = copy.deepcopy(gen_best), gen_best.fitness, selected
         held = heldout_laps(gen_best, cfg, config.heldout_suite)
         if first_train_lap is None and lapped.any():
             first_train_lap = gen
@@ -300,7 +316,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         elapsed += time.perf_counter() - t0
         row = {"generation": gen, "steps": steps, "elapsed_s": round(elapsed, 3),
                "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
-               "lapped_train": int(lapped.sum()), "heldout_laps": held, "n_species": len(species),
+               "lapped_train": int(lapped.sum()), "selection": selected, "selection_best": best_selection,
+               "heldout_laps": held, "n_species": len(species),
                "species_best": {str(k): v for k, v in species.items()},
                "species_size": {str(k): len(s.members) for k, s in pop.species.species.items()},
                "best_nodes": len(gen_best.nodes), "best_connections": sum(c.enabled for c in gen_best.connections.values())}
@@ -315,6 +332,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         pop.generation += 1
         run_dir.save_checkpoint({"population": pop, "random": random.getstate(), "steps": steps,
                                  "elapsed": elapsed, "best": best, "best_fitness": best_fitness,
+                                 "best_selection": best_selection, "last_selection": last_selection,
                                  "first_train_lap": first_train_lap, "first_heldout_lap": first_heldout_lap})
         progress(pop.generation, config.generations, f"gen {gen}  best {row['fitness_best']:.1f}  "
                                                      f"held-out laps {held:.0%}")
@@ -325,14 +343,17 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     from ..eval.plots import plot_neat_network, plot_species
 
     plot_neat_network(best, cfg, run_dir.path / "best_network.png",
-                      title=f"best genome {best.key}: fitness {best_fitness:.1f}")
+                      title=f"kept genome {best.key}: fitness {best_fitness:.1f}, selection {best_selection:.1f}")
     plot_species(run_dir.metrics(), run_dir.path / "species.png")
     summary = {"steps": steps, "generations": pop.generation, "train_s": round(elapsed, 2), "pop": cfg.pop_size,
-               "reproduction": config.reproduction, "best_fitness": best_fitness, "best_genome": best.key,
+               "reproduction": config.reproduction, "best_fitness": best_fitness, "best_selection": best_selection,
+               "best_genome": best.key,
                "first_train_lap_generation": first_train_lap, "first_heldout_lap_generation": first_heldout_lap,
                "budget": {"generations": config.generations, "minutes": config.budget_minutes}}
     driver = NEATDriver(compile_genomes([best], cfg), genome_key=best.key)
     return Trained(config, driver, summary, ("generation", "generation"),
-                   [("training return (checkpoints)", [("fitness_best", "best genome"), ("fitness_mean", "mean")]),
+                   [(f"training return ({config.reward})", [("fitness_best", "best genome"), ("fitness_mean", "mean")]),
+                    (f"selection return ({sel.reward_of(config)}, {sel.tracks or config.style + '/val'})",
+                     [("selection", "generation's best genome"), ("selection_best", "best so far (kept)")]),
                     ("held-out tracks lapped cleanly", [("heldout_laps", "generation's best genome")])],
                    f"NEAT ({config.reproduction}) on {config.style} (seed {config.seed})")
