@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import typer
 
-from . import bench, data, evaluate, serve, study, train, world
+from . import bench, data, evaluate, pretrain, serve, study, train, world
 
 app = typer.Typer(help="drivelab: learn to drive end to end.", no_args_is_help=True, add_completion=False)
 world.register(app)
@@ -19,7 +19,7 @@ data.register(app)
 serve.register(app)
 study.register(app)
 app.add_typer(train.app, name="train")
-app.command("pretrain-backbone")(train.pretrain_backbone)
+pretrain.register(app)
 app.add_typer(bench.app, name="bench")
 
 __all__ = ["app"]

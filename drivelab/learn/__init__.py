@@ -9,6 +9,10 @@
 config model (``Config``) and its loop (``train``); its presets and default sweeps are in
 ``presets.py``. Adding a method is one module in ``learn/`` plus one line here; the CLI's
 ``drivelab train METHOD`` picks it up, with one option per flagged setting (``settings.py``).
+
+``pretrain.py`` is a tool beside the methods, not one of them: it trains a ResNet-50
+backbone on lane geometry (no driver, no run directory) for behavior cloning's
+``resnet50_frozen`` (``drivelab pretrain-backbone``).
 """
 
 from __future__ import annotations
