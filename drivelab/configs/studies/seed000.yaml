@@ -19,32 +19,38 @@ videos: true
 recordings:
   human5: {driver: expert, demonstrator: human-like, realism: rc, style: circuit, laps: 5, every: 2,
            camera_shape: [160, 320]}
+  # the test drive: 2 laps on validation circuits, which nothing else here trains, selects or
+  # is evaluated on; every learner's offline metrics come from it (the held-out drives of
+  # human5 choose the epoch and score AGBC's search, and are reported as selection_offline)
+  human_test: {driver: expert, demonstrator: human-like, realism: rc, style: circuit, tracks: circuit/val, laps: 2,
+               every: 2, camera_shape: [160, 320]}
 learners:
-  - {name: pilotnet, method: bc, title: PilotNet, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3}}
-  - {name: resnet, method: bc, title: ResNet, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3,
+  - {name: pilotnet, method: bc, title: PilotNet, set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center], epochs: 3}}
+  - {name: resnet, method: bc, title: ResNet, set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center], epochs: 3,
                                                    model: resnet}}
-  - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human5}"], cameras: [center], epochs: 3, model: vgg}}
-  - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human5}"], pop: 6,
+  - {name: vgg, method: bc, title: VGG, set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center], epochs: 3, model: vgg}}
+  - {name: agbc, method: agbc, title: "AGBC (searched)", set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], pop: 6,
                                                              generations: 4, proxy_epochs: 1, proxy_rows: 800,
                                                              final_epochs: 3, max_macs: 1.0e+9,
                                                              backend: pool, workers: 2}}
   - {name: agbc_random, method: agbc, title: "random search (same space, same budget)",
-     set: {data: ["{recording:human5}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
+     set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
            proxy_rows: 800, final_epochs: 3, max_macs: 1.0e+9, backend: pool, workers: 2}}
   # DenseNet-BC last: the longest job (a study cut off keeps the others)
-  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], cameras: [center],
+  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center],
                                                              epochs: 3, model: densenet_bc}}
 tables:
   - title: "The AGBC paper's Table 1: one recipe, offline and closed loop"
     suite: seed002-laps
     columns:
-      - {key: offline.mae, label: val MAE, format: "{:.3f}"}
-      - {key: offline.acc_0.1, label: "acc within 0.1", format: "{:.1%}"}
+      - {key: offline.mae, label: test MAE, format: "{:.3f}"}
+      - {key: offline.acc_0.1, label: "test acc within 0.1", format: "{:.1%}"}
+      - {key: selection_offline.mae, label: selection MAE, format: "{:.3f}"}
       - {key: parameters, label: parameters, format: "{:,.0f}"}
       - {key: summary.interventions_per_lap, label: interventions / lap}
 # The orderings the AGBC paper claims; the report gives each pair a verdict from 3 runs a side.
 claims:
-  - text: "AGBC's searched network has a lower offline MAE than every hand-designed network and random search"
+  - text: "AGBC's searched network has a lower MAE on the test drive than every hand-designed network and random search"
     key: offline.mae
     higher_is_better: false
     format: "{:.3f}"
