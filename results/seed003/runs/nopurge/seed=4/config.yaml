@@ -10,10 +10,16 @@ preset: seed003
 reproduction: nopurge
 neat_config: null
 neat_params: {}
-pop: 50
+pop: null
 generations: 10
 style: ninety
 reward: checkpoints
 episodes: 1
 episode_steps: 1500
+selection:
+  tracks: null
+  episodes: 4
+  steps: 1200
+  every: null
+  reward: null
 heldout_suite: seed003
