@@ -16,4 +16,10 @@ style: circuit
 reward: checkpoints
 episodes: 1
 episode_steps: 1500
+selection:
+  tracks: circuit/train
+  episodes: 4
+  steps: 1200
+  every: null
+  reward: null
 heldout_suite: seed003
