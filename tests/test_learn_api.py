@@ -357,3 +357,17 @@ def test_settings_say_their_flags_and_what_a_resume_may_change():
         learn.make_config("es", selection={"reward": "eq3"})
     with pytest.raises(learn.ConfigError, match="unknown style 'moon'; expected one of road, circuit, ninety"):
         learn.make_config("neat", style="moon")
+    with pytest.raises(learn.ConfigError, match="unknown backend 'gpu'; expected one of local, pool, ray"):
+        learn.make_config("agbc", backend="gpu")
+
+
+def test_a_fields_choices_come_from_its_registry_or_literal_even_inside_an_optional():
+    from drivelab.envs.rewards import REWARDS
+    from drivelab.learn.base import Selection
+    from drivelab.learn.settings import choices
+
+    config = learn.METHODS["es"].config
+    assert choices(config.model_fields["backend"]) == ("local", "pool", "ray")
+    assert choices(Selection.model_fields["reward"]) == tuple(REWARDS)  # RewardName | None
+    assert choices(learn.METHODS["bc"].config.model_fields["loss"]) == ("mae", "mse")
+    assert choices(config.model_fields["seed"]) == ()

@@ -49,7 +49,7 @@ from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
 from .base import ConfigError, LearnerConfig, Trained
-from .settings import setting
+from .settings import BackendName, setting
 from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
 
@@ -85,7 +85,7 @@ class Config(LearnerConfig):
                                    "costlier one is over budget: never trained, it loses every tournament "
                                    "(1 G, what a CPU trains in minutes; null: no cap)")
     cache: str | None = setting(None, "the fitness cache (JSON lines); default RUN_DIR/cache.jsonl", resumable=True)
-    backend: Literal["local", "pool", "ray"] = setting("local", "where genomes train (one GPU per worker where there "
+    backend: BackendName = setting("local", "where genomes train (one GPU per worker where there "
                                                                 "are GPUs)", flag=True, resumable=True)
     workers: int | None = setting(None, "pool / ray workers", flag=True, resumable=True, ge=1)
     address: str | None = setting(None, "ray: the cluster to join", flag=True, resumable=True)

@@ -29,7 +29,7 @@ from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTas
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Selection, Trained
 from .rundir import RunDirError
-from .settings import RewardName, Section, StyleName, setting
+from .settings import BackendName, RewardName, Section, StyleName, setting
 
 # rng purposes: one independent stream per use within a generation
 TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
@@ -69,7 +69,7 @@ class EvolutionConfig(LearnerConfig):
     sigma: float = setting(0.02, "mutation / sampling noise", flag=True, ge=0.0)
     # budget and compute
     budget_steps: int | None = setting(None, "environment steps to spend", flag=True, resumable=True, ge=1)
-    backend: Literal["local", "pool", "ray"] = setting("local", "where the population is evaluated", flag=True,
+    backend: BackendName = setting("local", "where the population is evaluated", flag=True,
                                                        resumable=True)
     workers: int | None = setting(None, "pool / ray workers (default: one per core)", flag=True, resumable=True, ge=1)
     address: str | None = setting(None, "ray: address of a running cluster", flag=True, resumable=True)

@@ -22,6 +22,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import core_schema
 
 from ..envs.rewards import REWARDS
+from ..parallel.tasks import BACKENDS
 from ..sim.tracks import GENERATED_STYLES
 
 
@@ -61,6 +62,7 @@ class OneOf:
 
 RewardName = Annotated[str, OneOf("reward", tuple(REWARDS))]
 StyleName = Annotated[str, OneOf("style", GENERATED_STYLES)]
+BackendName = Annotated[str, OneOf("backend", BACKENDS)]
 
 
 @dataclass(frozen=True)
@@ -86,15 +88,17 @@ def _meta(cls: type[BaseModel], name: str) -> tuple[dict, str | None]:
     return dict(extra or {}), description
 
 
-def choices(annotation) -> tuple[str, ...]:
-    """The allowed names of a Literal or OneOf field (empty when free)."""
-    for arg in (annotation, *typing.get_args(annotation)):
+def choices(info: FieldInfo) -> tuple[str, ...]:
+    """The allowed names of a field (empty when free): its registry (``OneOf``, on the field or
+    inside an ``Optional``), else its Literal of strings."""
+    annotations = (info.annotation, *typing.get_args(info.annotation))
+    for meta in (*info.metadata, *(m for a in annotations for m in getattr(a, "__metadata__", ()))):
+        if isinstance(meta, OneOf):
+            return meta.names
+    for arg in annotations:
         if typing.get_origin(arg) is typing.Literal:
             values = typing.get_args(arg)
             return tuple(values) if all(isinstance(v, str) for v in values) else ()
-        for meta in getattr(arg, "__metadata__", ()):
-            if isinstance(meta, OneOf):
-                return meta.names
     return ()
 
 
@@ -116,7 +120,7 @@ def flags(cls: type[BaseModel]) -> dict[str, Flag]:
             if not meta.get("flag"):
                 continue
             flag = meta["flag"] if isinstance(meta["flag"], str) else name.replace("_", "-")
-            names = next((m.names for m in info.metadata if isinstance(m, OneOf)), None) or choices(info.annotation)
+            names = choices(info)
             text = description or ""
             if names:
                 text = f"{text}: {' | '.join(names)}" if text else " | ".join(names)
