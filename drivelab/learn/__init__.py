@@ -28,20 +28,16 @@ from .rundir import RunDir, RunDirError
 
 @dataclass(frozen=True)
 class Method:
-    module: str  # drivelab/learn/<module>.py
+    name: str  # also its module: drivelab/learn/<name>.py
     title: str  # one line for --help
     own_config_file: bool = False  # the module's ``write_config(path)`` writes its own format's default (NEAT's INI)
 
     def load(self):
-        return importlib.import_module(f"{__name__}.{self.module}")
+        return importlib.import_module(f"{__name__}.{self.name}")
 
     @property
     def config(self) -> type[LearnerConfig]:
         return self.load().Config
-
-    @property
-    def name(self) -> str:
-        return self.module
 
     @property
     def presets(self) -> tuple[str, ...]:
@@ -62,7 +58,7 @@ class Method:
     def default_sweep(self, preset: str | None, key: str) -> list:
         """The values ``--sweep KEY`` (no values given) runs; ValueError for a method without them."""
         if not self.default_sweeps:
-            raise ValueError(f"{self.module} has no default values to sweep: give them, e.g. --sweep {key}=a,b,c")
+            raise ValueError(f"{self.name} has no default values to sweep: give them, e.g. --sweep {key}=a,b,c")
         return _presets.default_sweep(self.name, preset, key)
 
     def write_config(self, path) -> Path:
