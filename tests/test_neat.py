@@ -121,6 +121,11 @@ def test_neat_keeps_the_generation_best_that_drives_the_selection_episodes_best(
     assert kept.fitness == run.result["best_fitness"] == rows[first]["fitness_best"]
     assert run.result["selection"] == "2 episode(s) of 300 steps on ninety/val, reward checkpoints, each generation"
     assert run.result["tracks"]["selection"] == {"ninety": [[1000, 1001]]}
+    # the selection episodes are spent steps: one-step episodes spend less than 300-step ones
+    short = learn.run(learn.make_config("neat", reproduction="purge", seed=1, selection={"episodes": 2, "steps": 1},
+                                        **{**QUICK, "generations": 1}), tmp_path / "short")
+    extra = rows[0]["steps"] - RunDir(tmp_path / "short").metrics()[0]["steps"]
+    assert 0 < extra <= 2 * 299 and short.result["steps"] == rows[0]["steps"] - extra
 
 
 def test_neat_cli_writes_its_ini_and_trains(tmp_path):

@@ -13,6 +13,7 @@ The loop, top to bottom:
             first ninety/val tracks, the training reward); the best of them so far is kept
         it also drives the held-out seed003 suite (clean laps counted: a learning curve, never
             a choice)
+        steps counts the training and selection episodes (not the held-out diagnostic)
         reproduce with the chosen scheme (default | purge | nopurge), speciate
         checkpoint: the population, its species and reproduction state, Python's random state
 
@@ -302,8 +303,9 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         final = gen + 1 >= config.generations or (  # the last generation always selects
             config.budget_minutes is not None and elapsed + time.perf_counter() - t0 >= 60.0 * config.budget_minutes)
         if sel.every is None or steps - last_selection >= sel.every or final or best is None:
-            score, _, _ = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
-                                           sel.reward_of(config), 7_919 * config.seed + gen)
+            score, _, used = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
+                                              sel.reward_of(config), 7_919 * config.seed + gen)
+            steps += used  # selection episodes are spent steps, as in evolution.py
             selected, last_selection = float(score[0]), steps
             if selected > best_selection:  # the earlier generation keeps a tie
                 best, best_fitness, best_selection = copy.deepcopy(gen_best), gen_best.fitness, selected
