@@ -264,4 +264,6 @@ def test_human_driver_keys_and_recording(tmp_path, monkeypatch):
             pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
 
     summary = record(human, tmp_path / "human", laps=1, camera_shape=(40, 80), max_steps=100, frame_hook=show_then_quit)
-    assert summary["rows"] == 8 and len(read_udacity(tmp_path / "human")) == 8  # the Esc step writes nothing
+    # the hook shows each frame before the driver answers it: Esc comes with the 8th frame, whose step
+    # writes nothing, so the 7 frames before it are kept
+    assert summary["rows"] == 7 and len(read_udacity(tmp_path / "human")) == 7

@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..drivers.base import StopDriving, driver_env_kwargs
+from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
+from ..envs.loop import Step, driver_actions, drive_until_done
 from ..sim.tracks import track_set
 from .udacity import UdacityWriter
 
@@ -50,8 +51,9 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     frames written are the ones the driver saw (latency and camera noise included),
     labelled with the commands it gave.
 
-    ``frame_hook(obs, info)`` is called every step (the human driver's window). Returns
-    a summary: rows written, per-drive track seeds, interventions, recovery rows.
+    ``frame_hook(obs, info)`` is called with each frame before the driver answers it (the human
+    driver's window). Returns a summary: rows written, per-drive track seeds, interventions,
+    recovery rows.
     """
     if laps < 1 or every < 1:
         raise ValueError(f"laps and every must be at least 1 (got {laps}, {every})")
@@ -82,46 +84,46 @@ def record(driver, out: str | Path, style: str = "circuit", tracks="circuit/trai
     drift_dir = np.zeros(n)
     drift_steps = np.zeros(n, dtype=np.int64)
     car = core.world.car
-    live = np.ones(n, dtype=bool)
     cam_keys = ["camera"] if len(cameras) == 1 else [f"camera_{c}" for c in cameras]
     written = recovery_rows = 0
     info = {"style": style, "track_seeds": chosen, "driver": getattr(driver, "builtin_name", type(driver).__name__),
             "seed": seed, "recovery": recovery, "every": every, "realism": realism,
             "demonstrator": driver.settings() if hasattr(driver, "settings") else None}
+    driver_act = driver_actions(driver, core)
+    step = 0
+
+    def act(obs, live):
+        """The driver's commands are the labels; the executed ones carry a drift's bias. The
+        frame the driver answers is written before the car moves."""
+        nonlocal phase, drift_steps, written, recovery_rows
+        if frame_hook is not None:
+            frame_hook(obs, core.info_arrays())
+        actions = np.asarray(driver_act(obs, live), dtype=np.float32)
+        steer_cmd, throttle_cmd = _controls(driver.action_mode, actions, n)
+        executed = actions.copy()
+        if recovery:
+            phase, drift_steps = _advance(phase, drift_dir, drift_steps, car.cte, rng, plan, live)
+            executed = _with_bias(executed, drift_dir * plan.bias * (phase == DRIFT))
+        frames = obs if isinstance(obs, dict) else {cam_keys[0]: obs}
+        if step % every == 0:
+            for i in np.flatnonzero(live & (phase != DRIFT)):
+                images = {c: frames[k][i] for c, k in zip(cameras, cam_keys)}
+                writer.write(i * EPISODE_CLOCK + step, images, float(steer_cmd[i]), float(max(throttle_cmd[i], 0.0)),
+                             float(max(-throttle_cmd[i], 0.0)), float(car.speed[i]),
+                             recovery=bool(phase[i] == CORRECT), episode=i, track_seed=chosen[i])
+                written += 1
+                recovery_rows += int(phase[i] == CORRECT)
+        return executed
+
+    def on_step(s: Step):
+        nonlocal step
+        step = s.k
+        if progress is not None:
+            progress(1)
+
     with UdacityWriter(out, cameras, fmt, quality, info=info) as writer:
-        obs = core.observe()
-        for step in range(max_steps):
-            if not live.any():
-                break
-            state = core.privileged() if driver.uses_privileged else None
-            try:
-                actions = np.asarray(driver.act(obs, state), dtype=np.float32)
-            except StopDriving:
-                break
-            steer_cmd, throttle_cmd = _controls(driver.action_mode, actions, n)
-            executed = actions.copy()
-            if recovery:
-                phase, drift_steps = _advance(phase, drift_dir, drift_steps, car.cte, rng, plan, live)
-                drifting = phase == DRIFT
-                executed = _with_bias(executed, drift_dir * plan.bias * drifting)
-            frames = obs if isinstance(obs, dict) else {cam_keys[0]: obs}
-            if step % every == 0:
-                for i in np.flatnonzero(live & (phase != DRIFT)):
-                    images = {c: frames[k][i] for c, k in zip(cameras, cam_keys)}
-                    writer.write(i * EPISODE_CLOCK + step, images, float(steer_cmd[i]), float(max(throttle_cmd[i], 0.0)),
-                                 float(max(-throttle_cmd[i], 0.0)), float(car.speed[i]),
-                                 recovery=bool(phase[i] == CORRECT), episode=i, track_seed=chosen[i])
-                    written += 1
-                    recovery_rows += int(phase[i] == CORRECT)
-            core.step(executed)
-            done = live & ((car.laps >= 1) | (car.finished != 0))
-            core.world.freeze(done)
-            live &= ~done
-            obs = core.observe()
-            if frame_hook is not None:
-                frame_hook(obs, core.info_arrays())
-            if progress is not None:
-                progress(1)
+        _, live = drive_until_done(core, act, on_step=on_step, max_steps=max_steps,
+                                   until=lambda: (car.laps >= 1) | (car.finished != 0))
     return {"rows": written, "recovery_rows": recovery_rows, "drives": n, "track_seeds": chosen,
             "interventions": int(car.interventions.sum()), "steps": int(car.steps.max()),
             "completed": int((~live).sum())}

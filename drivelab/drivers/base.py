@@ -14,6 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..envs import actions as A
+from ..envs.loop import StopDriving  # noqa: F401  (drivers raise it; the loop catches it)
 
 
 def driver_env_kwargs(driver) -> dict:
@@ -24,10 +25,6 @@ def driver_env_kwargs(driver) -> dict:
         if hasattr(driver, key):
             kw[key] = getattr(driver, key)
     return kw
-
-
-class StopDriving(Exception):
-    """A driver ends the drive (a human closed the window); a recording keeps its rows."""
 
 
 class Driver(Protocol):

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..drivers.base import driver_env_kwargs
-from ..envs.drive import DriveVectorEnv
+from ..envs.drive import DriveCore
+from ..envs.loop import Step, driver_actions, drive_until_done
+from ..envs.render import FrameRenderer
 from .video import overlay
 
 
@@ -26,40 +28,43 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     """
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
-    env = DriveVectorEnv(1, style=style, termination=termination, tracks=tracks or [track_seed],
-                         track_params=track_params, render_mode="rgb_array" if record else None,
-                         **{**driver_env_kwargs(driver), **env_kwargs})
-    obs, info = env.reset(seed=seed, options={**(options or {}), "track_seed": track_seed})
+    core = DriveCore(1, style, termination=termination, tracks=tracks or [track_seed], track_params=track_params,
+                     **{**driver_env_kwargs(driver), **env_kwargs})
+    core.reset_cars(np.arange(1), [seed], {**(options or {}), "track_seed": track_seed})
     driver.reset(1)
+    car = core.world.car
     frames = []
     keep = on_frame or frames.append
+    renderer = FrameRenderer(core, car=0) if record else None
     if record:
-        keep(env.render())
-    traj = [np.array([env.core.world.car.x[0], env.core.world.car.y[0]])]
-    abs_cte, off_events, done_steps = [], 0, 0
-    for k in range(steps):
-        state = env.privileged() if getattr(driver, "uses_privileged", False) else None
-        obs, rew, term, trunc, info = env.step(driver.act(obs, state))
-        done_steps = k + 1
+        renderer.reset()
+        keep(renderer.frame())
+    traj = [np.array([car.x[0], car.y[0]])]
+    abs_cte, off_events = [], 0
+
+    def on_step(s: Step):
+        nonlocal off_events
+        info = core.info_arrays(core.world.events)
         abs_cte.append(abs(float(info["cte"][0])))
         off_events += int(info["off_track"][0])
-        traj.append(np.array([env.core.world.car.x[0], env.core.world.car.y[0]]))
+        traj.append(np.array([car.x[0], car.y[0]]))
         if record:
-            keep(overlay(env.render(), f"step {k + 1} | {float(info['speed'][0]):4.1f} m/s | "
-                                                f"steer {float(env.core.world.car.steer[0]):+.2f} rad | "
-                                                f"cte {float(info['cte'][0]):+.2f} m | "
-                                                f"interventions: {int(info['interventions'][0])}"))
+            renderer.record()
+            keep(overlay(renderer.frame(), f"step {s.k} | {float(info['speed'][0]):4.1f} m/s | "
+                                           f"steer {float(car.steer[0]):+.2f} rad | "
+                                           f"cte {float(info['cte'][0]):+.2f} m | "
+                                           f"interventions: {int(info['interventions'][0])}"))
         if progress is not None:
             progress(1)
-        if term[0] or trunc[0]:
-            break
-    closed = env.core.world.track(0).closed
+
+    done_steps, _ = drive_until_done(core, driver_actions(driver, core), on_step=on_step, max_steps=steps)
+    info = core.info_arrays()
     metrics = {
         "style": style, "track_seed": int(track_seed), "termination": termination, "seed": seed,
         "steps": done_steps,
         "distance": float(info["distance"][0]),
         "mean_abs_cte": float(np.mean(abs_cte)),
-        "laps": int(info["laps"][0]) if closed else None,
+        "laps": int(info["laps"][0]) if core.closed[0] else None,
         "interventions": int(info["interventions"][0]),
         "off_track": off_events,
         "finished": bool(info["finished"][0]),

@@ -16,6 +16,7 @@ import drivelab
 
 from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
+from ..envs.loop import Step, driver_actions, drive_until_done
 from . import metrics as M
 from .suites import Suite
 
@@ -75,28 +76,24 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     max_cte = np.array([e.max_cte for e in eps])
     max_steps = np.array([e.max_steps for e in eps])
     laps_goal = np.array([e.laps if e.laps is not None else np.inf for e in eps], dtype=np.float64)
-    live = np.ones(n, dtype=bool)
     crashed = np.zeros(n, dtype=bool)
     eq1_sum = np.zeros(n)
     lap_steps = np.zeros(n)  # steps up to each episode's last completed lap (lap time excludes a partial lap)
     steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
-    obs = core.observe()
-    while live.any():
-        state = core.privileged() if getattr(driver, "uses_privileged", False) else None
-        _, terminated, _, _ = core.step(driver.act(obs, state))
+
+    def on_step(s: Step):
         cte = np.abs(car.step_cte)
-        eq1_sum[live] += M.eq1(cte[live], max_cte[live])
+        eq1_sum[s.live] += M.eq1(cte[s.live], max_cte[s.live])
         if keep_trajectories:
-            steps_log.append((live.copy(), np.stack([car.x, car.y, np.minimum(cte, 99.0)], axis=1),
+            steps_log.append((s.live, np.stack([car.x, car.y, np.minimum(cte, 99.0)], axis=1),
                               happened.intervened != 0))
-        lap_steps = np.where(live & (happened.lap != 0), car.steps, lap_steps)
-        crashed |= live & terminated & (car.finished == 0)
-        ended = live & (terminated | (car.laps >= laps_goal) | (car.steps >= max_steps))
-        core.world.freeze(ended)  # finished episodes wait in place
-        live &= ~ended
+        lap_steps[:] = np.where(s.live & (happened.lap != 0), car.steps, lap_steps)
+        crashed[:] |= s.live & s.terminated & (car.finished == 0)
         if progress is not None:
             progress(1)
-        obs = core.observe()
+
+    drive_until_done(core, driver_actions(driver, core), on_step=on_step,
+                     until=lambda: (car.laps >= laps_goal) | (car.steps >= max_steps))
     rows = []
     for i, e in enumerate(eps):
         steps = int(car.steps[i])

@@ -47,6 +47,7 @@ from ..data.udacity import UdacityWriter
 from ..drivers.policy import TorchDriver, camera_keys
 from ..drivers.saved import load_driver
 from ..envs.drive import DriveCore
+from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
 from ..drivers.speed import SpeedController
 from ..sim.tracks import track_set
@@ -174,48 +175,54 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
     info = {"method": "dagger", "iteration": iteration, "beta": beta, "expert": config.expert,
             "takeover": config.takeover, "control": config.control, "realism": config.realism, "track_seeds": chosen,
             "seed": config.seed}
-    obs = core.observe()
-    with UdacityWriter(out, learner.cameras, info=info) as writer:
-        while written < config.iteration_length:
-            state = core.privileged()
-            e = np.asarray(expert.act(obs, state), dtype=np.float64).reshape(n, 2)
-            mine = learner_controls(learner, obs, car.speed, speed_hold)
-            ls, lt = executed_controls(config.control, config.share, mine, (e[:, 0], e[:, 1]))
-            if gated:  # HG-DAgger: the expert takes over beyond the gate (or while the human holds Space)
-                was = taking_over.copy()
-                if human:
-                    taking_over[:] = expert.takeover
-                else:
-                    cte = np.abs(car.cte)
-                    taking_over = (cte > config.gate_cte) | (taking_over & (cte > config.gate_cte / 3))
-                takeovers += int((taking_over & ~was).sum())
-                use_expert = taking_over.copy()
-            else:
-                use_expert = rng.random(n) < beta
-            steer = np.where(use_expert, e[:, 0], ls)
-            throttle = np.where(use_expert, e[:, 1], lt)
-            expert_steps += int(use_expert.sum())
-            if steps % config.every == 0:
-                labelled = use_expert if gated else np.ones(n, dtype=bool)
-                frames = obs if isinstance(obs, dict) else {"camera": obs}
-                keys = dict(zip(learner.cameras, camera_keys(learner.cameras)))
-                for i in np.flatnonzero(labelled):
-                    if written >= config.iteration_length:
-                        break
-                    images = {c: frames[k][i] for c, k in keys.items()}
-                    writer.write(i * EPISODE_CLOCK + steps, images, float(e[i, 0]), float(max(e[i, 1], 0.0)),
-                                 float(max(-e[i, 1], 0.0)), float(car.speed[i]), episode=i,
-                                 track_seed=chosen[i])
-                    written += 1
-            core.step(np.stack([steer, throttle], axis=1).astype(np.float32))
-            steps += 1
-            obs = core.observe()
+    steps = 0
+
+    def act(obs, live):
+        """The executed controls (the expert's with probability beta, or while it takes over);
+        the expert's labels of the frames the cars see are written before they move."""
+        nonlocal taking_over, written, expert_steps, takeovers
+        if human:
+            expert.show(obs, core.info_arrays())
+        e = np.asarray(expert.act(obs, core.privileged()), dtype=np.float64).reshape(n, 2)
+        mine = learner_controls(learner, obs, car.speed, speed_hold)
+        ls, lt = executed_controls(config.control, config.share, mine, (e[:, 0], e[:, 1]))
+        if gated:  # HG-DAgger: the expert takes over beyond the gate (or while the human holds Space)
+            was = taking_over.copy()
             if human:
-                expert.show(obs, core.info_arrays())
-            if progress is not None:
-                progress(written)
-            if gated and steps > 200 * config.iteration_length:
-                break  # a learner that needs no takeover stores nothing: stop looking
+                taking_over[:] = expert.takeover
+            else:
+                cte = np.abs(car.cte)
+                taking_over = (cte > config.gate_cte) | (taking_over & (cte > config.gate_cte / 3))
+            takeovers += int((taking_over & ~was).sum())
+            use_expert = taking_over.copy()
+        else:
+            use_expert = rng.random(n) < beta
+        steer = np.where(use_expert, e[:, 0], ls)
+        throttle = np.where(use_expert, e[:, 1], lt)
+        expert_steps += int(use_expert.sum())
+        if steps % config.every == 0:
+            labelled = use_expert if gated else np.ones(n, dtype=bool)
+            frames = obs if isinstance(obs, dict) else {"camera": obs}
+            keys = dict(zip(learner.cameras, camera_keys(learner.cameras)))
+            for i in np.flatnonzero(labelled):
+                if written >= config.iteration_length:
+                    break
+                images = {c: frames[k][i] for c, k in keys.items()}
+                writer.write(i * EPISODE_CLOCK + steps, images, float(e[i, 0]), float(max(e[i, 1], 0.0)),
+                             float(max(-e[i, 1], 0.0)), float(car.speed[i]), episode=i, track_seed=chosen[i])
+                written += 1
+        return np.stack([steer, throttle], axis=1).astype(np.float32)
+
+    def on_step(s: Step) -> bool:
+        nonlocal steps
+        steps = s.k
+        if progress is not None:
+            progress(written)
+        # enough states; or a learner that needs no takeover stores nothing: stop looking
+        return written >= config.iteration_length or (gated and steps > 200 * config.iteration_length)
+
+    with UdacityWriter(out, learner.cameras, info=info) as writer:
+        drive_until_done(core, act, on_step=on_step)
     laps = float(car.laps.sum())
     return {"states": written, "steps": steps, "expert_share": expert_steps / max(steps * n, 1),
             "interventions": int(car.interventions.sum()), "takeovers": takeovers if gated else None,

@@ -46,6 +46,7 @@ from torch import nn
 from ..drivers.policy import TorchDriver
 from ..drivers.preprocess import grey
 from ..envs.drive import DriveVectorEnv
+from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
 from .base import LearnerConfig, Selection, Trained
@@ -246,19 +247,22 @@ def greedy_validation(config: Config, q: nn.Module, device) -> float:
     fixed tracks from their start, the selection reward - by default the training one)."""
     sel = config.selection
     tracks = sel.track_seeds(config.style)
-    env = make_env(config, len(tracks), list(tracks), sel.steps, False, sel.reward_of(config))
+    core = make_env(config, len(tracks), list(tracks), sel.steps, False, sel.reward_of(config)).core
+    core.reset_cars(np.arange(len(tracks)), list(range(len(tracks))), {"track_seed": list(tracks)})
     frames = Frames(config)
-    obs, _ = env.reset(seed=0, options={"track_seed": list(tracks)})
-    x = frames.reset(obs)
     total = np.zeros(len(tracks))
-    live = np.ones(len(tracks), dtype=bool)
+    x = None
+
+    def act(obs, live):
+        nonlocal x
+        x = frames.reset(obs) if x is None else frames.step(obs)
+        return q(to_input(x, device)).argmax(dim=1).cpu().numpy()
+
+    def on_step(s: Step):
+        total[s.live] += s.rewards[s.live]
+
     with torch.no_grad():
-        while live.any():
-            a = q(to_input(x, device)).argmax(dim=1).cpu().numpy()
-            obs, r, term, trunc, _ = env.step(a)
-            total += r * live
-            live &= ~(term | trunc)
-            x = frames.step(obs)
+        drive_until_done(core, act, on_step=on_step)
     return float(total.mean())
 
 

@@ -46,6 +46,7 @@ from pydantic import Field
 
 from ..drivers.neat_net import NEATDriver, activate, check_config, compile_genomes, neat_inputs
 from ..envs.drive import DriveCore
+from ..envs.loop import Step, drive_until_done
 from ..files import atomic_write
 from ..sim.tracks import track_set
 from .base import ConfigError, LearnerConfig, Selection, Trained
@@ -236,20 +237,17 @@ def drive_population(genomes, cfg, style: str, tracks: list[int], steps: int, re
                      termination="terminate", tracks=sorted(set(tracks)))
     core.reset_cars(np.arange(n), [seed + i for i in range(n)], {"track_seed": [t for _ in range(g) for t in tracks]})
     car_genome = np.repeat(np.arange(g), e)
-    car = core.world.car
     total = np.zeros(n)
-    live = np.ones(n, dtype=bool)
-    obs = core.observe()
     used = 0
-    for _ in range(steps):
-        rewards, term, _, _ = core.step(activate(net, neat_inputs(obs), car_genome).astype(np.float32))
-        total += np.where(live, rewards, 0.0)
-        used += int(live.sum())
-        live &= ~term
-        if not live.any():
-            break
-        obs = core.observe()
-    laps = car.laps.reshape(g, e)
+
+    def on_step(s: Step):
+        nonlocal used
+        total[s.live] += s.rewards[s.live]
+        used += int(s.live.sum())
+
+    drive_until_done(core, lambda obs, live: activate(net, neat_inputs(obs), car_genome).astype(np.float32),
+                     on_step=on_step, max_steps=steps)
+    laps = core.world.car.laps.reshape(g, e)
     return total.reshape(g, e).mean(axis=1), (laps >= 1).any(axis=1), used
 
 

@@ -17,6 +17,7 @@ from torch.func import functional_call, vmap
 
 from ..drivers.policy import TorchDriver
 from ..envs.drive import DriveCore
+from ..envs.loop import Step, drive_until_done
 from ..models import MLP
 from ..sim.bank import TrackBank
 from .genome import FlatParams
@@ -148,20 +149,19 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     core.reset_cars(np.arange(n), [task.episode_seeds[j] for j in episode],
                     {"track_seed": [task.track_seeds[j] for j in episode]})
     owner = np.repeat(np.arange(n_chunks * chunk), e)
-    live = ~failed[owner] & (owner < p)  # padding individuals are computed, never driven
-    core.world.freeze(~live)
     returns = np.zeros(n)
     steps = np.zeros(n, dtype=np.int64)
     actions = np.zeros(n, dtype=np.int64) if spec.action_mode == "discrete" else \
         np.zeros((n, core.single_action_space.shape[0]), dtype=np.float32)
     moments = [0, 0.0, 0.0]
-    while live.any():
-        obs = _observe(core, live)
+    per_chunk = chunk * e
+
+    def act(obs, live):
+        """Every chunk's networks at once; a diverged individual's cars all stop (it failed)."""
         inputs = [x.to(policy.device, non_blocking=True) for x in policy.driver.inputs(obs)]  # once per step
         if obs_moments:
             seen = inputs[-1][torch.from_numpy(live).to(policy.device)].double().cpu()
-            moments = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
-        per_chunk = chunk * e
+            moments[:] = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
         for k in range(n_chunks):
             rows = slice(k * per_chunk, (k + 1) * per_chunk)
             if not live[rows].any():
@@ -169,38 +169,24 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
             out = forwards[k]([x[rows] for x in inputs])
             out = out.reshape(per_chunk, -1).cpu().numpy()
             bad = ~np.isfinite(out).all(axis=1) & live[rows]
-            if bad.any():  # a diverged individual: all its cars stop, it is marked failed
-                gone = np.unique(owner[rows][bad])
-                failed[gone] = True
+            if bad.any():
+                failed[np.unique(owner[rows][bad])] = True
                 out = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
             actions[rows] = policy.driver.actions(out)
         live &= ~failed[owner]
-        core.world.freeze(~live)
-        rewards, terminated, truncated, _ = core.step(actions)
-        returns[live] += rewards[live]
-        steps[live] += 1
-        ended = live & (terminated | truncated)
-        core.world.freeze(ended)  # finished episodes wait in place
-        live &= ~ended
+        return actions
+
+    def on_step(s: Step):
+        returns[s.live] += s.rewards[s.live]
+        steps[s.live] += 1
         if progress is not None:
-            progress(int(live.sum()))
+            progress(int((s.live & ~s.ended).sum()))
+
+    # padding individuals are computed, never driven
+    drive_until_done(core, act, on_step=on_step, live=~failed[owner] & (owner < p), observe_live_only=True)
     per = returns.reshape(-1, e)[:p]
     fit = per.mean(axis=1)
     fit[failed[:p]] = -np.inf
     return RolloutResult(fit, steps.reshape(-1, e)[:p].sum(axis=1), failed[:p].copy(), per,
                          (moments[0], np.asarray(moments[1]), np.asarray(moments[2])) if obs_moments else None)
 
-
-def _observe(core: DriveCore, live: np.ndarray):
-    """Observations for all cars; dead cars get zeros (their rows are never used)."""
-    if live.all():
-        return core.observe()
-    cars = np.flatnonzero(live)
-    part = core.observe(cars)
-
-    def scatter(a):
-        full = np.zeros((core.n,) + a.shape[1:], dtype=a.dtype)
-        full[cars] = a
-        return full
-
-    return {k: scatter(v) for k, v in part.items()} if isinstance(part, dict) else scatter(part)

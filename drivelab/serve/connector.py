@@ -94,38 +94,44 @@ def drive_through_server(address: str, style: str, track_seed: int, steps: int, 
     mode), so a steering-only driver drives with the env's speed controller exactly as
     it does directly; the metrics are those of :func:`drivelab.eval.drive.drive`.
     """
-    from ..envs.drive import DriveVectorEnv
+    from ..eval.drive import drive
 
     conn = Connector(address, timeout_ms=timeout_ms, mode=mode)
     try:
         info = conn.info()
         if not info.get("ok"):
             raise RuntimeError(f"server {address}: {info.get('error')}")
-        drv = info["driver"]
-        action_mode = "steer" if drv["action_mode"] in ("steer", "discrete") else "continuous"
-        env = DriveVectorEnv(1, style=style, termination=termination, tracks=[track_seed], obs_mode="camera",
-                             camera_shape=tuple(drv["camera_shape"]), action_mode=action_mode, **env_kwargs)
-        obs, info_ = env.reset(seed=seed, options={"track_seed": track_seed})
-        abs_cte, off, done_steps, latency = [], 0, 0, []
-        steer = throttle = 0.0
-        for k in range(steps):
-            out = conn.predict(obs[0], {"speed": float(info_["speed"][0]), "steering": steer, "throttle": throttle})
-            if not out.get("ok"):
-                raise RuntimeError(f"server {address}: {out.get('error')}")
-            steer, throttle = out["steering"], out["throttle"]
-            latency.append(out["latency_ms"])
-            action = [steer] if action_mode == "steer" else [steer, throttle]
-            obs, _, term, trunc, info_ = env.step(np.array([action], dtype=np.float32))
-            done_steps = k + 1
-            abs_cte.append(abs(float(info_["cte"][0])))
-            off += int(info_["off_track"][0])
-            if term[0] or trunc[0]:
-                break
-        closed = env.core.world.track(0).closed
-        return {"style": style, "track_seed": int(track_seed), "termination": termination, "seed": seed,
-                "steps": done_steps, "distance": float(info_["distance"][0]), "mean_abs_cte": float(np.mean(abs_cte)),
-                "laps": int(info_["laps"][0]) if closed else None, "interventions": int(info_["interventions"][0]),
-                "off_track": off, "finished": bool(info_["finished"][0]),
-                "model_latency_ms_p50": float(np.median(latency)), "reconnects": conn.reconnects}
+        remote = ServerDriver(conn, info["driver"])
+        metrics, _, _ = drive(remote, style, track_seed, steps, termination=termination, seed=seed, **env_kwargs)
+        return {**metrics, "model_latency_ms_p50": float(np.median(remote.latency)), "reconnects": conn.reconnects}
     finally:
         conn.shutdown()
+
+
+class ServerDriver:
+    """The server's driver seen as a local one: each ``act`` is one predict request with the
+    frame and the car's telemetry (speed, and the last command)."""
+
+    obs_mode = "camera"
+    uses_privileged = True  # the telemetry's speed is the car's own
+
+    def __init__(self, conn: Connector, driver_info: dict):
+        self.conn = conn
+        # a steering-only driver drives with the env's speed controller, as it does directly
+        self.action_mode = "steer" if driver_info["action_mode"] in ("steer", "discrete") else "continuous"
+        self.camera_shape = tuple(driver_info["camera_shape"])
+        self.latency: list[float] = []
+        self.steer = self.throttle = 0.0
+
+    def reset(self, n: int) -> None:
+        self.steer = self.throttle = 0.0
+
+    def act(self, obs, state) -> np.ndarray:
+        out = self.conn.predict(obs[0], {"speed": float(state["speed"][0]), "steering": self.steer,
+                                         "throttle": self.throttle})
+        if not out.get("ok"):
+            raise RuntimeError(f"server {self.conn.address}: {out.get('error')}")
+        self.steer, self.throttle = out["steering"], out["throttle"]
+        self.latency.append(out["latency_ms"])
+        return np.array([[self.steer] if self.action_mode == "steer" else [self.steer, self.throttle]],
+                        dtype=np.float32)
