@@ -371,3 +371,23 @@ def test_a_fields_choices_come_from_its_registry_or_literal_even_inside_an_optio
     assert choices(Selection.model_fields["reward"]) == tuple(REWARDS)  # RewardName | None
     assert choices(learn.METHODS["bc"].config.model_fields["loss"]) == ("mae", "mse")
     assert choices(config.model_fields["seed"]) == ()
+
+
+def test_the_run_lifecycle_resumes_from_the_checkpoint_and_counts_time_across_resumes(tmp_path):
+    from drivelab.learn.base import Clock, begin
+
+    config = learn.make_config("es", preset="rays", budget_steps=100)
+    run_dir = RunDir(tmp_path / "run", method="es")
+    assert begin(run_dir, config, resume=False, covers=None) is None and (tmp_path / "run" / "config.yaml").is_file()
+    for g in (1, 2, 3):
+        run_dir.log({"generation": g})
+    run_dir.save_checkpoint({"generation": 2, "elapsed": 90.0})
+    ck = begin(run_dir, config, resume=True, covers=lambda row, ck: row["generation"] <= ck["generation"])
+    assert ck["generation"] == 2 and [r["generation"] for r in run_dir.metrics()] == [1, 2]  # row 3 came after it
+    with pytest.raises(learn.RunDirError, match="a es checkpoint, not bc"):
+        begin(RunDir(tmp_path / "run", method="bc"), config, resume=True, covers=lambda row, ck: True)
+    clock = Clock(minutes=2, elapsed=ck["elapsed"])
+    assert not clock.spent()
+    clock.lap()
+    clock.elapsed += 40  # as if 40 s of this unit had passed: the unit under way counts
+    assert clock.spent() and clock.stop() < 1 and Clock(None, 1e9).spent() is False

@@ -48,7 +48,7 @@ import torch
 from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
-from .base import ConfigError, LearnerConfig, Trained
+from .base import Clock, ConfigError, LearnerConfig, Trained, begin
 from .settings import BackendName, setting
 from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
@@ -294,10 +294,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     def over_budget(name: str) -> bool:
         return config.max_macs is not None and macs(parse(name), config.input_shape) > config.max_macs
 
-    def out_of_time(t0: float) -> bool:
-        return config.budget_minutes is not None and elapsed + time.perf_counter() - t0 >= 60 * config.budget_minutes
-
-    def evaluate(genomes: list[list[str]], status: str, t0: float) -> tuple[list[tuple[str, float]], bool]:
+    def evaluate(genomes: list[list[str]], status: str) -> tuple[list[tuple[str, float]], bool]:
         """The genomes' fitness (-inf: over max_macs or failed), and whether all were
         scored: the minute budget may stop the trainings between two genomes, and then
         only the scored ones are returned."""
@@ -319,7 +316,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
 
         trained = map_tasks(proxy_fitness, [{**base_task, "genome": n, "key": keys[n]} for n in todo],
                             config.backend, config.workers, config.address, config.threads, on_done=finished,
-                            stop=lambda: out_of_time(t0))
+                            stop=clock.spent)
         stats["trained"] += len(trained)
         if over:
             log(f"{status}: {len(names) - len(feasible)} of {len(names)} genomes over max_macs "
@@ -332,24 +329,21 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         return [(n, float("-inf") if n in over else score(cache.get(keys[n]), config.fitness)) for n in names
                 if n in over or cache.get(keys[n]) is not None], complete
 
-    if resume:
-        ck = run_dir.load_checkpoint()
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] <= ck["generation"])
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         rng = np.random.default_rng()
         rng.bit_generator.state = ck["rng"]
-        population, generation, elapsed = ck["population"], ck["generation"], ck["elapsed"]
+        population, generation = ck["population"], ck["generation"]
         stats.update(ck["stats"])
-        run_dir.truncate_metrics(lambda r: r["generation"] <= generation)
     else:
-        run_dir.write_config(config.model_dump())
         rng = np.random.default_rng([config.seed, 11])
-        population, generation, elapsed = None, 0, 0.0
-    while generation < config.generations:
-        if config.budget_minutes is not None and elapsed >= 60 * config.budget_minutes:
-            break
-        t0 = time.perf_counter()
+        population, generation = None, 0
+    while generation < config.generations and not clock.spent():
+        clock.lap()
         tag = f"generation {generation + 1}/{config.generations}"
         if population is None:
-            population, complete = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag, t0)
+            population, complete = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag)
         else:
             if config.search == "random":
                 offspring = [random_genome(config, rng) for _ in range(config.pop)]
@@ -361,14 +355,13 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                         a, b = crossover(a, b, config.input_shape, rng)
                     offspring += [mutate(g, config.input_shape, rng) if rng.random() < config.pm else g for g in (a, b)]
                 offspring = offspring[:config.pop]
-            scored, complete = evaluate(offspring, tag, t0)
+            scored, complete = evaluate(offspring, tag)
             union = {n: s for n, s in population + scored}  # one place per architecture
             population = sorted(union.items(), key=lambda kv: -kv[1])[:config.pop]
+        clock.stop()
         if not complete:  # out of time: no row and no checkpoint for a part of a generation
-            elapsed += time.perf_counter() - t0
             break
         generation += 1
-        elapsed += time.perf_counter() - t0
         best_name, best = max(population, key=lambda kv: kv[1])
         entry = cache.get(cache_key(best_name, rec, fingerprint)) if np.isfinite(best) else None
         finite = [s for _, s in population if np.isfinite(s)]
@@ -378,10 +371,10 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "best_mae": entry and entry["mae"], "best_accuracy": entry and entry["accuracy"],
                "best_parameters": entry and entry["parameters"], "best_genome": best_name if entry else None,
                "failed": len(population) - len(finite) - over, "over_budget": over,
-               "cache_hits": stats["hits"], "trained": stats["trained"], "elapsed_s": round(elapsed, 2)}
+               "cache_hits": stats["hits"], "trained": stats["trained"], "elapsed_s": round(clock.elapsed, 2)}
         run_dir.log(row)
         run_dir.save_checkpoint({"rng": rng.bit_generator.state, "population": population,
-                                 "generation": generation, "elapsed": elapsed, "stats": dict(stats)})
+                                 "generation": generation, "elapsed": clock.elapsed, "stats": dict(stats)})
         found = f"best {best_name} (MAE {entry['mae']:.4f}, accuracy {entry['accuracy']:.3f})" if entry else "no genome trained"
         log(f"{tag}: {found}, {stats['trained']} trained, {stats['hits']} from the cache, "
             f"{stats['over_budget']} over budget")
@@ -412,8 +405,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "trained": stats["trained"], "cache_hits": stats["hits"], "over_budget": stats["over_budget"],
                "max_macs": config.max_macs, "best_macs": macs(parse(best_name), config.input_shape),
                "cache_hit_rate": round(stats["hits"] / max(stats["hits"] + stats["trained"], 1), 3),
-               "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(elapsed, 2),
-               "train_s": round(elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
+               "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(clock.elapsed, 2),
+               "train_s": round(clock.elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
                "final": fitted.summary, "offline": fitted.summary["offline"],
                "selection_offline": fitted.summary["selection_offline"], "parameters": fitted.summary["parameters"],
                "drives": {"search": sorted(int(d) for d in np.unique(data.drives[val_rows])), "final_selection": final_drives},

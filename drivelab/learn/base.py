@@ -11,6 +11,11 @@ Trained``; :func:`run` does the rest, the same way for every method:
     learning_curve.png                       # from metrics.jsonl, the method's panels
     driver.pt and eval/<suite>/              # the trained driver on the config's suites
     result.json                              # exactly what ``drivelab train ... --json`` prints
+
+A method's ``train`` holds only its own loop: :func:`begin` writes config.yaml or hands
+back the checkpoint (with metrics.jsonl cut back to it), :class:`Clock` keeps the training
+time across resumes against ``budget_minutes``, and the RunDir stamps every checkpoint with
+its method.
 """
 
 from __future__ import annotations
@@ -96,6 +101,49 @@ class Trained:
     curve_x: tuple[str, str]  # (metrics.jsonl key, axis label)
     curve_panels: list[tuple[str, list[tuple[str, str]]]]  # (y label, [(metrics key, legend)])
     curve_title: str = ""
+
+
+# -- the run lifecycle a method's train() uses ------------------------------------------
+def begin(run_dir: RunDir, config: LearnerConfig, resume: bool, covers: Callable[[dict, dict], bool]) -> dict | None:
+    """Begin a method's training: a fresh run writes config.yaml and gets None; a resumed
+    one gets its checkpoint (refused when another method wrote it) with metrics.jsonl cut
+    back to the rows ``covers(row, checkpoint)`` keeps - those the checkpoint includes."""
+    if not resume:
+        run_dir.write_config(config.model_dump())
+        return None
+    checkpoint = run_dir.load_checkpoint()
+    run_dir.truncate_metrics(lambda row: covers(row, checkpoint))
+    return checkpoint
+
+
+class Clock:
+    """A run's training time across resumes (a checkpoint keeps ``elapsed``) against its
+    ``budget_minutes``: ``lap()`` starts timing a unit of work (a generation, an epoch),
+    ``stop()`` adds it; ``now()`` and ``spent()`` count the unit under way."""
+
+    def __init__(self, minutes: float | None, elapsed: float = 0.0):
+        self.minutes, self.elapsed = minutes, float(elapsed)
+        self._since: float | None = None
+
+    def lap(self) -> None:
+        self._since = time.perf_counter()
+
+    def stop(self) -> float:
+        """Add the unit under way; returns its seconds."""
+        seconds = self.running()
+        self.elapsed += seconds
+        self._since = None
+        return seconds
+
+    def running(self) -> float:
+        """Seconds of the unit under way."""
+        return 0.0 if self._since is None else time.perf_counter() - self._since
+
+    def now(self) -> float:
+        return self.elapsed + self.running()
+
+    def spent(self) -> bool:
+        return self.minutes is not None and self.now() >= 60.0 * self.minutes
 
 
 @dataclass

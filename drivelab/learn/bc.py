@@ -41,7 +41,7 @@ from ..drivers.preprocess import Preprocess
 from ..eval.metrics import steering_metrics
 from ..files import atomic_write
 from ..models import build_model, count_parameters, resolve_device
-from .base import LearnerConfig, Trained
+from .base import Clock, LearnerConfig, Trained, begin
 from .settings import setting
 from .rundir import RunDirError, SuiteNames
 
@@ -185,8 +185,7 @@ def predict(model, ds, device=None, batch_size=256) -> tuple[np.ndarray, np.ndar
 def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     """Train, checkpoint every epoch, keep the best epoch's driver."""
     device = resolve_device(config.device)
-    if not resume:
-        run_dir.write_config(config.model_dump())
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["epoch"] <= ck["epoch"])
     torch.manual_seed(config.seed)
     data = read_datasets(config.data, skip_bad=config.skip_bad)
     if data.skipped:
@@ -232,18 +231,17 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     model = build_model(spec).to(device=device, memory_format=torch.channels_last)
     opt = make_optimizer(config, model)
     loss_fn = loss_function(config)
-    start, best, best_state, stale, elapsed = 0, float("inf"), None, 0, 0.0
-    if resume:
-        ck = run_dir.load_checkpoint()
+    start, best, best_state, stale = 0, float("inf"), None, 0
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
-        start, best, best_state, stale, elapsed = ck["epoch"], ck["best"], ck["best_state"], ck["stale"], ck["elapsed"]
-        run_dir.truncate_metrics(lambda r: r["epoch"] <= start)
+        start, best, best_state, stale = ck["epoch"], ck["best"], ck["best_state"], ck["stale"]
     total_images = config.epochs * len(train_ds)
     for epoch in range(start, config.epochs):
-        if stale >= config.patience or (config.budget_minutes is not None and elapsed >= 60 * config.budget_minutes):
+        if stale >= config.patience or clock.spent():
             break
-        t_epoch = time.perf_counter()
+        clock.lap()
         torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
@@ -252,8 +250,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                                                         f"epoch {epoch + 1}/{config.epochs}"))
         pred, true = predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
-        train_s = time.perf_counter() - t_epoch
-        elapsed += train_s
+        train_s = clock.stop()
         better = val_loss < best
         if better:
             best, stale = val_loss, 0
@@ -261,11 +258,11 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         else:
             stale += 1
         row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,
-               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(elapsed, 2),
+               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(clock.elapsed, 2),
                **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
         run_dir.log(row)
         run_dir.save_checkpoint({"epoch": epoch + 1, "model": _cpu(model.state_dict()), "optimizer": opt.state_dict(),
-                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": elapsed})
+                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": clock.elapsed})
         log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
             f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
     if best_state is None:
@@ -283,7 +280,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                          preprocessing=pre.to_dict(), memory=tuple(config.memory),
                          state_input="previous_action" if inputs == "image_vector" else None, device=config.device)
     rows = run_dir.metrics()
-    summary = {"model": config.model, "epochs": len(rows), "train_s": round(elapsed, 2), "decode_s": round(decode_s, 2),
+    summary = {"model": config.model, "epochs": len(rows), "train_s": round(clock.elapsed, 2), "decode_s": round(decode_s, 2),
                "cache_built": cache.built, "parameters": count_parameters(model), "n_train": len(train_ds),
                "n_val": len(val_ds), "best_val_loss": best, "offline": offline, "selection_offline": selection_offline,
                "budget": {"epochs": config.epochs, "minutes": config.budget_minutes}}

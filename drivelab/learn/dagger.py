@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import time
 from pathlib import Path
 from typing import Literal
 
@@ -52,7 +51,7 @@ from ..models import build_model, resolve_device
 from ..drivers.speed import SpeedController
 from ..sim.tracks import track_set
 from . import bc
-from .base import LearnerConfig, Trained, validate
+from .base import Clock, LearnerConfig, Trained, begin, validate
 from .settings import setting
 from .rundir import RunDir, RunDirError, SuiteNames
 
@@ -330,15 +329,13 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     model = learner.model.to(device=device, memory_format=torch.channels_last)
     opt = bc.make_optimizer(recipe, model)
     schedule = betas(config)
-    start, best, best_state, elapsed = 0, None, None, 0.0
-    if resume:
-        ck = run_dir.load_checkpoint()
+    start, best, best_state = 0, None, None
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["iteration"] <= ck["iteration"])
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
-        start, best, best_state, elapsed = ck["iteration"], ck["best"], ck["best_state"], ck["elapsed"]
-        run_dir.truncate_metrics(lambda r: r["iteration"] <= start)
-    else:
-        run_dir.write_config(config.model_dump())
+        start, best, best_state = ck["iteration"], ck["best"], ck["best_state"]
     for stale in sorted((run_dir.path / "data").glob("iter_*")):  # an interrupted iteration is redone
         if int(stale.name.split("_")[1]) >= start:
             shutil.rmtree(stale)
@@ -350,9 +347,9 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         run_dir.save_checkpoint({"iteration": 0, "model": learner.state(), "optimizer": opt.state_dict(),
                                  "best": best, "best_state": best_state, "elapsed": 0.0})
     for i in range(start, config.iterations):
-        if config.budget_minutes is not None and elapsed >= 60 * config.budget_minutes:
+        if clock.spent():
             break
-        t0 = time.perf_counter()
+        clock.lap()
         beta = schedule[i]
         tag = f"iteration {i + 1}/{config.iterations}"
         if config.baseline == "incremental":
@@ -370,15 +367,15 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                         lambda done, total: progress(done, total, f"{tag}: training on the aggregate"))
         progress(0, None, f"{tag}: validation")
         score = validation_score(learner, config)
-        elapsed += time.perf_counter() - t0
+        clock.stop()
         row = {"iteration": i + 1, "beta": beta, **{k: v for k, v in driven.items() if k != "track_seeds"},
-               **fit, **score, "elapsed_s": round(elapsed, 2)}
+               **fit, **score, "elapsed_s": round(clock.elapsed, 2)}
         is_best = better(row, best)
         if is_best:
             best, best_state = {**row}, learner.state()
         run_dir.log(row)
         run_dir.save_checkpoint({"iteration": i + 1, "model": learner.state(), "optimizer": opt.state_dict(),
-                                 "best": best, "best_state": best_state, "elapsed": elapsed})
+                                 "best": best, "best_state": best_state, "elapsed": clock.elapsed})
         what = (f"{config.iteration_length} more static rows" if config.baseline == "incremental"
                 else f"beta {beta:.3f}  interventions {driven['interventions']}")
         log(f"{tag}: {what}  validation {score['val_interventions_per_lap']} interventions/lap"
@@ -393,7 +390,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "betas": [round(b, 4) for b in schedule[:len(done)]] if mixing else None,
                "best_iteration": best["iteration"],
                "best_val_interventions_per_lap": best["val_interventions_per_lap"],
-               "states": sum(r["states"] for r in done), "train_s": round(elapsed, 2),
+               "states": sum(r["states"] for r in done), "train_s": round(clock.elapsed, 2),
                "collection_interventions": [r.get("interventions") for r in done]}
     name = "incremental baseline" if config.baseline == "incremental" else f"DAgger ({config.schedule})"
     return Trained(config, driver, summary, ("iteration", "iteration"),

@@ -35,7 +35,6 @@ resumed run is not bit-identical to an uninterrupted one.
 
 from __future__ import annotations
 
-import time
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -49,7 +48,7 @@ from ..envs.drive import DriveVectorEnv
 from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
-from .base import LearnerConfig, Selection, Trained
+from .base import Clock, LearnerConfig, Selection, Trained, begin
 from .settings import RewardName, StyleName, setting
 from .rundir import RunDirError
 
@@ -288,46 +287,43 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     n_actions = int(env.single_action_space.n)  # the steering bins, from the env's Discrete space
     frames = Frames(config)
     step = updates = episodes = 0
-    elapsed, best_val, best_state, last_eval, last_ck = 0.0, -np.inf, None, 0, 0
+    best_val, best_state, last_eval, last_ck = -np.inf, None, 0, 0
     ep_return = np.zeros(config.num_envs)
     recent: list[float] = []
     loss_sum = loss_n = 0
     obs, _ = env.reset(seed=config.seed)
     x = frames.reset(obs)
     replay = Replay(config.buffer_size, config.num_envs, x.shape[1:], x.dtype)
-    if resume:
-        ck = run_dir.load_checkpoint()
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["steps"] <= ck["step"])
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
         restore_adam(opt, ck["optimizer"])
         replay.load(ck["replay"])
         rng.bit_generator.state = ck["rng"]
-        step, updates, episodes, elapsed = ck["step"], ck["updates"], ck["episodes"], ck["elapsed"]
+        step, updates, episodes = ck["step"], ck["updates"], ck["episodes"]
         best_val, best_state, last_eval = ck["best_val"], ck["best_state"], ck["last_eval"]
         last_ck = step
-        run_dir.truncate_metrics(lambda r: r["steps"] <= step)
         obs, _ = env.reset(seed=config.seed + step)  # the episodes in flight restart (module doc)
         x = frames.reset(obs)
-    else:
-        run_dir.write_config(config.model_dump())
     autoreset = np.zeros(config.num_envs, dtype=bool)  # cars whose next step only resets them
     huber = config.loss == "huber"
-    elapsed_at_row = elapsed
+    elapsed_at_row = clock.elapsed
 
     def checkpoint():
         run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
                                  "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
-                                 "step": step, "updates": updates, "episodes": episodes, "elapsed": elapsed,
+                                 "step": step, "updates": updates, "episodes": episodes, "elapsed": clock.elapsed,
                                  "best_val": best_val, "best_state": best_state, "last_eval": last_eval},
                                 compress=True)  # the frames in the replay shrink ~40x
 
     def spent() -> bool:
-        return ((config.budget_steps is not None and step >= config.budget_steps)
-                or (config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes))
+        return (config.budget_steps is not None and step >= config.budget_steps) or clock.spent()
 
-    t_last = time.perf_counter()
     learning = False
     while not spent():
+        clock.lap()
         if not config.threads:  # torch's threads spin and stall on a busy machine: idle cores only
             n = auto_threads()
             if torch.get_num_threads() != n:
@@ -372,27 +368,24 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         if (config.target_sync == "episode" and done[0]) or \
                 (isinstance(config.target_sync, int) and step % config.target_sync < config.num_envs):
             target.load_state_dict(q.state_dict())
-        now = time.perf_counter()
-        elapsed += now - t_last
-        t_last = now
+        clock.stop()
         # validate, log, checkpoint (their time is not training time)
         if step - last_eval >= (config.selection.every or config.SELECT_EVERY) or spent():
             val = greedy_validation(config, q, device)
             if val > best_val:
                 best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}
-            row = {"steps": step, "updates": updates, "episodes": episodes, "elapsed_s": round(elapsed, 2),
+            row = {"steps": step, "updates": updates, "episodes": episodes, "elapsed_s": round(clock.elapsed, 2),
                    "epsilon": round(eps, 4), "loss": loss_sum / loss_n if loss_n else None,
                    "return_recent": float(np.mean(recent)) if recent else None, "val": val, "val_best": best_val,
-                   "steps_per_s": round((step - last_eval) / max(elapsed - elapsed_at_row, 1e-9), 1)}
+                   "steps_per_s": round((step - last_eval) / max(clock.elapsed - elapsed_at_row, 1e-9), 1)}
             loss_sum = loss_n = 0
-            last_eval, elapsed_at_row = step, elapsed
+            last_eval, elapsed_at_row = step, clock.elapsed
             run_dir.log(row)
             log(f"{step:,} steps: eps {eps:.2f}  loss {_num(row['loss'], 4)}  return {_num(row['return_recent'])}  "
                 f"val {val:.1f} (best {best_val:.1f})  {row['steps_per_s']:,.0f} steps/s")
         if step - last_ck >= config.checkpoint_every or spent():
             checkpoint()
             last_ck = step
-        t_last = time.perf_counter()
         progress(step, config.budget_steps, f"eps {eps:.2f}  return {_num(np.mean(recent) if recent else None)}  "
                                             f"val best {_num(best_val if best_state is not None else None)}")
     if best_state is None:
@@ -401,7 +394,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     driver = TorchDriver(config.model_spec(), obs_mode, "discrete", state_dict=best_state,
                          camera_shape=tuple(config.camera_shape), output="argmax", memory=(config.frame_stack, 1),
                          grey=config.grey, device=config.device)
-    summary = {"steps": step, "updates": updates, "episodes": episodes, "train_s": round(elapsed, 2),
+    summary = {"steps": step, "updates": updates, "episodes": episodes, "train_s": round(clock.elapsed, 2),
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes}, "best_val": best_val}
     return Trained(config, driver, summary, ("steps", "environment steps"),
                    [("return per episode (training reward)", [("return_recent", "last 20 episodes")]),

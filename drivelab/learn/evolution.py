@@ -18,7 +18,6 @@ run resumed from its checkpoint continues exactly as the uninterrupted run.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Callable, ClassVar, Literal
 
@@ -27,7 +26,7 @@ from pydantic import Field, model_validator
 
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from ..sim.tracks import track_set
-from .base import ConfigError, LearnerConfig, Selection, Trained
+from .base import Clock, ConfigError, LearnerConfig, Selection, Trained, begin
 from .rundir import RunDirError
 from .settings import BackendName, RewardName, Section, StyleName, setting
 
@@ -172,32 +171,28 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
         f"{config.episode_steps} steps) plus its selection episodes; the budget stops at the first generation past "
         f"{config.budget_steps or 0:,} steps" + (" (below one generation: the run stops after its first)"
                                                  if config.budget_steps and config.budget_steps < most else ""))
-    generation, steps, elapsed, last_selection = 0, 0, 0.0, 0
+    generation, steps, last_selection = 0, 0, 0
     best_val, best_theta = -np.inf, None
-    if resume:
-        ck = run_dir.load_checkpoint()
-        norm = ck.get("norm")
-    else:
-        run_dir.write_config(config.model_dump())
-        norm = None
-        if config.policy.normalize and "norm" not in config.policy.model:
-            progress(0, config.budget_steps, "measuring input moments (generation 0)")
-            norm, steps = measure_input_norm(config)
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] <= ck["generation"])
+    norm = None if ck is None else ck.get("norm")
+    if ck is None and config.policy.normalize and "norm" not in config.policy.model:
+        progress(0, config.budget_steps, "measuring input moments (generation 0)")
+        norm, steps = measure_input_norm(config)
     spec = config.policy.spec(norm)
     flat = FlatParams(spec.model)
     strategy = config.make_strategy(flat)
     vtask = val_task(config)
-    if resume:
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         strategy.load_state(ck["strategy"])
-        generation, steps, elapsed = ck["generation"], ck["steps"], ck["elapsed"]
+        generation, steps = ck["generation"], ck["steps"]
         best_val, best_theta = ck["best_val"], ck["best_theta"]
         last_selection = ck.get("last_selection", 0)
-        run_dir.truncate_metrics(lambda r: r["generation"] <= generation)
     evaluate = Evaluate(make_evaluator(config.backend, spec, chunk=config.chunk, workers=config.workers,
                                        threads=config.threads, address=config.address, device=config.device), steps)
     try:
-        while not _spent(config, evaluate.steps, elapsed):
-            t0 = time.perf_counter()
+        while not _spent(config, evaluate.steps, clock):
+            clock.lap()
             generation += 1
             genomes, vectors = strategy.ask(generation)
             result = evaluate(genomes, vectors, train_task(config, generation))
@@ -207,7 +202,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
             strategy.tell(generation, genomes, result, evaluate, vtask)
             genome, sol_vectors, val = strategy.solution()
             every = config.selection.every  # None: select every generation
-            due = every is None or evaluate.steps - last_selection >= every or _spent(config, evaluate.steps, elapsed)
+            due = every is None or evaluate.steps - last_selection >= every or _spent(config, evaluate.steps, clock)
             if due:
                 if val is None:
                     val = float(evaluate([genome], sol_vectors, vtask).fitness[0])
@@ -216,18 +211,18 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                     best_val, best_theta = val, flat.materialize(genome, sol_vectors).copy()
             else:
                 val = None
-            elapsed += time.perf_counter() - t0
+            seconds = clock.stop()
             finite = result.fitness[np.isfinite(result.fitness)]
-            row = {"generation": generation, "steps": evaluate.steps, "elapsed_s": round(elapsed, 3),
+            row = {"generation": generation, "steps": evaluate.steps, "elapsed_s": round(clock.elapsed, 3),
                    "fitness_best": float(finite.max()) if len(finite) else None,
                    "fitness_mean": float(finite.mean()) if len(finite) else None,
                    "fitness_median": float(np.median(finite)) if len(finite) else None,
                    "failed": int(result.failed.sum()), "val": val, "val_best": best_val,
-                   "steps_per_s": round(int(result.steps.sum()) / max(time.perf_counter() - t0, 1e-9), 1),
+                   "steps_per_s": round(int(result.steps.sum()) / max(seconds, 1e-9), 1),
                    **strategy.metrics()}
             run_dir.log(row)
             run_dir.save_checkpoint({"generation": generation, "steps": evaluate.steps,
-                                     "elapsed": elapsed, "best_val": best_val, "best_theta": best_theta,
+                                     "elapsed": clock.elapsed, "best_val": best_val, "best_theta": best_theta,
                                      "last_selection": last_selection,
                                      "norm": norm, "strategy": strategy.state()})
             progress(evaluate.steps, config.budget_steps,
@@ -237,7 +232,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
         evaluate.evaluator.close()
     if best_theta is None:
         raise RunDirError(f"{run_dir.path}: the budget was spent before the first generation ended")
-    summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(elapsed, 2),
+    summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(clock.elapsed, 2),
                "budget_overshoot_steps": max(0, evaluate.steps - config.budget_steps) if config.budget_steps else None,
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes},
                "pop": config.pop, "sigma": config.sigma, "best_val": best_val}
@@ -270,10 +265,8 @@ def measure_input_norm(config: EvolutionConfig) -> tuple[list, int]:
     return [mean.round(6).tolist(), std.round(6).tolist()], int(res.steps.sum())
 
 
-def _spent(config: EvolutionConfig, steps: int, elapsed: float) -> bool:
-    if config.budget_steps is not None and steps >= config.budget_steps:
-        return True
-    return config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes
+def _spent(config: EvolutionConfig, steps: int, clock: Clock) -> bool:
+    return (config.budget_steps is not None and steps >= config.budget_steps) or clock.spent()
 
 
 def ranks_centered(x: np.ndarray) -> np.ndarray:

@@ -35,7 +35,6 @@ from __future__ import annotations
 import copy
 import pickle
 import random
-import time
 import configparser
 from configparser import ConfigParser
 from pathlib import Path
@@ -49,7 +48,7 @@ from ..envs.drive import DriveCore
 from ..envs.loop import Step, drive_until_done
 from ..files import atomic_write
 from ..sim.tracks import track_set
-from .base import ConfigError, LearnerConfig, Selection, Trained
+from .base import Clock, ConfigError, LearnerConfig, Selection, Trained, begin
 from .settings import StyleName, setting
 from .neat_reproduction import SCHEMES
 from .rundir import RunDirError
@@ -272,23 +271,19 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     sel = config.selection
     sel_tracks = [int(t) for t in sel.track_seeds(config.style)]
     steps, last_selection = 0, 0
-    elapsed = 0.0
     best, best_fitness, best_selection, first_train_lap, first_heldout_lap = None, -np.inf, -np.inf, None, None
-    if resume:
-        ck = run_dir.load_checkpoint()
+    ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] < ck["population"].generation)
+    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    if ck is not None:
         pop = ck["population"]
         random.setstate(ck["random"])
-        steps, elapsed, best, best_fitness = ck["steps"], ck["elapsed"], ck["best"], ck["best_fitness"]
+        steps, best, best_fitness = ck["steps"], ck["best"], ck["best_fitness"]
         best_selection, last_selection = ck["best_selection"], ck["last_selection"]
         first_train_lap, first_heldout_lap = ck["first_train_lap"], ck["first_heldout_lap"]
-        run_dir.truncate_metrics(lambda r: r["generation"] < pop.generation)
     else:
-        run_dir.write_config(config.model_dump())
         pop = neat.Population(cfg, seed=config.seed)
-    while pop.generation < config.generations:
-        if config.budget_minutes is not None and elapsed >= 60.0 * config.budget_minutes:
-            break
-        t0 = time.perf_counter()
+    while pop.generation < config.generations and not clock.spent():
+        clock.lap()
         gen = pop.generation
         items = sorted(pop.population.items())
         fitness, lapped, used = drive_population([g for _, g in items], cfg, config.style, tracks,
@@ -298,8 +293,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             genome.fitness = float(f)
         gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
         selected = None
-        final = gen + 1 >= config.generations or (  # the last generation always selects
-            config.budget_minutes is not None and elapsed + time.perf_counter() - t0 >= 60.0 * config.budget_minutes)
+        final = gen + 1 >= config.generations or clock.spent()  # the last generation always selects
         if sel.every is None or steps - last_selection >= sel.every or final or best is None:
             score, _, used = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
                                               sel.reward_of(config), 7_919 * config.seed + gen)
@@ -313,8 +307,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         if first_heldout_lap is None and held > 0:
             first_heldout_lap = gen
         species = {int(sid): max(m.fitness for m in s.members.values()) for sid, s in pop.species.species.items()}
-        elapsed += time.perf_counter() - t0
-        row = {"generation": gen, "steps": steps, "elapsed_s": round(elapsed, 3),
+        clock.stop()
+        row = {"generation": gen, "steps": steps, "elapsed_s": round(clock.elapsed, 3),
                "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
                "lapped_train": int(lapped.sum()), "selection": selected, "selection_best": best_selection,
                "heldout_laps": held, "n_species": len(species),
@@ -331,7 +325,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         pop.species.speciate(cfg, pop.population, pop.generation)
         pop.generation += 1
         run_dir.save_checkpoint({"population": pop, "random": random.getstate(), "steps": steps,
-                                 "elapsed": elapsed, "best": best, "best_fitness": best_fitness,
+                                 "elapsed": clock.elapsed, "best": best, "best_fitness": best_fitness,
                                  "best_selection": best_selection, "last_selection": last_selection,
                                  "first_train_lap": first_train_lap, "first_heldout_lap": first_heldout_lap})
         progress(pop.generation, config.generations, f"gen {gen}  best {row['fitness_best']:.1f}  "
@@ -345,7 +339,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     plot_neat_network(best, cfg, run_dir.path / "best_network.png",
                       title=f"kept genome {best.key}: fitness {best_fitness:.1f}, selection {best_selection:.1f}")
     plot_species(run_dir.metrics(), run_dir.path / "species.png")
-    summary = {"steps": steps, "generations": pop.generation, "train_s": round(elapsed, 2), "pop": cfg.pop_size,
+    summary = {"steps": steps, "generations": pop.generation, "train_s": round(clock.elapsed, 2), "pop": cfg.pop_size,
                "reproduction": config.reproduction, "best_fitness": best_fitness, "best_selection": best_selection,
                "best_genome": best.key,
                "first_train_lap_generation": first_train_lap, "first_heldout_lap_generation": first_heldout_lap,
