@@ -13,7 +13,8 @@ from drivelab.learn.ddqn import Replay, adam, double_dqn_targets, restore_adam
 from tests.conftest import cli
 
 TINY = dict(budget_steps=1_600, selection={"every": 800, "episodes": 2, "steps": 100}, episode_steps=150,
-            learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["seed001"], seed=5)
+            learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["seed001"], seed=5,
+            eval_pictures=False)
 
 
 def test_double_dqn_target_uses_the_online_argmax_and_the_target_value():

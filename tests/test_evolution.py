@@ -12,7 +12,8 @@ from drivelab.learn.es import Adam
 from drivelab.learn.evolution import ranks_centered
 from tests.conftest import cli
 
-FAST = dict(pop=16, episode_steps=300, selection={"steps": 300, "episodes": 2}, eval_suites=[])
+FAST = dict(pop=16, episode_steps=300, selection={"steps": 300, "episodes": 2}, eval_suites=[],
+            eval_pictures=False)  # the track pictures have their own tests (test_evaluate)
 
 
 def fast_config(method, budget=60_000, **kw):
@@ -88,6 +89,7 @@ def test_run_directory_layout_and_refusals(tmp_path):
                  "result.json", "eval/seed001/results.json"):
         assert (out / name).is_file(), name
     assert json.loads((out / "result.json").read_text()) == result.result
+    assert not list((out / "eval" / "seed001").glob("track_*.png"))  # eval_pictures off: the numbers only
     entry = result.result["eval"]["seed001"]
     assert entry["suite_version"] == 1 and entry["n_episodes"] == 20 and len(entry["track_seeds"]) == 20
     saved = RunDir(out).read_config()

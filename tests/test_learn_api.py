@@ -42,11 +42,12 @@ def test_the_registry_is_the_one_list_of_methods():
 
 @pytest.mark.parametrize("method", ["es", *(pytest.param(m, marks=pytest.mark.slow) for m in ("ga", "rs", "cmaes"))])
 def test_python_api_and_cli_write_the_same_run(method, tmp_path):
-    settings = dict(budget_steps=4_000, pop=12, episode_steps=100, selection={"steps": 100, "episodes": 2}, seed=3)
+    settings = dict(budget_steps=4_000, pop=12, episode_steps=100, selection={"steps": 100, "episodes": 2}, seed=3,
+                    eval_pictures=False)
     api = learn.run(learn.make_config(method, preset="rays", eval_suites=["seed001"], **settings), tmp_path / "api")
     proc = cli("train", method, "--preset", "rays", "--out", str(tmp_path / "cli"), "--budget-steps", "4000",
                "--pop", "12", "--seed", "3", "--set", "episode_steps=100", "--set", "selection.steps=100",
-               "--set", "selection.episodes=2", "--eval-suite", "seed001", "--json")
+               "--set", "selection.episodes=2", "--eval-suite", "seed001", "--no-eval-pictures", "--json")
     printed = json.loads(proc.stdout)
     assert run_files(tmp_path / "api") == run_files(tmp_path / "cli")
     assert strip(api.result) == strip(printed)

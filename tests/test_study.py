@@ -204,6 +204,7 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     assert f"| rs (rays) | {runs} |" in paper and "| n = 2 |" in paper
     claims = md.split("## Claims")[1].split("##")[0]
     assert "| es (rays) vs rs (rays) |" in claims and "not resolved at n = 2 vs 2" in claims
+    assert list((out / "runs" / "rs" / "seed=0" / "eval" / "seed002-val").glob("track_*.png"))  # eval_pictures' default
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
     assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline

@@ -36,8 +36,6 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     plt = _pyplot()
     path = Path(path)
     track = bank.track(slot)
-    tmap = TrackMap(bank, slot, size=size)
-    extent = (tmap.x0, tmap.x0 + tmap.m * size, tmap.y1 - tmap.m * size, tmap.y1)
     lo, hi = track.points.min(axis=0) - 15.0, track.points.max(axis=0) + 15.0  # axes fit the track
     aspect = float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.45, 1.6))
     # a very wide (or tall) track: grow the short side to that aspect, so the map fills the
@@ -45,11 +43,18 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     centre, half = (lo + hi) / 2, (hi - lo) / 2
     half = np.maximum(half, [half[1] / aspect, half[0] * aspect])
     lo, hi = centre - half, centre + half
-    fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=110)
+    dpi, left, right = 110, 0.8, 0.2
+    fig, ax = plt.subplots(figsize=(8, 1.2 + 6.8 * aspect), dpi=dpi)
     # margins fixed in inches: tight_layout would lay the text out once more, about a third of the cost
     w, h = fig.get_size_inches()
-    fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, bottom=0.6 / h, top=1 - 0.45 / h)
-    ax.imshow(tmap.image, extent=extent, interpolation="bilinear")
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=0.6 / h, top=1 - 0.45 / h)
+    # the map fills the axes, drawn at about their own resolution (``size`` at most) so that
+    # matplotlib copies its pixels instead of resampling a larger image
+    span = float((hi - lo).max())
+    px = int(np.ceil((w - left - right) * dpi * span / (hi[0] - lo[0])))
+    tmap = TrackMap(bank, slot, size=min(size, px), window=(*centre, span))
+    extent = (tmap.x0, tmap.x0 + tmap.m * tmap.size, tmap.y1 - tmap.m * tmap.size, tmap.y1)
+    ax.imshow(tmap.image, extent=extent, interpolation="nearest")
     lane = track.lane_centre_points()
     closed = (lambda a: np.vstack([a, a[:1]])) if track.closed else (lambda a: a)
     ax.plot(*closed(lane).T, "--", color="#e6be28", lw=0.8, label="lane centre")
@@ -93,9 +98,16 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
         height = fig.canvas.get_width_height()[1]
         pixels_out.extend(np.stack([height - xy[:, 1], xy[:, 0]], axis=1).astype(int).tolist())
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
+        fig.savefig(tmp, **_save_kwargs(path))
     plt.close(fig)
     return path
+
+
+def _save_kwargs(path: Path) -> dict:
+    """PNGs compressed at zlib level 1: a third of the time of the default level for a file
+    about 15 % larger (a map picture is mostly flat colour)."""
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    return {"format": fmt, **({"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {})}
 
 
 def bar_plots(results: list[dict], metrics: list[tuple[str, str, str]], out: str | Path) -> list[Path]:

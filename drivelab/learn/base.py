@@ -86,6 +86,8 @@ class LearnerConfig(Section):
     eval_suites: SuiteNames = setting(["road/test"], "suites the trained driver is evaluated on (comma list)",
                                       flag="eval-suite", resumable=True)
     eval_videos: bool = setting(False, "MP4s of the best and worst episode of each suite", flag=True, resumable=True)
+    eval_pictures: bool = setting(True, "a picture of each evaluated track with the driven trajectories",
+                                  flag=True, resumable=True)
 
     def preset_name(self) -> str | None:
         return getattr(self, "preset", None)
@@ -250,6 +252,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     config = trained.config
     log(f"evaluating the trained driver on {', '.join(config.eval_suites)}")
     evaluations = finish(run_dir, trained.driver, config.eval_suites, seed=config.seed, videos=config.eval_videos,
+                         pictures=config.eval_pictures,
                          progress=progress)
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
@@ -292,7 +295,7 @@ def selection_text(config) -> str | None:
 
 
 def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,
-           progress: Progress | None = None) -> dict[str, dict]:
+           pictures: bool = True, progress: Progress | None = None) -> dict[str, dict]:
     """Save ``driver.pt`` and evaluate it on each suite into ``eval/<suite>/``.
 
     A suite whose report is already there for this driver (same fingerprint, suite
@@ -325,7 +328,8 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
                 if progress is not None:
                     progress(done[0], cap, f"evaluating on {name}")
 
-            result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step)
+            result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step,
+                              keep_trajectories=pictures)  # the track pictures draw them
             result.driver_fingerprint = fingerprint
             write_report(result, folder, driver=driver, videos=videos)
             data = result.to_json()
