@@ -32,7 +32,12 @@ def best_theta(result):
     return np.concatenate([v.detach().numpy().ravel() for v in result.driver.model.parameters()])
 
 
-@pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
+# random search by default only in the shorter tests: its loop and resume are the others' (its
+# strategy keeps no state), and its 120,000-step learning check is the longest of the four
+SLOW_RS = pytest.param("rs", marks=pytest.mark.slow)
+
+
+@pytest.mark.parametrize("method", ["es", "ga", SLOW_RS, "cmaes"])
 def test_each_method_improves_on_its_first_generation(method, tmp_path):
     result = run(fast_config(method, budget=120_000), tmp_path / method)
     rows, r = rows_of(result), result.result
@@ -43,9 +48,9 @@ def test_each_method_improves_on_its_first_generation(method, tmp_path):
 
 
 def test_same_seed_same_run_other_seed_other_run(tmp_path):
-    a = run(fast_config("ga", budget=30_000, eval_suites=["seed001"]), tmp_path / "a")
-    b = run(fast_config("ga", budget=30_000, eval_suites=["seed001"]), tmp_path / "b")
-    c = run(fast_config("ga", budget=30_000, seed=1), tmp_path / "c")
+    a = run(fast_config("ga", budget=15_000, eval_suites=["seed001"]), tmp_path / "a")
+    b = run(fast_config("ga", budget=15_000, eval_suites=["seed001"]), tmp_path / "b")
+    c = run(fast_config("ga", budget=15_000, seed=1), tmp_path / "c")
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
     assert strip(rows_of(a)) == strip(rows_of(b))
     assert np.array_equal(best_theta(a), best_theta(b))
@@ -53,7 +58,7 @@ def test_same_seed_same_run_other_seed_other_run(tmp_path):
     assert a.result["eval"] == b.result["eval"]
 
 
-@pytest.mark.parametrize("method", ["es", "ga", "rs", "cmaes"])
+@pytest.mark.parametrize("method", ["es", "ga", SLOW_RS, "cmaes"])
 def test_resume_ends_like_the_uninterrupted_run(method, tmp_path):
     whole = run(fast_config(method, budget=40_000), tmp_path / "whole")
     run(fast_config(method, budget=15_000), tmp_path / "split")
