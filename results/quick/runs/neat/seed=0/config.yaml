@@ -6,6 +6,7 @@ threads: null
 eval_suites:
 - circuit/val
 eval_videos: true
+eval_pictures: true
 preset: seed003
 reproduction: purge
 neat_config: null

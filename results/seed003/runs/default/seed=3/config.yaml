@@ -6,6 +6,7 @@ threads: null
 eval_suites:
 - seed003
 eval_videos: false
+eval_pictures: true
 preset: seed003
 reproduction: default
 neat_config: null
