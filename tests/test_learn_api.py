@@ -375,7 +375,7 @@ def test_a_fields_choices_come_from_its_registry_or_literal_even_inside_an_optio
 
 
 def test_the_run_lifecycle_resumes_from_the_checkpoint_and_counts_time_across_resumes(tmp_path):
-    from drivelab.learn.base import Clock, begin
+    from drivelab.learn.base import Budget, begin
 
     config = learn.make_config("es", preset="rays", budget_steps=100)
     run_dir = RunDir(tmp_path / "run", method="es")
@@ -387,8 +387,8 @@ def test_the_run_lifecycle_resumes_from_the_checkpoint_and_counts_time_across_re
     assert ck["generation"] == 2 and [r["generation"] for r in run_dir.metrics()] == [1, 2]  # row 3 came after it
     with pytest.raises(learn.RunDirError, match="a es checkpoint, not bc"):
         begin(RunDir(tmp_path / "run", method="bc"), config, resume=True, covers=lambda row, ck: True)
-    clock = Clock(minutes=2, elapsed=ck["elapsed"])
-    assert not clock.spent()
-    clock.lap()
-    clock.elapsed += 40  # as if 40 s of this unit had passed: the unit under way counts
-    assert clock.spent() and clock.stop() < 1 and Clock(None, 1e9).spent() is False
+    budget = Budget(minutes=2, elapsed=ck["elapsed"])
+    assert not budget.spent()
+    budget.lap()
+    budget.elapsed += 40  # as if 40 s of this unit had passed: the unit under way counts
+    assert budget.spent() and budget.stop() < 1 and Budget(None, 1e9).spent() is False and Budget(None, steps=10).spent(10)

@@ -48,7 +48,7 @@ import torch
 from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
-from .base import Clock, ConfigError, LearnerConfig, Trained, begin
+from .base import Budget, ConfigError, LearnerConfig, Trained, begin
 from .settings import BackendName, setting
 from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
@@ -316,7 +316,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
 
         trained = map_tasks(proxy_fitness, [{**base_task, "genome": n, "key": keys[n]} for n in todo],
                             config.backend, config.workers, config.address, config.threads, on_done=finished,
-                            stop=clock.spent)
+                            stop=budget.spent)
         stats["trained"] += len(trained)
         if over:
             log(f"{status}: {len(names) - len(feasible)} of {len(names)} genomes over max_macs "
@@ -330,7 +330,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                 if n in over or cache.get(keys[n]) is not None], complete
 
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] <= ck["generation"])
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
     if ck is not None:
         rng = np.random.default_rng()
         rng.bit_generator.state = ck["rng"]
@@ -339,8 +339,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     else:
         rng = np.random.default_rng([config.seed, 11])
         population, generation = None, 0
-    while generation < config.generations and not clock.spent():
-        clock.lap()
+    while generation < config.generations and not budget.spent():
+        budget.lap()
         tag = f"generation {generation + 1}/{config.generations}"
         if population is None:
             population, complete = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag)
@@ -358,7 +358,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
             scored, complete = evaluate(offspring, tag)
             union = {n: s for n, s in population + scored}  # one place per architecture
             population = sorted(union.items(), key=lambda kv: -kv[1])[:config.pop]
-        clock.stop()
+        budget.stop()
         if not complete:  # out of time: no row and no checkpoint for a part of a generation
             break
         generation += 1
@@ -371,10 +371,10 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "best_mae": entry and entry["mae"], "best_accuracy": entry and entry["accuracy"],
                "best_parameters": entry and entry["parameters"], "best_genome": best_name if entry else None,
                "failed": len(population) - len(finite) - over, "over_budget": over,
-               "cache_hits": stats["hits"], "trained": stats["trained"], "elapsed_s": round(clock.elapsed, 2)}
+               "cache_hits": stats["hits"], "trained": stats["trained"], "elapsed_s": round(budget.elapsed, 2)}
         run_dir.log(row)
         run_dir.save_checkpoint({"rng": rng.bit_generator.state, "population": population,
-                                 "generation": generation, "elapsed": clock.elapsed, "stats": dict(stats)})
+                                 "generation": generation, "elapsed": budget.elapsed, "stats": dict(stats)})
         found = f"best {best_name} (MAE {entry['mae']:.4f}, accuracy {entry['accuracy']:.3f})" if entry else "no genome trained"
         log(f"{tag}: {found}, {stats['trained']} trained, {stats['hits']} from the cache, "
             f"{stats['over_budget']} over budget")
@@ -405,8 +405,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "trained": stats["trained"], "cache_hits": stats["hits"], "over_budget": stats["over_budget"],
                "max_macs": config.max_macs, "best_macs": macs(parse(best_name), config.input_shape),
                "cache_hit_rate": round(stats["hits"] / max(stats["hits"] + stats["trained"], 1), 3),
-               "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(clock.elapsed, 2),
-               "train_s": round(clock.elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
+               "failures": sum(1 for e in entries if e and e["error"]), "search_s": round(budget.elapsed, 2),
+               "train_s": round(budget.elapsed + fitted.summary["train_s"], 2),  # search + final training, over resumes
                "final": fitted.summary, "offline": fitted.summary["offline"],
                "selection_offline": fitted.summary["selection_offline"], "parameters": fitted.summary["parameters"],
                "drives": {"search": sorted(int(d) for d in np.unique(data.drives[val_rows])), "final_selection": final_drives},

@@ -13,8 +13,8 @@ Trained``; :func:`run` does the rest, the same way for every method:
     result.json                              # exactly what ``drivelab train ... --json`` prints
 
 A method's ``train`` holds only its own loop: :func:`begin` writes config.yaml or hands
-back the checkpoint (with metrics.jsonl cut back to it), :class:`Clock` keeps the training
-time across resumes against ``budget_minutes``, and the RunDir stamps every checkpoint with
+back the checkpoint (with metrics.jsonl cut back to it), :class:`Budget` keeps the training
+time across resumes and says when the minutes or steps are spent, and the RunDir stamps every checkpoint with
 its method.
 """
 
@@ -118,13 +118,14 @@ def begin(run_dir: RunDir, config: LearnerConfig, resume: bool, covers: Callable
     return checkpoint
 
 
-class Clock:
-    """A run's training time across resumes (a checkpoint keeps ``elapsed``) against its
-    ``budget_minutes``: ``lap()`` starts timing a unit of work (a generation, an epoch),
-    ``stop()`` adds it; ``now()`` and ``spent()`` count the unit under way."""
+class Budget:
+    """A run's budget: training time across resumes (a checkpoint keeps ``elapsed``) against
+    ``budget_minutes``, and environment steps against ``budget_steps`` for the methods that
+    count them. ``lap()`` starts timing a unit of work (a generation, an epoch), ``stop()``
+    adds it; ``now()`` and ``spent()`` count the unit under way."""
 
-    def __init__(self, minutes: float | None, elapsed: float = 0.0):
-        self.minutes, self.elapsed = minutes, float(elapsed)
+    def __init__(self, minutes: float | None, elapsed: float = 0.0, steps: int | None = None):
+        self.minutes, self.elapsed, self.steps = minutes, float(elapsed), steps
         self._since: float | None = None
 
     def lap(self) -> None:
@@ -144,7 +145,10 @@ class Clock:
     def now(self) -> float:
         return self.elapsed + self.running()
 
-    def spent(self) -> bool:
+    def spent(self, steps: int | None = None) -> bool:
+        """Out of minutes, or (given the steps taken) out of steps."""
+        if self.steps is not None and steps is not None and steps >= self.steps:
+            return True
         return self.minutes is not None and self.now() >= 60.0 * self.minutes
 
 

@@ -41,7 +41,7 @@ from ..drivers.preprocess import Preprocess
 from ..eval.metrics import steering_metrics
 from ..files import atomic_write
 from ..models import build_model, count_parameters, resolve_device
-from .base import Clock, LearnerConfig, Trained, begin
+from .base import Budget, LearnerConfig, Trained, begin
 from .settings import setting
 from .rundir import RunDirError, SuiteNames
 
@@ -232,16 +232,16 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     opt = make_optimizer(config, model)
     loss_fn = loss_function(config)
     start, best, best_state, stale = 0, float("inf"), None, 0
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
     if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, best, best_state, stale = ck["epoch"], ck["best"], ck["best_state"], ck["stale"]
     total_images = config.epochs * len(train_ds)
     for epoch in range(start, config.epochs):
-        if stale >= config.patience or clock.spent():
+        if stale >= config.patience or budget.spent():
             break
-        clock.lap()
+        budget.lap()
         torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
@@ -250,7 +250,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                                                         f"epoch {epoch + 1}/{config.epochs}"))
         pred, true = predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
-        train_s = clock.stop()
+        train_s = budget.stop()
         better = val_loss < best
         if better:
             best, stale = val_loss, 0
@@ -258,11 +258,11 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         else:
             stale += 1
         row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,
-               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(clock.elapsed, 2),
+               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(budget.elapsed, 2),
                **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
         run_dir.log(row)
         run_dir.save_checkpoint({"epoch": epoch + 1, "model": _cpu(model.state_dict()), "optimizer": opt.state_dict(),
-                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": clock.elapsed})
+                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": budget.elapsed})
         log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
             f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
     if best_state is None:
@@ -280,7 +280,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                          preprocessing=pre.to_dict(), memory=tuple(config.memory),
                          state_input="previous_action" if inputs == "image_vector" else None, device=config.device)
     rows = run_dir.metrics()
-    summary = {"model": config.model, "epochs": len(rows), "train_s": round(clock.elapsed, 2), "decode_s": round(decode_s, 2),
+    summary = {"model": config.model, "epochs": len(rows), "train_s": round(budget.elapsed, 2), "decode_s": round(decode_s, 2),
                "cache_built": cache.built, "parameters": count_parameters(model), "n_train": len(train_ds),
                "n_val": len(val_ds), "best_val_loss": best, "offline": offline, "selection_offline": selection_offline,
                "budget": {"epochs": config.epochs, "minutes": config.budget_minutes}}

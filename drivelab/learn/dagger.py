@@ -51,7 +51,7 @@ from ..models import build_model, resolve_device
 from ..drivers.speed import SpeedController
 from ..sim.tracks import track_set
 from . import bc
-from .base import Clock, LearnerConfig, Trained, begin, validate
+from .base import Budget, LearnerConfig, Trained, begin, validate
 from .settings import setting
 from .rundir import RunDir, RunDirError, SuiteNames
 
@@ -331,7 +331,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     schedule = betas(config)
     start, best, best_state = 0, None, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["iteration"] <= ck["iteration"])
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
     if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
@@ -347,9 +347,9 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         run_dir.save_checkpoint({"iteration": 0, "model": learner.state(), "optimizer": opt.state_dict(),
                                  "best": best, "best_state": best_state, "elapsed": 0.0})
     for i in range(start, config.iterations):
-        if clock.spent():
+        if budget.spent():
             break
-        clock.lap()
+        budget.lap()
         beta = schedule[i]
         tag = f"iteration {i + 1}/{config.iterations}"
         if config.baseline == "incremental":
@@ -367,15 +367,15 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                         lambda done, total: progress(done, total, f"{tag}: training on the aggregate"))
         progress(0, None, f"{tag}: validation")
         score = validation_score(learner, config)
-        clock.stop()
+        budget.stop()
         row = {"iteration": i + 1, "beta": beta, **{k: v for k, v in driven.items() if k != "track_seeds"},
-               **fit, **score, "elapsed_s": round(clock.elapsed, 2)}
+               **fit, **score, "elapsed_s": round(budget.elapsed, 2)}
         is_best = better(row, best)
         if is_best:
             best, best_state = {**row}, learner.state()
         run_dir.log(row)
         run_dir.save_checkpoint({"iteration": i + 1, "model": learner.state(), "optimizer": opt.state_dict(),
-                                 "best": best, "best_state": best_state, "elapsed": clock.elapsed})
+                                 "best": best, "best_state": best_state, "elapsed": budget.elapsed})
         what = (f"{config.iteration_length} more static rows" if config.baseline == "incremental"
                 else f"beta {beta:.3f}  interventions {driven['interventions']}")
         log(f"{tag}: {what}  validation {score['val_interventions_per_lap']} interventions/lap"
@@ -390,7 +390,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                "betas": [round(b, 4) for b in schedule[:len(done)]] if mixing else None,
                "best_iteration": best["iteration"],
                "best_val_interventions_per_lap": best["val_interventions_per_lap"],
-               "states": sum(r["states"] for r in done), "train_s": round(clock.elapsed, 2),
+               "states": sum(r["states"] for r in done), "train_s": round(budget.elapsed, 2),
                "collection_interventions": [r.get("interventions") for r in done]}
     name = "incremental baseline" if config.baseline == "incremental" else f"DAgger ({config.schedule})"
     return Trained(config, driver, summary, ("iteration", "iteration"),

@@ -48,7 +48,7 @@ from ..envs.drive import DriveVectorEnv
 from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
-from .base import Clock, LearnerConfig, Selection, Trained, begin
+from .base import Budget, LearnerConfig, Selection, Trained, begin
 from .settings import RewardName, StyleName, setting
 from .rundir import RunDirError
 
@@ -295,7 +295,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     x = frames.reset(obs)
     replay = Replay(config.buffer_size, config.num_envs, x.shape[1:], x.dtype)
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["steps"] <= ck["step"])
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"], steps=config.budget_steps)
     if ck is not None:
         q.load_state_dict(ck["q"])
         target.load_state_dict(ck["target"])
@@ -309,21 +309,18 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         x = frames.reset(obs)
     autoreset = np.zeros(config.num_envs, dtype=bool)  # cars whose next step only resets them
     huber = config.loss == "huber"
-    elapsed_at_row = clock.elapsed
+    elapsed_at_row = budget.elapsed
 
     def checkpoint():
         run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
                                  "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
-                                 "step": step, "updates": updates, "episodes": episodes, "elapsed": clock.elapsed,
+                                 "step": step, "updates": updates, "episodes": episodes, "elapsed": budget.elapsed,
                                  "best_val": best_val, "best_state": best_state, "last_eval": last_eval},
                                 compress=True)  # the frames in the replay shrink ~40x
 
-    def spent() -> bool:
-        return (config.budget_steps is not None and step >= config.budget_steps) or clock.spent()
-
     learning = False
-    while not spent():
-        clock.lap()
+    while not budget.spent(step):
+        budget.lap()
         if not config.threads:  # torch's threads spin and stall on a busy machine: idle cores only
             n = auto_threads()
             if torch.get_num_threads() != n:
@@ -368,22 +365,22 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         if (config.target_sync == "episode" and done[0]) or \
                 (isinstance(config.target_sync, int) and step % config.target_sync < config.num_envs):
             target.load_state_dict(q.state_dict())
-        clock.stop()
+        budget.stop()
         # validate, log, checkpoint (their time is not training time)
-        if step - last_eval >= (config.selection.every or config.SELECT_EVERY) or spent():
+        if step - last_eval >= (config.selection.every or config.SELECT_EVERY) or budget.spent(step):
             val = greedy_validation(config, q, device)
             if val > best_val:
                 best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}
-            row = {"steps": step, "updates": updates, "episodes": episodes, "elapsed_s": round(clock.elapsed, 2),
+            row = {"steps": step, "updates": updates, "episodes": episodes, "elapsed_s": round(budget.elapsed, 2),
                    "epsilon": round(eps, 4), "loss": loss_sum / loss_n if loss_n else None,
                    "return_recent": float(np.mean(recent)) if recent else None, "val": val, "val_best": best_val,
-                   "steps_per_s": round((step - last_eval) / max(clock.elapsed - elapsed_at_row, 1e-9), 1)}
+                   "steps_per_s": round((step - last_eval) / max(budget.elapsed - elapsed_at_row, 1e-9), 1)}
             loss_sum = loss_n = 0
-            last_eval, elapsed_at_row = step, clock.elapsed
+            last_eval, elapsed_at_row = step, budget.elapsed
             run_dir.log(row)
             log(f"{step:,} steps: eps {eps:.2f}  loss {_num(row['loss'], 4)}  return {_num(row['return_recent'])}  "
                 f"val {val:.1f} (best {best_val:.1f})  {row['steps_per_s']:,.0f} steps/s")
-        if step - last_ck >= config.checkpoint_every or spent():
+        if step - last_ck >= config.checkpoint_every or budget.spent(step):
             checkpoint()
             last_ck = step
         progress(step, config.budget_steps, f"eps {eps:.2f}  return {_num(np.mean(recent) if recent else None)}  "
@@ -394,7 +391,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     driver = TorchDriver(config.model_spec(), obs_mode, "discrete", state_dict=best_state,
                          camera_shape=tuple(config.camera_shape), output="argmax", memory=(config.frame_stack, 1),
                          grey=config.grey, device=config.device)
-    summary = {"steps": step, "updates": updates, "episodes": episodes, "train_s": round(clock.elapsed, 2),
+    summary = {"steps": step, "updates": updates, "episodes": episodes, "train_s": round(budget.elapsed, 2),
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes}, "best_val": best_val}
     return Trained(config, driver, summary, ("steps", "environment steps"),
                    [("return per episode (training reward)", [("return_recent", "last 20 episodes")]),

@@ -26,7 +26,7 @@ from pydantic import Field, model_validator
 
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from ..sim.tracks import track_set
-from .base import Clock, ConfigError, LearnerConfig, Selection, Trained, begin
+from .base import Budget, ConfigError, LearnerConfig, Selection, Trained, begin
 from .rundir import RunDirError
 from .settings import BackendName, RewardName, Section, StyleName, setting
 
@@ -182,7 +182,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     flat = FlatParams(spec.model)
     strategy = config.make_strategy(flat)
     vtask = val_task(config)
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"], steps=config.budget_steps)
     if ck is not None:
         strategy.load_state(ck["strategy"])
         generation, steps = ck["generation"], ck["steps"]
@@ -191,8 +191,8 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     evaluate = Evaluate(make_evaluator(config.backend, spec, chunk=config.chunk, workers=config.workers,
                                        threads=config.threads, address=config.address, device=config.device), steps)
     try:
-        while not _spent(config, evaluate.steps, clock):
-            clock.lap()
+        while not budget.spent(evaluate.steps):
+            budget.lap()
             generation += 1
             genomes, vectors = strategy.ask(generation)
             result = evaluate(genomes, vectors, train_task(config, generation))
@@ -202,7 +202,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
             strategy.tell(generation, genomes, result, evaluate, vtask)
             genome, sol_vectors, val = strategy.solution()
             every = config.selection.every  # None: select every generation
-            due = every is None or evaluate.steps - last_selection >= every or _spent(config, evaluate.steps, clock)
+            due = every is None or evaluate.steps - last_selection >= every or budget.spent(evaluate.steps)
             if due:
                 if val is None:
                     val = float(evaluate([genome], sol_vectors, vtask).fitness[0])
@@ -211,9 +211,9 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                     best_val, best_theta = val, flat.materialize(genome, sol_vectors).copy()
             else:
                 val = None
-            seconds = clock.stop()
+            seconds = budget.stop()
             finite = result.fitness[np.isfinite(result.fitness)]
-            row = {"generation": generation, "steps": evaluate.steps, "elapsed_s": round(clock.elapsed, 3),
+            row = {"generation": generation, "steps": evaluate.steps, "elapsed_s": round(budget.elapsed, 3),
                    "fitness_best": float(finite.max()) if len(finite) else None,
                    "fitness_mean": float(finite.mean()) if len(finite) else None,
                    "fitness_median": float(np.median(finite)) if len(finite) else None,
@@ -222,7 +222,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                    **strategy.metrics()}
             run_dir.log(row)
             run_dir.save_checkpoint({"generation": generation, "steps": evaluate.steps,
-                                     "elapsed": clock.elapsed, "best_val": best_val, "best_theta": best_theta,
+                                     "elapsed": budget.elapsed, "best_val": best_val, "best_theta": best_theta,
                                      "last_selection": last_selection,
                                      "norm": norm, "strategy": strategy.state()})
             progress(evaluate.steps, config.budget_steps,
@@ -232,7 +232,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
         evaluate.evaluator.close()
     if best_theta is None:
         raise RunDirError(f"{run_dir.path}: the budget was spent before the first generation ended")
-    summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(clock.elapsed, 2),
+    summary = {"steps": evaluate.steps, "generations": generation, "train_s": round(budget.elapsed, 2),
                "budget_overshoot_steps": max(0, evaluate.steps - config.budget_steps) if config.budget_steps else None,
                "budget": {"steps": config.budget_steps, "minutes": config.budget_minutes},
                "pop": config.pop, "sigma": config.sigma, "best_val": best_val}
@@ -263,10 +263,6 @@ def measure_input_norm(config: EvolutionConfig) -> tuple[list, int]:
     mean = total / max(count, 1)
     std = np.sqrt(np.maximum(squares / max(count, 1) - mean * mean, 0.0)) + 1e-3
     return [mean.round(6).tolist(), std.round(6).tolist()], int(res.steps.sum())
-
-
-def _spent(config: EvolutionConfig, steps: int, clock: Clock) -> bool:
-    return (config.budget_steps is not None and steps >= config.budget_steps) or clock.spent()
 
 
 def ranks_centered(x: np.ndarray) -> np.ndarray:

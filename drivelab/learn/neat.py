@@ -48,7 +48,7 @@ from ..envs.drive import DriveCore
 from ..envs.loop import Step, drive_until_done
 from ..files import atomic_write
 from ..sim.tracks import track_set
-from .base import Clock, ConfigError, LearnerConfig, Selection, Trained, begin
+from .base import Budget, ConfigError, LearnerConfig, Selection, Trained, begin
 from .settings import StyleName, setting
 from .neat_reproduction import SCHEMES
 from .rundir import RunDirError
@@ -158,7 +158,7 @@ class Config(LearnerConfig):
     reward: Literal["checkpoints", "safe"] = setting("checkpoints", "training reward", flag=True)
     episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: the NEAT driving paper "
                                                "trained on one track)")
-    episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
+    episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-budget)")
     selection: Selection = Field(Selection(), description="how the kept genome is chosen among the generations' "
                                                           "best (learn.base.Selection)")
     heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps): a "
@@ -273,7 +273,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     steps, last_selection = 0, 0
     best, best_fitness, best_selection, first_train_lap, first_heldout_lap = None, -np.inf, -np.inf, None, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] < ck["population"].generation)
-    clock = Clock(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
     if ck is not None:
         pop = ck["population"]
         random.setstate(ck["random"])
@@ -282,8 +282,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         first_train_lap, first_heldout_lap = ck["first_train_lap"], ck["first_heldout_lap"]
     else:
         pop = neat.Population(cfg, seed=config.seed)
-    while pop.generation < config.generations and not clock.spent():
-        clock.lap()
+    while pop.generation < config.generations and not budget.spent():
+        budget.lap()
         gen = pop.generation
         items = sorted(pop.population.items())
         fitness, lapped, used = drive_population([g for _, g in items], cfg, config.style, tracks,
@@ -293,7 +293,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             genome.fitness = float(f)
         gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
         selected = None
-        final = gen + 1 >= config.generations or clock.spent()  # the last generation always selects
+        final = gen + 1 >= config.generations or budget.spent()  # the last generation always selects
         if sel.every is None or steps - last_selection >= sel.every or final or best is None:
             score, _, used = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
                                               sel.reward_of(config), 7_919 * config.seed + gen)
@@ -307,8 +307,8 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         if first_heldout_lap is None and held > 0:
             first_heldout_lap = gen
         species = {int(sid): max(m.fitness for m in s.members.values()) for sid, s in pop.species.species.items()}
-        clock.stop()
-        row = {"generation": gen, "steps": steps, "elapsed_s": round(clock.elapsed, 3),
+        budget.stop()
+        row = {"generation": gen, "steps": steps, "elapsed_s": round(budget.elapsed, 3),
                "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
                "lapped_train": int(lapped.sum()), "selection": selected, "selection_best": best_selection,
                "heldout_laps": held, "n_species": len(species),
@@ -325,7 +325,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         pop.species.speciate(cfg, pop.population, pop.generation)
         pop.generation += 1
         run_dir.save_checkpoint({"population": pop, "random": random.getstate(), "steps": steps,
-                                 "elapsed": clock.elapsed, "best": best, "best_fitness": best_fitness,
+                                 "elapsed": budget.elapsed, "best": best, "best_fitness": best_fitness,
                                  "best_selection": best_selection, "last_selection": last_selection,
                                  "first_train_lap": first_train_lap, "first_heldout_lap": first_heldout_lap})
         progress(pop.generation, config.generations, f"gen {gen}  best {row['fitness_best']:.1f}  "
@@ -339,7 +339,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     plot_neat_network(best, cfg, run_dir.path / "best_network.png",
                       title=f"kept genome {best.key}: fitness {best_fitness:.1f}, selection {best_selection:.1f}")
     plot_species(run_dir.metrics(), run_dir.path / "species.png")
-    summary = {"steps": steps, "generations": pop.generation, "train_s": round(clock.elapsed, 2), "pop": cfg.pop_size,
+    summary = {"steps": steps, "generations": pop.generation, "train_s": round(budget.elapsed, 2), "pop": cfg.pop_size,
                "reproduction": config.reproduction, "best_fitness": best_fitness, "best_selection": best_selection,
                "best_genome": best.key,
                "first_train_lap_generation": first_train_lap, "first_heldout_lap_generation": first_heldout_lap,
