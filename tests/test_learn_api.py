@@ -141,6 +141,15 @@ def test_a_run_selects_with_its_training_reward_unless_told(tmp_path):
     from drivelab.learn.base import selection_text
 
     assert selection_text(learn.make_config("ddqn")) == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
+    # the learners that select by their own rule say it, so the study report states every learner's
+    assert selection_text(learn.make_config("bc", data=["d"], loss="mse", val_drives=[3, 5])) == (
+        "the epoch with the lowest validation MSE on drives 3, 5 (stopping after 3 epochs without a better one)")
+    assert "fewest interventions per lap on seed002-val" in selection_text(learn.make_config("dagger", init="x"))
+    assert selection_text(learn.make_config("dagger", init="x", keep_best=False)).startswith("the last iteration")
+    assert selection_text(learn.make_config("agbc", data=["d"], fitness="accuracy")).startswith(
+        "genomes by their proxy validation accuracy on 20% of the drives")
+    assert all(selection_text(learn.make_config(m, **need)) for m, need in (
+        ("es", {"preset": "rays", "budget_steps": 1}), ("neat", {}), ("bc", {"data": ["d"]})))
 
 
 def test_bc_through_python_and_cli_is_the_same_run(tmp_path):

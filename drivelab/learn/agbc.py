@@ -91,6 +91,11 @@ class Config(LearnerConfig):
     address: str | None = setting(None, "ray: the cluster to join", flag=True, resumable=True)
     eval_suites: SuiteNames = ["seed002-laps"]
 
+    def selection_rule(self) -> str:
+        score = "MAE" if self.fitness == "mae" else "accuracy"
+        return (f"genomes by their proxy validation {score} on {self.val_fraction:.0%} of the drives; the "
+                "best genome's final training keeps the epoch with the lowest validation loss on as many other drives")
+
 
 
 # -- the genetic operators (pure functions of a generator; every result keeps the invariants) --

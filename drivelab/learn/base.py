@@ -92,6 +92,18 @@ class LearnerConfig(Section):
     def preset_name(self) -> str | None:
         return getattr(self, "preset", None)
 
+    def selection_rule(self) -> str | None:
+        """How the run picks the network it hands back, in words (result.json's
+        ``selection``): the shared :class:`Selection` episodes, or a method's own rule."""
+        sel = getattr(self, "selection", None)
+        if sel is None:
+            return None
+        style = getattr(self, "style", "road")
+        cadence = sel.every or getattr(self, "SELECT_EVERY", None)  # None: each generation
+        every = f"every {cadence:,} steps" if cadence else "each generation"
+        return (f"{sel.episodes} episode(s) of {sel.steps} steps on {sel.tracks or style + '/val'}, "
+                f"reward {sel.reward_of(self)}, {every}")
+
 
 @dataclass
 class Trained:
@@ -286,16 +298,9 @@ def source_commit() -> str | None:
     return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
-def selection_text(config) -> str | None:
+def selection_text(config: LearnerConfig) -> str | None:
     """The run's selection rule in words, for result.json and the study report."""
-    sel = getattr(config, "selection", None)
-    if sel is None:
-        return None
-    style = getattr(config, "style", "road")
-    cadence = sel.every or getattr(config, "SELECT_EVERY", None)  # None: each generation
-    every = f"every {cadence:,} steps" if cadence else "each generation"
-    return (f"{sel.episodes} episode(s) of {sel.steps} steps on {sel.tracks or style + '/val'}, "
-            f"reward {sel.reward_of(config)}, {every}")
+    return config.selection_rule()
 
 
 def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,

@@ -96,6 +96,12 @@ class Config(LearnerConfig):
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:
         return Preprocess(self.crop_top, self.crop_bottom, tuple(self.input_shape), jpeg_quality)
 
+    def selection_rule(self) -> str:
+        drives = (f"drives {', '.join(map(str, self.val_drives))}" if self.val_drives
+                  else f"{self.val_fraction:.0%} of the drives, held out")
+        return (f"the epoch with the lowest validation {self.loss.upper()} on {drives} (stopping after "
+                f"{self.patience} epochs without a better one)")
+
     def model_spec(self) -> dict:
         n = self.memory[0]
         outputs = 1 if self.targets == "steering" else 2

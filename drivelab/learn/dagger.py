@@ -105,6 +105,12 @@ class Config(LearnerConfig):
         get_suite(self.val_suite)  # an unknown suite is named now, not after the first iteration
         return self
 
+    def selection_rule(self) -> str:
+        if not self.keep_best:
+            return "the last iteration (no validation drives)"
+        return (f"the iteration with the fewest interventions per lap on {self.val_suite} (then the higher "
+                "MLHP; iteration 0, the initial policy, included)")
+
 
 def betas(config: Config) -> list[float]:
     """beta_i for i = 0 .. N-1 (beta_0 = 1 for exponential and linear: the expert drives first)."""
