@@ -401,3 +401,24 @@ def test_the_run_lifecycle_resumes_from_the_checkpoint_and_counts_time_across_re
     budget.lap()
     budget.elapsed += 40  # as if 40 s of this unit had passed: the unit under way counts
     assert budget.spent() and budget.stop() < 1 and Budget(None, 1e9).spent() is False and Budget(None, steps=10).spent(10)
+
+
+def test_every_method_names_its_model_one_way():
+    from drivelab.cli.train import _overrides
+    from drivelab.learn.base import validate
+    from drivelab.learn.settings import flags
+
+    bc = learn.make_config("bc", data=["d"], model={"name": "resnet", "depth": 32})
+    assert bc.model_spec() == {"name": "resnet", "input_shape": [66, 200], "channels": 3, "outputs": 1, "depth": 32}
+    assert learn.make_config("bc", data=["d"]).model.name == "pilotnet"  # a bare name, the default
+    es = learn.make_config("es", preset="rays", budget_steps=1, policy={"model": {"name": "mlp", "sizes": [16, 8, 1]}})
+    ddqn = learn.make_config("ddqn", preset="rays")
+    assert es.policy.model.kwargs == {"sizes": [16, 8, 1]} and ddqn.model.name == "mlp"
+    # a run folder from before: model NAME and model_kwargs
+    old = validate(learn.METHODS["bc"].config, {"method": "bc", "data": ["d"], "model": "agbc",
+                                                "model_kwargs": {"genome": "S64-Pmax"}}, "config.yaml")
+    assert old.model.model_dump() == {"name": "agbc", "genome": "S64-Pmax"} and "model_kwargs" not in old.model_dump()
+    # the CLI: --model names it, --set model.KEY=V gives its arguments
+    found = {f.name.replace("-", "_"): f for f in flags(learn.METHODS["bc"].config).values()}
+    tree = _overrides(found, {"model": "agbc"}, ["model.genome=S64-Pmax-S128"])
+    assert learn.make_config("bc", data=["d"], **tree).model_spec()["genome"] == "S64-Pmax-S128"

@@ -48,7 +48,7 @@ import torch
 from pydantic import Field
 
 from ..models.agbc import CHANNELS, check, macs, max_pools, parse
-from .base import Budget, ConfigError, LearnerConfig, Trained, begin
+from .base import Budget, ConfigError, LearnerConfig, Trained, begin, validate
 from .settings import BackendName, setting
 from .rundir import FITNESS_CACHE, RunDir, SuiteNames
 
@@ -390,12 +390,14 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                           f"pop, generations or budget_minutes")
     plot_genome(best_name, run_dir.path / "architecture.png", title=f"AGBC best ({config.search}, seed {config.seed})")
     final = run_dir.path / "final"
-    final_config = bc.Config(data=config.data, model="agbc", model_kwargs={"genome": best_name}, cameras=["center"],
+    final_config = bc.Config(data=config.data, model={"name": "agbc", "genome": best_name}, cameras=["center"],
                              input_shape=config.input_shape, crop_top=config.crop_top, crop_bottom=config.crop_bottom,
                              epochs=config.final_epochs, val_drives=final_drives, test_data=config.test_data,
                              seed=config.seed, device=config.device, threads=config.threads, eval_suites=[])
     final_dir = RunDir(final, method="bc")
-    if (final / "config.yaml").is_file() and final_dir.read_config().get("model_kwargs", {}).get("genome") != best_name:
+    trained_for = (validate(bc.Config, final_dir.read_config(), str(final / "config.yaml")).model.kwargs.get("genome")
+                   if (final / "config.yaml").is_file() else best_name)
+    if trained_for != best_name:
         shutil.rmtree(final)  # trained for the best of fewer generations: the search went on since
     final_resume = final_dir.checkpoint_path.is_file()
     if not final_resume:

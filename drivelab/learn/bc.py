@@ -30,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ..data import read_datasets
 from ..data.balance import drop_before_recovery, flatten, upsample
@@ -42,7 +42,7 @@ from ..eval.metrics import steering_metrics
 from ..files import atomic_write
 from ..models import build_model, count_parameters, resolve_device
 from .base import Budget, LearnerConfig, Trained, begin
-from .settings import setting
+from .settings import ModelSpec, setting
 from .rundir import RunDirError, SuiteNames
 
 MODEL_INPUTS = {"cnn_mlp": "image_vector"}
@@ -53,9 +53,9 @@ class Config(LearnerConfig):
 
     method: Literal["bc"] = "bc"
     data: list[str] = setting(help="recordings (Udacity layout or Donkey tubs); repeat for several", flag=True, repeat=True)
-    model: str = setting("pilotnet", "the network (models.MODELS: pilotnet, cnn_mlp, resnet50_frozen, resnet, vgg, "
-                                     "densenet_bc, agbc)", flag=True)
-    model_kwargs: dict = {}
+    model: ModelSpec = setting(ModelSpec(name="pilotnet"), "the network (models.MODELS: pilotnet, cnn_mlp, "
+                               "resnet50_frozen, resnet, vgg, densenet_bc, agbc); its arguments: --set model.KEY=V",
+                               flag=True)
     targets: Literal["steering", "steering_throttle"] = setting("steering", "what the network predicts", flag=True)
     cameras: list[str] = setting(["center", "left", "right"], "cameras to train on (comma list of center, left, "
                                                                            "right)", flag=True)
@@ -93,6 +93,18 @@ class Config(LearnerConfig):
     backbone_weights: str | None = setting(None, "resnet50_frozen: a torchvision ResNet-50 state dict to freeze "
                                                  "(see pretrain-backbone)", flag=True)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _model_kwargs(cls, data):
+        """Runs made before every method named its model one way wrote ``model: NAME`` and
+        ``model_kwargs: {...}``; read as ``model: {name: NAME, ...}``."""
+        if isinstance(data, dict) and "model_kwargs" in data:
+            data = dict(data)
+            kwargs = data.pop("model_kwargs") or {}
+            model = data.get("model", "pilotnet")
+            data["model"] = {**({"name": model} if isinstance(model, str) else model), **kwargs}
+        return data
+
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:
         return Preprocess(self.crop_top, self.crop_bottom, tuple(self.input_shape), jpeg_quality)
 
@@ -105,11 +117,10 @@ class Config(LearnerConfig):
     def model_spec(self) -> dict:
         n = self.memory[0]
         outputs = 1 if self.targets == "steering" else 2
-        spec = {"name": self.model, "input_shape": list(self.input_shape), "channels": 3 * n, "outputs": outputs,
-                **self.model_kwargs}
+        spec = self.model.spec(input_shape=list(self.input_shape), channels=3 * n, outputs=outputs)
         if self.backbone_weights:
-            if self.model != "resnet50_frozen":
-                raise ValueError(f"backbone_weights is for model resnet50_frozen, not {self.model!r}")
+            if self.model.name != "resnet50_frozen":
+                raise ValueError(f"backbone_weights is for model resnet50_frozen, not {self.model.name!r}")
             spec["backbone_weights"] = self.backbone_weights
         return spec
 
@@ -226,7 +237,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
 
     cache = DecodedCache(data, cameras, pre, cache_dir, progress=decoding)
     decode_s = time.perf_counter() - t0
-    inputs = MODEL_INPUTS.get(config.model, "image")
+    inputs = MODEL_INPUTS.get(config.model.name, "image")
     augment = Augment() if config.augment else None
     train_ds = DrivingDataset(data, pre, cameras, cache, augment=augment, seed=config.seed, targets=config.targets,
                               side_correction=config.side_correction, memory=tuple(config.memory), rows=train_rows,
@@ -286,14 +297,14 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                          preprocessing=pre.to_dict(), memory=tuple(config.memory),
                          state_input="previous_action" if inputs == "image_vector" else None, device=config.device)
     rows = run_dir.metrics()
-    summary = {"model": config.model, "epochs": len(rows), "train_s": round(budget.elapsed, 2), "decode_s": round(decode_s, 2),
+    summary = {"model": config.model.name, "epochs": len(rows), "train_s": round(budget.elapsed, 2), "decode_s": round(decode_s, 2),
                "cache_built": cache.built, "parameters": count_parameters(model), "n_train": len(train_ds),
                "n_val": len(val_ds), "best_val_loss": best, "offline": offline, "selection_offline": selection_offline,
                "budget": {"epochs": config.epochs, "minutes": config.budget_minutes}}
     return Trained(config, driver, summary, ("epoch", "epoch"),
                    [(f"loss ({config.loss.upper()})", [("train_loss", "train"), ("val_loss", "validation")]),
                     ("validation steering error", [("val_mae", "MAE"), ("val_balanced_mae", "balanced MAE")])],
-                   f"{config.model} behavior cloning (seed {config.seed})")
+                   f"{config.model.name} behavior cloning (seed {config.seed})")
 
 
 def test_metrics(model, config: Config, pre: Preprocess, inputs: str, device) -> dict:

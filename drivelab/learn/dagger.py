@@ -287,7 +287,7 @@ def fine_tune(model, opt, recipe: bc.Config, config: Config, run_dir: RunDir, in
         rows = rows[upsample(log.steering[rows], rng)]
     ds = DrivingDataset(log, pre, ["center"], cache, augment=Augment() if recipe.augment else None,
                         seed=config.seed, targets=recipe.targets, memory=tuple(recipe.memory), rows=rows,
-                        inputs=bc.MODEL_INPUTS.get(recipe.model, "image"))
+                        inputs=bc.MODEL_INPUTS.get(recipe.model.name, "image"))
     loss_fn = bc.loss_function(recipe)
     total = seen = 0
     for epoch in range(config.epochs):

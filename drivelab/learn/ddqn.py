@@ -49,7 +49,7 @@ from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
 from ..sim import auto_threads
 from .base import Budget, LearnerConfig, Selection, Trained, begin
-from .settings import RewardName, StyleName, setting
+from .settings import ModelSpec, RewardName, StyleName, setting
 from .rundir import RunDirError
 
 class Config(LearnerConfig):
@@ -57,7 +57,7 @@ class Config(LearnerConfig):
 
     method: Literal["ddqn"] = "ddqn"
     preset: str = "seed001"
-    model: dict
+    model: ModelSpec
     obs_mode: str | list[str] = "camera"
     camera_shape: list[int] = [80, 80]
     frame_stack: int = Field(1, ge=1, description="frames stacked on channels (Felix Yu: 4)")
@@ -106,9 +106,9 @@ class Config(LearnerConfig):
         return (1 if self.grey else 3) * self.frame_stack
 
     def model_spec(self) -> dict:
-        if self.model.get("name") == "mlp":
-            return dict(self.model)
-        return {**self.model, "channels": self.channels}
+        if self.model.name == "mlp":
+            return self.model.spec()
+        return {**self.model.spec(), "channels": self.channels}
 
 
 # -- observations ---------------------------------------------------------------------

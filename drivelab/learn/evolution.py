@@ -28,14 +28,14 @@ from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTas
 from ..sim.tracks import track_set
 from .base import Budget, ConfigError, LearnerConfig, Selection, Trained, begin
 from .rundir import RunDirError
-from .settings import BackendName, RewardName, Section, StyleName, setting
+from .settings import BackendName, ModelSpec, RewardName, Section, StyleName, setting
 
 # rng purposes: one independent stream per use within a generation
 TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
 
 
 class PolicyConfig(Section):
-    model: dict
+    model: ModelSpec
     normalize: bool = Field(False, description="standardise vector inputs by moments measured at the start")
     obs_mode: str | list[str] = "rays"
     action_mode: Literal["continuous", "steer", "discrete", "neat"] = "steer"
@@ -45,7 +45,7 @@ class PolicyConfig(Section):
     def spec(self, norm: list | None = None) -> PolicySpec:
         """The population's policy; ``norm`` = measured input (means, stds), if any."""
         obs = self.obs_mode if isinstance(self.obs_mode, str) else tuple(self.obs_mode)
-        model = self.model if norm is None else {**self.model, "norm": norm}
+        model = self.model.spec() if norm is None else {**self.model.spec(), "norm": norm}
         return PolicySpec(model, obs, self.action_mode, tuple(self.camera_shape), tuple(self.cameras))
 
 
@@ -175,7 +175,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     best_val, best_theta = -np.inf, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] <= ck["generation"])
     norm = None if ck is None else ck.get("norm")
-    if ck is None and config.policy.normalize and "norm" not in config.policy.model:
+    if ck is None and config.policy.normalize and "norm" not in config.policy.model.kwargs:
         progress(0, config.budget_steps, "measuring input moments (generation 0)")
         norm, steps = measure_input_norm(config)
     spec = config.policy.spec(norm)

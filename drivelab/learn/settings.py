@@ -17,7 +17,7 @@ import typing
 from dataclasses import dataclass
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic.fields import FieldInfo
 from pydantic_core import core_schema
 
@@ -58,6 +58,30 @@ class OneOf:
             return value
 
         return core_schema.no_info_after_validator_function(check, handler(source))
+
+
+class ModelSpec(Section):
+    """A network, named the same way by every method: ``{name: pilotnet}``, or with its
+    arguments ``{name: mlp, sizes: [16, 1]}`` (``models.MODELS`` lists the names; a bare
+    ``pilotnet`` is the model with its defaults). The arguments are the model's own, so the
+    model checks them when it is built."""
+
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
+    name: str = Field(description="the model's name in models.MODELS")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _a_bare_name(cls, value):
+        return {"name": value} if isinstance(value, str) else value
+
+    @property
+    def kwargs(self) -> dict:
+        """The model's arguments (everything but its name)."""
+        return dict(self.model_extra or {})
+
+    def spec(self, **more) -> dict:
+        """The spec ``models.build_model`` takes: the name first, then ``more``, then the arguments."""
+        return {"name": self.name, **more, **self.kwargs}
 
 
 RewardName = Annotated[str, OneOf("reward", tuple(REWARDS))]
@@ -126,6 +150,9 @@ def flags(cls: type[BaseModel]) -> dict[str, Flag]:
                 text = f"{text}: {' | '.join(names)}" if text else " | ".join(names)
             if flag in out:
                 raise TypeError(f"{cls.__name__}: --{flag} is declared by {out[flag].path} and {prefix}{name}")
+            if info.annotation is ModelSpec:  # --model NAME names it; --set model.KEY=V gives its arguments
+                out[flag] = Flag(flag, f"{prefix}{name}.name", str, text, False)
+                continue
             out[flag] = Flag(flag, prefix + name, info.annotation, text, bool(meta.get("repeat")))
     return out
 

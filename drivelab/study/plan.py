@@ -342,7 +342,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
         train = config.generations * (config.pop or 50) * 1_500 / 40_000
     elif method == "bc":
         train = config.epochs * rows * len(config.cameras) * (1 - config.val_fraction) / \
-            _images_per_s(config.model, config.input_shape)
+            _images_per_s(config.model.name, config.input_shape)
     elif method == "dagger":  # drive m states (every-th step kept), then fine-tune on the growing aggregate
         init_rows, m = 4 * STEPS_PER_LAP // 2, config.iteration_length
         fine_tune = sum(config.epochs * (init_rows + m * (i + 1)) for i in range(config.iterations)) / BC_IMAGES_PER_S
@@ -360,7 +360,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
         train = min(train, 60 * config.budget_minutes)
     rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
     if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders: its forward
-        model = "agbc" if method == "agbc" else config.model  # pass is about half a training step
+        model = "agbc" if method == "agbc" else config.model.name  # pass is about half a training step
         rate = min(rate, INFERENCE_PER_TRAINING * _images_per_s(model, config.input_shape))
     evals = sum(sum(min(e.max_steps, e.laps * STEPS_PER_LAP) if e.laps else e.max_steps  # a lap ends its episode
                     for e in get_suite(s).episodes) for s in config.eval_suites) / rate
