@@ -21,16 +21,17 @@ from chromium import find_chromium, open_page
 from conftest import cli
 
 ROOT = Path(__file__).resolve().parents[1]
-# selection on training circuits: the report suite (seed002-val) holds the first validation circuits
+# selection on training circuits: the report suite (circuit/val) holds the first validation circuits
 TINY_ES = {"style": "circuit", "pop": 8, "episode_steps": 100,
            "selection": {"steps": 100, "episodes": 2, "tracks": "circuit/train"}}
 
 
 def tiny_study(tmp_path, **extra) -> Path:
-    data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["seed002-val"],
+    data = {"name": "tiny", "description": "two methods, tiny budgets", "seeds": [0, 1], "suites": ["circuit/val"],
             "budget": {"steps": 2000}, "videos": True,
             "learners": [{"name": "rs", "method": "rs", "preset": "rays", "set": TINY_ES},
-                         {"name": "es", "method": "es", "preset": "rays", "set": TINY_ES}], **extra}
+                         {"name": "es", "method": "es", "preset": "rays",  # no track pictures: rs has them
+                          "set": {**TINY_ES, "eval_pictures": False}}], **extra}
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -162,13 +163,13 @@ def test_bad_study_files_are_named(tmp_path, change, message):
 
 
 # -- end to end ------------------------------------------------------------------------
-PAPER_TABLE = {"title": "A paper's table", "suite": "seed002-val", "learners": ["es", "rs"],
+PAPER_TABLE = {"title": "A paper's table", "suite": "circuit/val", "learners": ["es", "rs"],
                "columns": [{"key": "summary.mlhp_mean", "label": "MLHP", "format": "{:.1%}"},
                            {"key": "steps", "format": "{:,.0f}"}]}
 
 
 def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
-    claim = {"text": "ES above random search", "suite": "seed002-val", "key": "summary.mlhp_mean",
+    claim = {"text": "ES above random search", "suite": "circuit/val", "key": "summary.mlhp_mean",
              "better": ["es"], "worse": ["rs"], "format": "{:.1%}"}
     path, out = tiny_study(tmp_path, tables=[PAPER_TABLE], claims=[claim]), tmp_path / "study"
     plan = json.loads(cli("study", str(path), "--out", str(out), "--dry-run", "--json").stdout)
@@ -194,7 +195,7 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     assert "| rs (rays) |" in md and "| es (rays) |" in md and "IQM and mean of MLHP" in md
     # the same numbers as the runs' own results
     means = [json.loads((out / "runs" / "rs" / f"seed={s}" / "result.json").read_text())
-             ["eval"]["seed002-val"]["summary"]["mlhp_mean"] for s in (0, 1)]
+             ["eval"]["circuit/val"]["summary"]["mlhp_mean"] for s in (0, 1)]
     runs = f"{means[0]:.1%}, {means[1]:.1%}"  # two runs: their values, no spread, no interval
     assert runs in md and not re.search(r"\[[-\d.]+%?, [-\d.]+%?\]", md)
     assert "n = 2: no interval" in md and "Probability that" not in md
@@ -204,7 +205,7 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     assert f"| rs (rays) | {runs} |" in paper and "| n = 2 |" in paper
     claims = md.split("## Claims")[1].split("##")[0]
     assert "| es (rays) vs rs (rays) |" in claims and "not resolved at n = 2 vs 2" in claims
-    assert list((out / "runs" / "rs" / "seed=0" / "eval" / "seed002-val").glob("track_*.png"))  # eval_pictures' default
+    assert list((out / "runs" / "rs" / "seed=0" / "eval" / "circuit_val").glob("track_*.png"))  # eval_pictures' default
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
     assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline
