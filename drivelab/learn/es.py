@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from ..parallel import Genome, noise
 from .evolution import SAMPLE, EvolutionConfig, Strategy, ranks_centered, rng, seeds
@@ -34,11 +34,9 @@ class Config(EvolutionConfig):
     method: Literal["es"] = "es"
     es: ESSettings = ESSettings()
 
-    @model_validator(mode="after")
-    def _mirrored(self):
+    def check_method(self) -> None:
         if self.es.variant == "openai" and self.pop % 2:
             raise ValueError(f"pop {self.pop}: OpenAI ES samples mirrored pairs, so pop must be even")
-        return self
 
     def make_strategy(self, flat):
         return ES(self, flat)

@@ -82,7 +82,11 @@ class EvolutionConfig(LearnerConfig):
             raise ValueError("give a budget: budget_steps and/or budget_minutes")
         if self.NEEDS_SIGMA and self.sigma <= 0:
             raise ValueError(f"{self.method} needs sigma > 0")
+        self.check_method()
         return self
+
+    def check_method(self) -> None:
+        """A method's own checks across its settings (raise ValueError naming the fault)."""
 
     def generation_steps(self) -> int:
         """A generation's training steps when no episode ends early (selection steps come on top)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from ..parallel import Genome
 from .evolution import PARENTS, SAMPLE, EvolutionConfig, Strategy, rng, seeds
@@ -32,11 +32,9 @@ class Config(EvolutionConfig):
     method: Literal["ga"] = "ga"
     ga: GASettings = GASettings()
 
-    @model_validator(mode="after")
-    def _truncation(self):
+    def check_method(self) -> None:
         if self.ga.truncation > self.pop - 1:
             raise ValueError(f"truncation {self.ga.truncation} must be below pop {self.pop}")
-        return self
 
     def make_strategy(self, flat):
         return GA(self, flat)
