@@ -422,3 +422,17 @@ def test_every_method_names_its_model_one_way():
     found = {f.name.replace("-", "_"): f for f in flags(learn.METHODS["bc"].config).values()}
     tree = _overrides(found, {"model": "agbc"}, ["model.genome=S64-Pmax-S128"])
     assert learn.make_config("bc", data=["d"], **tree).model_spec()["genome"] == "S64-Pmax-S128"
+
+
+def test_a_run_folder_from_before_the_selection_rule_reads_as_the_rule_it_ran_with():
+    from drivelab.learn.base import selection_text, validate
+
+    old = {"method": "ddqn", "preset": "seed001", "reward": "cte_delta", "budget_steps": 300_000,
+           "model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15},
+           "eval_every": 20_000, "val_episodes": 4, "val_steps": 1200}
+    config = validate(learn.METHODS["ddqn"].config, old, "config.yaml")
+    # those runs kept the network that validated best with Eq. 1, whatever their training reward
+    assert selection_text(config) == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
+    es = validate(learn.METHODS["es"].config, {**learn.make_config("es", preset="seed001").model_dump(
+        exclude={"selection"}), "val_episodes": 2, "val_steps": 600}, "config.yaml")
+    assert (es.selection.episodes, es.selection.steps, es.selection.reward) == (2, 600, "cte")

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Literal
 
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 import drivelab
 
@@ -88,6 +88,22 @@ class LearnerConfig(Section):
     eval_videos: bool = setting(False, "MP4s of the best and worst episode of each suite", flag=True, resumable=True)
     eval_pictures: bool = setting(True, "a picture of each evaluated track with the driven trajectories",
                                   flag=True, resumable=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _before_the_selection_rule(cls, data):
+        """Runs made before the one selection rule wrote ``val_episodes``, ``val_steps`` (and
+        DDQN ``eval_every``) and always selected with Eq. 1: read as that ``selection``, so
+        such a run folder still resumes as it ran."""
+        old = ("val_episodes", "episodes"), ("val_steps", "steps"), ("eval_every", "every")
+        if not isinstance(data, dict) or not any(key in data for key, _ in old):
+            return data
+        data, selection = dict(data), dict(data.get("selection") or {})
+        for key, new in old:
+            if key in data:
+                selection.setdefault(new, data.pop(key))
+        data["selection"] = {"reward": "cte", **selection}
+        return data
 
     def preset_name(self) -> str | None:
         return getattr(self, "preset", None)
