@@ -138,17 +138,21 @@ def test_a_run_selects_with_its_training_reward_unless_told(tmp_path):
     assert val_task(told).reward == "cte" and val_task(told).track_seeds == (1000, 1001, 1002, 1003)
     with pytest.raises(learn.ConfigError, match="unknown reward 'cte2'"):
         learn.make_config("ddqn", selection={"reward": "cte2"})
-    from drivelab.learn.base import selection_text
+    assert learn.make_config("ddqn").selection_rule() == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
+    from drivelab.learn.base import Selection
 
-    assert selection_text(learn.make_config("ddqn")) == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
+    each, spaced = Selection(), Selection(every=1_000)  # the cadence every selecting loop asks
+    assert each.due(10, 0, final=False) and not each.due(10, 0, False, default_every=500)
+    assert not spaced.due(1_500, 600, final=False) and spaced.due(1_600, 600, final=False)
+    assert spaced.due(1_500, 600, final=True)  # the run's end always selects
     # the learners that select by their own rule say it, so the study report states every learner's
-    assert selection_text(learn.make_config("bc", data=["d"], loss="mse", val_drives=[3, 5])) == (
+    assert learn.make_config("bc", data=["d"], loss="mse", val_drives=[3, 5]).selection_rule() == (
         "the epoch with the lowest validation MSE on drives 3, 5 (stopping after 3 epochs without a better one)")
-    assert "fewest interventions per lap on seed002-val" in selection_text(learn.make_config("dagger", init="x"))
-    assert selection_text(learn.make_config("dagger", init="x", keep_best=False)).startswith("the last iteration")
-    assert selection_text(learn.make_config("agbc", data=["d"], fitness="accuracy")).startswith(
+    assert "fewest interventions per lap on seed002-val" in learn.make_config("dagger", init="x").selection_rule()
+    assert learn.make_config("dagger", init="x", keep_best=False).selection_rule().startswith("the last iteration")
+    assert learn.make_config("agbc", data=["d"], fitness="accuracy").selection_rule().startswith(
         "genomes by their proxy validation accuracy on 20% of the drives")
-    assert all(selection_text(learn.make_config(m, **need)) for m, need in (
+    assert all(learn.make_config(m, **need).selection_rule() for m, need in (
         ("es", {"preset": "rays", "budget_steps": 1}), ("neat", {}), ("bc", {"data": ["d"]})))
 
 
@@ -425,14 +429,14 @@ def test_every_method_names_its_model_one_way():
 
 
 def test_a_run_folder_from_before_the_selection_rule_reads_as_the_rule_it_ran_with():
-    from drivelab.learn.base import selection_text, validate
+    from drivelab.learn.base import validate
 
     old = {"method": "ddqn", "preset": "seed001", "reward": "cte_delta", "budget_steps": 300_000,
            "model": {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15},
            "eval_every": 20_000, "val_episodes": 4, "val_steps": 1200}
     config = validate(learn.METHODS["ddqn"].config, old, "config.yaml")
     # those runs kept the network that validated best with Eq. 1, whatever their training reward
-    assert selection_text(config) == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
+    assert config.selection_rule() == "4 episode(s) of 1200 steps on road/val, reward cte, every 20,000 steps"
     es = validate(learn.METHODS["es"].config, {**learn.make_config("es", preset="seed001").model_dump(
         exclude={"selection"}), "val_episodes": 2, "val_steps": 600}, "config.yaml")
     assert (es.selection.episodes, es.selection.steps, es.selection.reward) == (2, 600, "cte")

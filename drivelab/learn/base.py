@@ -64,6 +64,13 @@ class Selection(Section):
     def reward_of(self, config) -> str:
         return self.reward or config.reward
 
+    def due(self, steps: int, last: int, final: bool, default_every: int | None = None) -> bool:
+        """Whether a selection is due at ``steps`` (the last one at ``last``): each generation
+        when neither ``every`` nor the method's ``default_every`` is set, else every that many
+        steps; and always at the run's end (``final``)."""
+        every = self.every or default_every
+        return every is None or steps - last >= every or final
+
     def track_seeds(self, style: str) -> list[int]:
         from ..sim.tracks import track_set
 
@@ -289,7 +296,7 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
               **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
-              "drivelab_version": drivelab.__version__, "source": source_commit(), "selection": selection_text(config),
+              "drivelab_version": drivelab.__version__, "source": source_commit(), "selection": config.selection_rule(),
               "tracks": run_sets(config), "eval": evaluations}
     atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
     return RunResult(run_dir.path, result, trained.driver, config)
@@ -312,11 +319,6 @@ def source_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return head.stdout.strip() + ("+dirty" if dirty else "")
-
-
-def selection_text(config: LearnerConfig) -> str | None:
-    """The run's selection rule in words, for result.json and the study report."""
-    return config.selection_rule()
 
 
 def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bool = False,

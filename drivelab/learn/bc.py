@@ -101,8 +101,7 @@ class Config(LearnerConfig):
         if isinstance(data, dict) and "model_kwargs" in data:
             data = dict(data)
             kwargs = data.pop("model_kwargs") or {}
-            model = data.get("model", "pilotnet")
-            data["model"] = {**({"name": model} if isinstance(model, str) else model), **kwargs}
+            data["model"] = {**ModelSpec.model_validate(data.get("model", "pilotnet")).model_dump(), **kwargs}
         return data
 
     def preprocess(self, jpeg_quality: int | None) -> Preprocess:

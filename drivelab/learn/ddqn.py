@@ -367,7 +367,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             target.load_state_dict(q.state_dict())
         budget.stop()
         # validate, log, checkpoint (their time is not training time)
-        if step - last_eval >= (config.selection.every or config.SELECT_EVERY) or budget.spent(step):
+        if config.selection.due(step, last_eval, budget.spent(step), default_every=config.SELECT_EVERY):
             val = greedy_validation(config, q, device)
             if val > best_val:
                 best_val, best_state = val, {k: v.detach().cpu().clone() for k, v in q.state_dict().items()}

@@ -205,9 +205,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
                     "(non-finite weights or outputs); fitness -inf")
             strategy.tell(generation, genomes, result, evaluate, vtask)
             genome, sol_vectors, val = strategy.solution()
-            every = config.selection.every  # None: select every generation
-            due = every is None or evaluate.steps - last_selection >= every or budget.spent(evaluate.steps)
-            if due:
+            if config.selection.due(evaluate.steps, last_selection, final=budget.spent(evaluate.steps)):
                 if val is None:
                     val = float(evaluate([genome], sol_vectors, vtask).fitness[0])
                 last_selection = evaluate.steps

@@ -158,7 +158,7 @@ class Config(LearnerConfig):
     reward: Literal["checkpoints", "safe"] = setting("checkpoints", "training reward", flag=True)
     episodes: int = Field(1, ge=1, description="training tracks (ninety/train, drawn once by the seed: the NEAT driving paper "
                                                "trained on one track)")
-    episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-budget)")
+    episode_steps: int = Field(1500, ge=1, description="steps per episode (never wall-clock)")
     selection: Selection = Field(Selection(), description="how the kept genome is chosen among the generations' "
                                                           "best (learn.base.Selection)")
     heldout_suite: str = Field("seed003", description="suite the generation's best genome drives (clean laps): a "
@@ -294,7 +294,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         gen_best = max((g for _, g in items), key=lambda g: (g.fitness, -g.key))
         selected = None
         final = gen + 1 >= config.generations or budget.spent()  # the last generation always selects
-        if sel.every is None or steps - last_selection >= sel.every or final or best is None:
+        if sel.due(steps, last_selection, final) or best is None:
             score, _, used = drive_population([gen_best], cfg, config.style, sel_tracks, sel.steps,
                                               sel.reward_of(config), 7_919 * config.seed + gen)
             steps += used  # selection episodes are spent steps, as in evolution.py
