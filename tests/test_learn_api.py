@@ -264,8 +264,9 @@ def test_a_run_cut_off_in_its_evaluation_resumes_without_driving_it_again(tmp_pa
 
 
 def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, monkeypatch):
-    # torch's sums depend on its thread count: a run that names one must train on it
-    # whatever an earlier evaluation left, and leave the caller's count as it was
+    # torch's sums depend on its thread count: a run that names one must train and evaluate
+    # on it whatever an earlier run left, and leave the caller's count as it was
+    import drivelab.eval.evaluate as evaluation
     from drivelab import sim
 
     seen = []
@@ -273,11 +274,15 @@ def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, mo
     real = method.train
     monkeypatch.setattr(type(method), "train", lambda self, *a, **k: seen.append(
         (torch.get_num_threads(), sim.fixed_num_threads())) or real(*a, **k))
+    real_evaluate = evaluation.evaluate
+    monkeypatch.setattr(evaluation, "evaluate", lambda *a, **k: seen.append(
+        (torch.get_num_threads(), sim.fixed_num_threads())) or real_evaluate(*a, **k))
+    torch.set_num_threads(2)
     before = torch.get_num_threads()
     config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50, selection={"steps": 50, "episodes": 1},
-                               eval_suites=[], threads=1)
+                               eval_suites=["road/test"], eval_pictures=False, threads=1)
     learn.run(config, tmp_path / "run")
-    assert seen == [(1, 1)]
+    assert seen == [(1, 1), (1, 1)]  # the training, then the evaluation
     assert torch.get_num_threads() == before and sim.fixed_num_threads() is None
 
 

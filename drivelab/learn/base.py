@@ -290,9 +290,9 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
                 title=trained.curve_title)
     config = trained.config
     log(f"evaluating the trained driver on {', '.join(config.eval_suites)}")
-    evaluations = finish(run_dir, trained.driver, config.eval_suites, seed=config.seed, videos=config.eval_videos,
-                         pictures=config.eval_pictures,
-                         progress=progress)
+    with threads_fixed(config.threads):  # the evaluation's torch sums on the run's count too
+        evaluations = finish(run_dir, trained.driver, config.eval_suites, seed=config.seed,
+                             videos=config.eval_videos, pictures=config.eval_pictures, progress=progress)
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
               **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
