@@ -10,7 +10,7 @@ one did.
 from __future__ import annotations
 
 import pickle
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -23,14 +23,6 @@ from .settings import Section
 
 class CMAESSettings(Section):
     diagonal_above: int = Field(1000, ge=0, description="sep-CMA (diagonal covariance) above this many parameters")
-
-
-class Config(EvolutionConfig):
-    method: Literal["cmaes"] = "cmaes"
-    cmaes: CMAESSettings = CMAESSettings()
-
-    def make_strategy(self, flat):
-        return CMAES(self, flat)
 
 
 class _Randn:
@@ -84,5 +76,12 @@ class CMAES(Strategy):
     def load_state(self, state):
         self.es = pickle.loads(state["es"])
         self.randn = self.es.opts["randn"]  # the one object pycma's sampler also holds
+
+
+class Config(EvolutionConfig):
+    method: Literal["cmaes"] = "cmaes"
+    cmaes: CMAESSettings = CMAESSettings()
+    STRATEGY: ClassVar[type[Strategy]] = CMAES
+
 
 __all__ = ["Config", "train", "CMAES"]

@@ -13,7 +13,7 @@ generation, the individuals as seeds.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -28,18 +28,6 @@ class ESSettings(Section):
     variant: Literal["openai", "plain"] = "openai"
     lr: float = setting(0.01, "ES step size (Adam for openai, plain SGD for plain)", flag=True, gt=0.0)
     l2: float = Field(0.005, ge=0.0, description="weight decay (openai)")
-
-
-class Config(EvolutionConfig):
-    method: Literal["es"] = "es"
-    es: ESSettings = ESSettings()
-
-    def check_method(self) -> None:
-        if self.es.variant == "openai" and self.pop % 2:
-            raise ValueError(f"pop {self.pop}: OpenAI ES samples mirrored pairs, so pop must be even")
-
-    def make_strategy(self, flat):
-        return ES(self, flat)
 
 
 class Adam:
@@ -59,6 +47,11 @@ class Adam:
 
 
 class ES(Strategy):
+    @classmethod
+    def check(cls, config) -> None:
+        if config.es.variant == "openai" and config.pop % 2:
+            raise ValueError(f"pop {config.pop}: OpenAI ES samples mirrored pairs, so pop must be even")
+
     def __init__(self, config, flat):
         super().__init__(config, flat)
         self.center = flat.initial(config.seed)
@@ -105,5 +98,12 @@ class ES(Strategy):
 
     def load_state(self, state):
         self.center, self.adam.m, self.adam.v, self.adam.t = state["center"], state["m"], state["v"], state["t"]
+
+
+class Config(EvolutionConfig):
+    method: Literal["es"] = "es"
+    es: ESSettings = ESSettings()
+    STRATEGY: ClassVar[type[Strategy]] = ES
+
 
 __all__ = ["Config", "train", "ES"]

@@ -75,6 +75,7 @@ class EvolutionConfig(LearnerConfig):
     chunk: int = Field(16, ge=1, description="individuals per batched network call (fixed batch shape)")
 
     NEEDS_SIGMA: ClassVar[bool] = True
+    STRATEGY: ClassVar[type["Strategy"]]  # the method's ask / tell class; its module sets it
 
     @model_validator(mode="after")
     def _checks(self):
@@ -82,18 +83,15 @@ class EvolutionConfig(LearnerConfig):
             raise ValueError("give a budget: budget_steps and/or budget_minutes")
         if self.NEEDS_SIGMA and self.sigma <= 0:
             raise ValueError(f"{self.method} needs sigma > 0")
-        self.check_method()
+        self.STRATEGY.check(self)
         return self
-
-    def check_method(self) -> None:
-        """A method's own checks across its settings (raise ValueError naming the fault)."""
 
     def generation_steps(self) -> int:
         """A generation's training steps when no episode ends early (selection steps come on top)."""
         return self.pop * self.episodes * self.episode_steps
 
     def make_strategy(self, flat: FlatParams) -> "Strategy":
-        raise NotImplementedError
+        return self.STRATEGY(self, flat)
 
 
 # -- the pieces strategies see ------------------------------------------------------
@@ -123,6 +121,10 @@ class Strategy:
 
     def __init__(self, config: EvolutionConfig, flat: FlatParams):
         self.config, self.flat = config, flat
+
+    @classmethod
+    def check(cls, config: EvolutionConfig) -> None:
+        """The method's own checks across its settings (raise ValueError naming the fault)."""
 
     def ask(self, generation: int) -> tuple[list[Genome], np.ndarray | None]:
         raise NotImplementedError

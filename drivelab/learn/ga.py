@@ -12,7 +12,7 @@ integers, and the checkpoint stores only the chains.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -28,19 +28,12 @@ class GASettings(Section):
     elite_candidates: int = Field(3, ge=1, description="top candidates re-evaluated on val episodes for the elite")
 
 
-class Config(EvolutionConfig):
-    method: Literal["ga"] = "ga"
-    ga: GASettings = GASettings()
-
-    def check_method(self) -> None:
-        if self.ga.truncation > self.pop - 1:
-            raise ValueError(f"truncation {self.ga.truncation} must be below pop {self.pop}")
-
-    def make_strategy(self, flat):
-        return GA(self, flat)
-
-
 class GA(Strategy):
+    @classmethod
+    def check(cls, config) -> None:
+        if config.ga.truncation > config.pop - 1:
+            raise ValueError(f"truncation {config.ga.truncation} must be below pop {config.pop}")
+
     def __init__(self, config, flat):
         super().__init__(config, flat)
         self.parents: list[Genome] = []
@@ -77,5 +70,12 @@ class GA(Strategy):
     def load_state(self, state):
         self.parents = [Genome.from_list(g) for g in state["parents"]]
         self.elite, self.elite_val = Genome.from_list(state["elite"]), state["elite_val"]
+
+
+class Config(EvolutionConfig):
+    method: Literal["ga"] = "ga"
+    ga: GASettings = GASettings()
+    STRATEGY: ClassVar[type[Strategy]] = GA
+
 
 __all__ = ["Config", "train", "GA"]

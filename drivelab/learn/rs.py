@@ -18,15 +18,6 @@ from .evolution import SAMPLE, EvolutionConfig, Strategy, rng, seeds
 from .evolution import train  # the shared loop is this method's loop
 
 
-class Config(EvolutionConfig):
-    method: Literal["rs"] = "rs"
-    sigma: float = Field(0.0, ge=0.0, description="0: each network's own initialisation; > 0: N(0, sigma^2) weights")
-    NEEDS_SIGMA: ClassVar[bool] = False
-
-    def make_strategy(self, flat):
-        return RandomSearch(self, flat)
-
-
 class RandomSearch(Strategy):
     def __init__(self, config, flat):
         super().__init__(config, flat)
@@ -53,5 +44,13 @@ class RandomSearch(Strategy):
 
     def load_state(self, state):
         self.best = Genome.from_list(state["best"])
+
+
+class Config(EvolutionConfig):
+    method: Literal["rs"] = "rs"
+    sigma: float = Field(0.0, ge=0.0, description="0: each network's own initialisation; > 0: N(0, sigma^2) weights")
+    NEEDS_SIGMA: ClassVar[bool] = False
+    STRATEGY: ClassVar[type[Strategy]] = RandomSearch
+
 
 __all__ = ["Config", "train", "RandomSearch"]
