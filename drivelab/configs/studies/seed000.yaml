@@ -2,7 +2,7 @@
 # DenseNet-BC trained with one recipe on human-like demonstrations on circuits, compared
 # offline (in each run's result.json) and closed loop on seed002-laps, against AGBC's
 # searched network and the random-search control over the same space with the same budget.
-# Sized for 2 cores (3 h 35 min measured; --dry-run says 3 h 20 min): 5 laps of data at
+# Sized for 2 cores (one seed: 3 h 35 min measured; the three seeds here: --dry-run says 5 h 26 min): 5 laps of data at
 # PilotNet's 66x200 input, 3 epochs for every network, and each search 6 genomes x 4 generations with a one-epoch
 # proxy on 800 rows, and genomes of at most 1 G multiply-accumulates per image (DenseNet-BC,
 # the costliest network here, takes 0.93 G; the space's widest genomes 30 G, over 20
@@ -13,7 +13,7 @@
 # --dry-run says).
 name: seed000
 description: The AGBC paper's baselines for AGBC, one recipe, evaluated closed loop.
-seeds: [0]
+seeds: [0, 1, 2]  # 3 runs a learner, so every claim gets a verdict (DenseNet-BC: one, below)
 suites: [seed002-laps]
 videos: true
 recordings:
@@ -37,8 +37,9 @@ learners:
      set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], search: random, pop: 6, generations: 4, proxy_epochs: 1,
            proxy_rows: 800, final_epochs: 3, max_macs: 1.0e+9, backend: pool, workers: 2}}
   # DenseNet-BC last: the longest job (a study cut off keeps the others)
-  - {name: densenet_bc, method: bc, title: DenseNet-BC, set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center],
-                                                             epochs: 3, model: densenet_bc}}
+  # one seed: over 2 hours a run here; its claims stay "not resolved at n = 1"
+  - {name: densenet_bc, method: bc, title: DenseNet-BC, seeds: [0],
+     set: {data: ["{recording:human5}"], test_data: ["{recording:human_test}"], cameras: [center], epochs: 3, model: densenet_bc}}
 tables:
   - title: "The AGBC paper's Table 1: one recipe, offline and closed loop"
     suite: seed002-laps
