@@ -7,7 +7,8 @@ First the encoder alone: frames already drawn, written to MP4. Then the workload
 ``intervene``), draw each 240 x 560 frame (camera view, top-down map, the text band) and
 stream it to the encoder. Its floor is the same drive drawing the same frames into a
 list, in the same process: the ratio says what the encoder adds to drawing (it runs in
-ffmpeg's own process, beside the drawing). Then one track picture, and a whole
+ffmpeg's own process, beside the drawing). Then the same on a walled track (ninety 3),
+one track picture, and a whole
 ``drivelab eval --out`` of a random driver with videos against one without.
 """
 
@@ -35,7 +36,7 @@ def main() -> None:
     args = ap.parse_args()
     from drivelab.drivers import builtin_driver
     from drivelab.eval.drive import drive
-    from drivelab.eval.plots import plot_track
+    from drivelab.eval.track_picture import plot_track
     from drivelab.eval.video import VideoWriter
     from drivelab.sim.bank import TrackBank
 
@@ -60,6 +61,13 @@ def main() -> None:
         size = video.path.stat().st_size
         print(f"video of {args.frames:,} frames (240x560): {whole:,.0f} frames/s written, drawing alone "
               f"{draw:,.0f} frames/s, ratio {whole / draw:.0%} ({size / 1024:,.0f} KB, {video.path.suffix})")
+        # a walled track: the camera view's walls come from the traced wall fan
+        drive(driver, "ninety", 3, 20, record=True, on_frame=lambda f: None)
+        t0 = time.perf_counter()
+        with VideoWriter(tmp / "w.mp4") as video:
+            drive(driver, "ninety", 3, args.frames - 1, record=True, on_frame=video.write)
+        print(f"video of a walled track (ninety 3), {args.frames:,} frames: "
+              f"{args.frames / (time.perf_counter() - t0):,.0f} frames/s written")
         bank = TrackBank(capacity=1)
         t0 = time.perf_counter()
         plot_track(bank, bank.slot("circuit", 3, None), tmp / "t0.png", trajectory=traj[:, :2], title="circuit 3")

@@ -83,7 +83,8 @@ def test_sweeps_with_no_key_or_a_repeated_value_are_refused_before_any_run(tmp_p
 def test_pictures_to_a_wrong_extension_or_an_unwritable_place_are_refused_before_the_work(tmp_path):
     blocker = tmp_path / "afile"
     blocker.write_text("")
-    for verb, target, message in ((["tracks", "--out"], tmp_path / "t.txt", "write .png or .pdf or .svg"),
+    for verb, target, message in ((["tracks", "--out"], tmp_path / "t.txt", "write .png or .pdf"),
+                                  (["drive", "expert", "--steps", "5", "--plot"], tmp_path / "t.svg", "write .png or .pdf"),
                                   (["tracks", "--out"], blocker / "t.png", "cannot write there"),
                                   (["drive", "expert", "--steps", "5", "--plot"], tmp_path, "is a folder")):
         proc = cli(*verb, str(target), check=False)

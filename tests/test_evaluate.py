@@ -235,7 +235,7 @@ def test_eval_bad_input(tmp_path):
 def test_track_picture_draws_the_trajectory_where_the_car_went(tmp_path):
     import imageio.v3 as iio
 
-    from drivelab.eval.plots import plot_track
+    from drivelab.eval.track_picture import plot_track
     from drivelab.sim.bank import TrackBank
     from drivelab.sim.topdown import MAP_GRASS, MAP_ROAD
 
@@ -261,7 +261,7 @@ def test_track_picture_of_a_wide_road_keeps_the_drive_in_view(tmp_path):
     import imageio.v3 as iio
     from matplotlib import colormaps
 
-    from drivelab.eval.plots import plot_track
+    from drivelab.eval.track_picture import plot_track
     from drivelab.sim.bank import TrackBank
 
     bank = TrackBank(2)
@@ -309,3 +309,16 @@ def test_an_episode_says_why_it_ended():
     assert end_reason(lap, 300, 0, False, False) == "off track"
     assert end_reason(lap, 1200, 0, False, False) == "time limit"
     assert end_reason(Episode("road", 2000, "intervene", 6000), 2500, None, True, False) == "finished"
+
+
+def test_a_track_picture_is_a_png_or_a_pdf(tmp_path):
+    from drivelab.eval.track_picture import plot_track
+    from drivelab.sim.bank import TrackBank
+
+    bank = TrackBank(1)
+    slot = bank.slot("circuit", 3)
+    assert plot_track(bank, slot, tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plot_track(bank, slot, tmp_path / "t.pdf").read_bytes()[:5] == b"%PDF-"
+    with pytest.raises(ValueError, match=r"t.svg: a track picture is written as .png or .pdf"):
+        plot_track(bank, slot, tmp_path / "t.svg")
+    assert not (tmp_path / "t.svg").exists()

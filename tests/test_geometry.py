@@ -118,16 +118,38 @@ def test_a_lap_counts_exactly_once(circle_csv):
     assert w.state[LAPS, 0] == 1
 
 
+def _six_cars(tracks, start_s, turn):
+    """Six cars on these tracks, off the lane centre and turned a little (camera tests)."""
+    w = World(6, TrackBank(8), termination="intervene")
+    w.reset(np.arange(6), tracks, start_s=np.array(start_s))
+    w.set_pose(np.arange(6), w.state[0] + 0.4, w.state[1] - 0.3, w.state[2] + turn)
+    return w
+
+
 @pytest.mark.parametrize("style", ["road", "circuit"])
 @pytest.mark.parametrize("shape", [(64, 64), (120, 160)])
 def test_scanline_renderer_matches_the_ray_by_ray_reference(style, shape):
-    w = World(6, TrackBank(8), termination="intervene")
-    w.reset(np.arange(6), [(style, s) for s in (2000, 2001, 2002, 2003, 2004, 2005)],
-            start_s=np.array([30.0, 120.0, 250.0, 400.0, 75.0, 333.0]))
-    w.set_pose(np.arange(6), w.state[0] + 0.4, w.state[1] - 0.3, w.state[2] + 0.05)
+    w = _six_cars([(style, s) for s in (2000, 2001, 2002, 2003, 2004, 2005)], [30.0, 120.0, 250.0, 400.0, 75.0, 333.0],
+                  turn=0.05)
     spec = cam.CameraSpec(shape=shape)
     fast = cam.render(w, spec, ("left", "center")).astype(int)
     ref = cam.render(w, spec, ("left", "center"), scanline=False).astype(int)
     diff = np.abs(fast - ref).max(axis=-1)
     assert (diff > 3).mean() < 0.002  # a few pixels right on a line's edge may flip
     assert np.mean(diff) < 0.2
+
+
+@pytest.mark.parametrize("shape", [(64, 64), (240, 320)])
+def test_walled_tracks_wall_fan_matches_tracing_every_sample(shape):
+    """Walls are read from a fan of traced directions; the reference traces each sample.
+    Cars on walled and open tracks share the world (the fan skips the open ones)."""
+    w = _six_cars([("ninety", 2000), ("ninety", 2001), ("circuit", 2002), ("ninety", 2003), ("ninety", 2004),
+                   ("road", 2005)], [30.0, 120.0, 250.0, 60.0, 75.0, 333.0], turn=0.15)
+    spec = cam.CameraSpec(shape=shape)
+    fast = cam.render(w, spec, ("left", "center")).astype(int)
+    ref = cam.render(w, spec, ("left", "center"), scanline=False).astype(int)
+    diff = np.abs(fast - ref).max(axis=-1)
+    red_stripe = ref[..., 0] - ref[..., 1] > 60  # the walls' red stripes, shaded with distance
+    assert red_stripe[[0, 1, 3, 4]].mean() > 0.02 and not red_stripe[[2, 5]].any()
+    assert (diff > 8).mean() < 0.005  # a stripe's or a wall's edge may move by a fraction of a column
+    assert np.mean(diff) < 0.3

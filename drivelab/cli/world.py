@@ -25,11 +25,11 @@ def tracks(style: str = typer.Option("road", help="road | circuit | ninety | way
            waypoints: Optional[Path] = typer.Option(None, help="CSV of x,y (metres) for --style waypoints"),
            out: Path = typer.Option(Path("track.png"), help="PNG to write")):
     """Draw a track with its lanes, checkpoints, start and finish."""
-    from ..eval.plots import plot_track
+    from ..eval.track_picture import PICTURE_FORMATS, plot_track
     from ..sim.bank import TrackBank
     from ..sim.tracks import TrackError
 
-    check_output_file(out, "--out")
+    check_output_file(out, "--out", PICTURE_FORMATS)
     bank = TrackBank(capacity=1)
     try:
         slot = bank.slot(style, track_seed, {"path": str(waypoints)} if waypoints else None)
@@ -59,10 +59,11 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
 
     from ..drivers.saved import load_driver
     from ..eval.drive import drive as run_drive
+    from ..eval.track_picture import PICTURE_FORMATS
     from ..eval.video import VIDEO_SUFFIXES
 
     check_output_file(video, "--video", VIDEO_SUFFIXES)
-    check_output_file(plot, "--plot")
+    check_output_file(plot, "--plot", PICTURE_FORMATS)
     try:
         drv = load_driver(driver, seed=seed, device=device, obs_mode=obs_mode)
     except ValueError as exc:
@@ -94,7 +95,7 @@ def drive(driver: str = typer.Argument("expert", help=DRIVER_HELP),
     if video is not None:
         metrics["video"] = str(writer.path)
     if plot is not None:
-        from ..eval.plots import plot_track
+        from ..eval.track_picture import plot_track
         from ..sim.bank import TrackBank
 
         bank = TrackBank(capacity=1)

@@ -41,7 +41,7 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
     Eval) and, last, results.json into `out`: a folder with results.json holds the whole
     report. Returns what was written."""
     from ..sim.bank import TrackBank
-    from .plots import plot_track
+    from .track_picture import plot_track
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -12,10 +12,15 @@ the samples of one image row lie on a straight line on the ground, evenly spaced
 render kernel walks that line across the track's distance field in fixed point and
 reads one bilinear offset per sample. Rows whose ground footprint is larger than
 ``aa_cell`` are supersampled (up to 4 across by 4 along, each axis by its own
-footprint) so distant lane markings do not alias. On tracks with walls each sample is
-instead sphere-traced through the distance field to the first wall it meets (the same
-ray-by-ray path, ``scanline=False``, is the reference the scanline walk is tested
-against).
+footprint) so distant lane markings do not alias.
+
+On tracks with walls the walls are vertical, so where a ray meets one depends only on
+its horizontal direction: each car's camera first sphere-traces a fan of directions
+(``WALL_FAN`` per image column, spanning every sample's direction) through the distance
+field to the first wall, and each sample reads the hit of its nearest direction in the
+fan, then decides wall, ground or sky from its own slope, as a raycaster does. The
+ray-by-ray path (``scanline=False``: every sample traced on its own, ground read sample by
+sample) is the reference both the scanline walk and the fan are tested against.
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ from .world import X, Y, YAW
 CAMERA_OFFSETS = {"left": -0.8, "center": 0.0, "right": 0.8}
 WALL_HEIGHT = 1.5
 MAX_SS = 4
+WALL_FAN = 8  # traced wall directions per image column (a sample is at most 1/16 column from its own)
+WALL_RANGE = 80.0  # metres: rays above the horizon look this far for a wall
 
 # palette rows
 ASPHALT, GRASS, WHITE, YELLOW, SKY_HIGH, SKY_LOW, WALL_A, WALL_B = range(8)
@@ -67,7 +74,8 @@ class CameraRig:
     pixel (a compact table stays in cache while every car reads it). A sample holds the
     unit horizontal direction in the car frame (forward, right), the slope of the ray
     (rise per metre of horizontal travel) and the horizontal distance at which it meets
-    the ground (-1 for rays above the horizon).
+    the ground (-1 for rays above the horizon). ``fan`` (K, 2) holds the wall fan's unit
+    directions (forward, right) and ``sample_fan`` each sample's nearest one.
     """
 
     def __init__(self, spec: CameraSpec):
@@ -99,6 +107,15 @@ class CameraRig:
             rec = np.stack(np.broadcast_arrays(dF / horiz, dR / horiz, slope, rg), axis=-1)  # (w*nu, nv, 4)
             rows.append(rec.reshape(w * nu * nv, 4))
         self.samples = np.ascontiguousarray(np.concatenate(rows), dtype=np.float32)
+        # the wall fan: evenly spaced horizontal angles over the samples' span; each sample
+        # keeps the index of its nearest
+        angle = np.arctan2(self.samples[:, 1].astype(np.float64), self.samples[:, 0])
+        lo, hi = float(angle.min()), float(angle.max())
+        n_fan = WALL_FAN * w
+        fan = np.linspace(lo, hi, n_fan)
+        self.fan = np.ascontiguousarray(np.stack([np.cos(fan), np.sin(fan)], axis=1), dtype=np.float32)
+        scale = (n_fan - 1) / (hi - lo) if hi > lo else 0.0
+        self.sample_fan = np.clip(np.rint((angle - lo) * scale), 0, n_fan - 1).astype(np.int32)
         self.row_start = np.concatenate([[0], np.cumsum(self.counts * w)[:-1]]).astype(np.int64)
         # Scanlines for tracks without walls: on a flat ground a sub-row of samples is a
         # straight line of evenly spaced points in the car frame, at forward distance F,
@@ -182,22 +199,25 @@ def _sky(slope, pal, i):
 
 
 @njit(cache=True, inline="always")
-def _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, pal, i, tiles, maps, mf, mi):
-    """Colour of one sample on a walled track: sphere-trace to the first wall first."""
-    tmax = rg if rg > 0.0 else 80.0
+def _trace_wall(px, py, dx, dy, tmax, half, slot, tiles, maps, mf, mi):
+    """Sphere-trace from (px, py) along the unit direction (dx, dy) to the first wall:
+    (distance, arc position there), or (inf, 0) when none is met within ``tmax``."""
     t = 0.0
-    hit = False
-    s_hit = 0.0
     for _ in range(64):
         off, s_hit = R.sample(tiles, maps, mf, mi, slot, px + t * dx, py + t * dy)
         d = half - abs(off)
         if not (d >= 0.02):  # at a wall, or outside the band (NaN)
-            hit = True
-            break
+            return t, s_hit
         t += d
         if t >= tmax:
             break
-    if hit:
+    return math.inf, 0.0
+
+
+@njit(cache=True, inline="always")
+def _shade_wall_hit(t, s_hit, px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, pal, i, tiles, maps, mf, mi):
+    """Colour of one sample on a walled track whose direction meets a wall at ``t`` (inf: none)."""
+    if t < (rg if rg > 0.0 else WALL_RANGE):
         if cam_h + slope * t <= WALL_HEIGHT:
             stripe = WALL_A if s_hit - 4.0 * math.floor(s_hit * 0.25) < 2.0 else WALL_B
             shade = 1.0 / (1.0 + 0.01 * t)
@@ -209,14 +229,44 @@ def _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, 
     return _sky(sky_slope, pal, i)
 
 
+@njit(cache=True, inline="always")
+def _camera_pose(st, i, cam_fwd, cam_lat):
+    """Car ``i``'s camera position (px, py) and the heading's cosine and sine."""
+    cy, sy = math.cos(st[YAW, i]), math.sin(st[YAW, i])
+    return st[X, i] + cam_fwd * cy + cam_lat * sy, st[Y, i] + cam_fwd * sy - cam_lat * cy, cy, sy
+
+
+@parallel_kernel
+def wall_fan_kernel(hits, st, slots, cars, cam_lat, cam_fwd, fan, tiles, maps, mf, mi):
+    """hits: (len(cars), n_cams, K, 2) float32, the fan's (distance, arc position) of the
+    first wall per direction (inf where none); cars on tracks without walls are skipped."""
+    nc = cars.shape[0]
+    ncam = cam_lat.shape[0]
+    n_fan = fan.shape[0]
+    for job in prange(nc * ncam * n_fan):
+        j = job // (ncam * n_fan)
+        c = (job // n_fan) % ncam
+        k = job % n_fan
+        i = cars[j]
+        slot = slots[i]
+        if mi[slot, R.I_WALLS] == 0:
+            continue
+        px, py, cy, sy = _camera_pose(st, i, cam_fwd, cam_lat[c])
+        hf, hr = fan[k, 0], fan[k, 1]
+        t, s_hit = _trace_wall(px, py, hf * cy + hr * sy, hf * sy - hr * cy, WALL_RANGE, mf[slot, R.F_HALF], slot,
+                               tiles, maps, mf, mi)
+        hits[j, c, k, 0] = t
+        hits[j, c, k, 1] = s_hit
+
+
 @parallel_kernel
 def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_start, counts, rows_ss, lines,
-                  pal, tiles, maps, mf, mi, scanline):
+                  pal, tiles, maps, mf, mi, scanline, sample_fan, hits):
     """out: (len(cars), n_cams, H, W, 3) uint8. One parallel job per image row.
 
-    Tracks without walls are drawn by scanlines (fast); tracks with walls, or any
-    track with ``scanline=False`` (the reference the tests compare against), ray by
-    ray from the per-sample table.
+    Tracks without walls are drawn by scanlines (fast), tracks with walls sample by
+    sample with the wall fan's ``hits`` (:func:`wall_fan_kernel`); with ``scanline=False``
+    (the reference the tests compare against) every sample is traced on its own.
     """
     nc = cars.shape[0]
     ncam = cam_lat.shape[0]
@@ -231,9 +281,7 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_st
         walls = mi[slot, R.I_WALLS] != 0
         half = mf[slot, R.F_HALF]
         lanes = mi[slot, R.I_LANES]
-        cy, sy = math.cos(st[YAW, i]), math.sin(st[YAW, i])
-        px = st[X, i] + cam_fwd * cy + cam_lat[c] * sy
-        py = st[Y, i] + cam_fwd * sy - cam_lat[c] * cy
+        px, py, cy, sy = _camera_pose(st, i, cam_fwd, cam_lat[c])
         ns = counts[v]
         inv = 1.0 / ns
         if scanline and not walls:
@@ -254,8 +302,14 @@ def render_kernel(out, st, slots, cars, cam_lat, cam_fwd, cam_h, samples, row_st
                 dy = hf * sy - hr * cy
                 sky_slope = lines[v, (k - base) % rows_ss[v, 1], 3]
                 if walls:
-                    cr, cg, cb = _shade_wall_sample(px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot, pal, i,
-                                                    tiles, maps, mf, mi)
+                    if scanline:
+                        t = hits[j, c, sample_fan[k], 0]
+                        s_hit = hits[j, c, sample_fan[k], 1]
+                    else:
+                        t, s_hit = _trace_wall(px, py, dx, dy, rg if rg > 0.0 else WALL_RANGE, half, slot,
+                                               tiles, maps, mf, mi)
+                    cr, cg, cb = _shade_wall_hit(t, s_hit, px, py, dx, dy, slope, sky_slope, rg, cam_h, half, slot,
+                                                 pal, i, tiles, maps, mf, mi)
                 elif rg > 0.0:
                     col = _ground(tiles, maps, mf, mi, slot, px + rg * dx, py + rg * dy, half, lanes)
                     cr, cg, cb = pal[i, col, 0], pal[i, col, 1], pal[i, col, 2]
@@ -381,6 +435,11 @@ def render(world, spec: CameraSpec, cameras=("center",), palette=None, cars=None
     if out is None:
         out = np.empty((len(cars), len(cameras), h, w, 3), dtype=np.uint8)
     tiles, maps, mf, mi, _ = world.bank.arrays()
+    walled = scanline and len(cars) and bool(mi[world.slots[cars], R.I_WALLS].any())
+    hits = np.empty((len(cars), len(cameras), len(rg.fan) if walled else 0, 2), dtype=np.float32)
+    if walled:
+        wall_fan_kernel(hits, world.state, world.slots, cars, lat, spec.forward, rg.fan, tiles, maps, mf, mi)
     render_kernel(out, world.state, world.slots, cars, lat, spec.forward, spec.height, rg.samples,
-                  rg.row_start, rg.counts, rg.rows_ss, rg.lines, palette, tiles, maps, mf, mi, scanline)
+                  rg.row_start, rg.counts, rg.rows_ss, rg.lines, palette, tiles, maps, mf, mi, scanline,
+                  rg.sample_fan, hits)
     return out

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from . import parallel_kernel
 from . import raster as R
@@ -44,6 +44,15 @@ def _map_kernel(out, slot, x0, y1, m, tiles, maps, mf, mi):
             out[r, c, 2] = col[2]
 
 
+def map_image(bank, slot: int, x0: float, y1: float, m: float, shape: tuple[int, int]) -> np.ndarray:
+    """(rows, cols, 3) uint8 top-down picture of a track: its top-left corner at (x0, y1)
+    metres, ``m`` metres a pixel."""
+    out = np.empty((*shape, 3), dtype=np.uint8)
+    tiles, maps, mf, mi, _ = bank.arrays()
+    _map_kernel(out, slot, float(x0), float(y1), float(m), tiles, maps, mf, mi)
+    return out
+
+
 class TrackMap:
     """A square top-down picture of one track and the transform world -> pixel."""
 
@@ -62,9 +71,7 @@ class TrackMap:
         self.x0 = centre[0] - 0.5 * span
         self.y1 = centre[1] + 0.5 * span
         self.size = size
-        self.image = np.empty((size, size, 3), dtype=np.uint8)
-        tiles, maps, mf, mi, _ = bank.arrays()
-        _map_kernel(self.image, slot, self.x0, self.y1, self.m, tiles, maps, mf, mi)
+        self.image = map_image(bank, slot, self.x0, self.y1, self.m, (size, size))
 
     def to_pixels(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) world metres -> (..., 2) integer (row, col)."""
