@@ -107,8 +107,10 @@ def test_run_directory_layout_and_refusals(tmp_path):
     with pytest.raises(RunDirError, match="not es"):
         run(fast_config("es", budget=20_000), out, resume=True)
     # a run that fails before its first checkpoint leaves nothing, so it can be started again
-    with pytest.raises(ValueError, match="unknown model 'nope'"):
-        run(fast_config("rs", budget=10_000, policy={"model": {"name": "nope"}}), tmp_path / "never")
+    with pytest.raises(ValueError, match="unknown model 'nope'"):  # a model name is checked with the config
+        fast_config("rs", budget=10_000, policy={"model": {"name": "nope"}})
+    with pytest.raises(ValueError, match="model 'mlp': bad arguments"):  # its arguments when it is built
+        run(fast_config("rs", budget=10_000, policy={"model": {"name": "mlp", "nope": 1}}), tmp_path / "never")
     assert not (tmp_path / "never").exists()
     (tmp_path / "file").write_text("x")
     with pytest.raises(RunDirError, match="is a file"):

@@ -22,6 +22,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import core_schema
 
 from ..envs.rewards import REWARDS
+from ..models import MODELS
 from ..parallel.tasks import BACKENDS
 from ..sim.tracks import GENERATED_STYLES
 
@@ -63,11 +64,11 @@ class OneOf:
 class ModelSpec(Section):
     """A network, named the same way by every method: ``{name: pilotnet}``, or with its
     arguments ``{name: mlp, sizes: [16, 1]}`` (``models.MODELS`` lists the names; a bare
-    ``pilotnet`` is the model with its defaults). The arguments are the model's own, so the
-    model checks them when it is built."""
+    ``pilotnet`` is the model with its defaults). The name is checked with the config; the
+    arguments are the model's own, so the model checks them when it is built."""
 
     model_config = ConfigDict(extra="allow", allow_inf_nan=False)
-    name: str = Field(description="the model's name in models.MODELS")
+    name: Annotated[str, OneOf("model", tuple(MODELS))] = Field(description="the model's name in models.MODELS")
 
     @model_validator(mode="before")
     @classmethod
