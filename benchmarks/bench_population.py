@@ -16,7 +16,9 @@ Frames per second (one frame = one car-step = one network input), for chunks of 
    EvoTorch's GymNE and most paper code evaluate a population.
 
 The simulation's overhead is reported against inference at the same chunk and at the
-fastest chunk, and the fastest end-to-end chunk is named (the preset uses it).
+fastest chunk, and the fastest end-to-end chunk is named (the preset uses it). The last
+column counts the network rows the rollout computed and the share of them that were
+driven frames (the rest: cars whose episode had ended, batched with ones still driving).
 torch and numba threads are set to the core count and printed.
 """
 
@@ -65,11 +67,23 @@ def main() -> None:
     rollout(policy, thetas[:4], RolloutTask("road", (0, 1), (0, 1), 5), 4, bank=bank)  # warm up kernels, tracks
     frames = torch.rand(32 * e, 3, 80, 80, device=policy.device)  # stored frames: the shapes the rollout feeds
     table = {}
+    computed, bind = [0], policy.bind
+
+    def counting(t):  # the network rows each batched call computes, driven or not
+        forward = bind(t)
+
+        def call(inputs):
+            computed[0] += inputs[0].shape[0]
+            return forward(inputs)
+        return call
+
     for chunk in (4, 8, 16, 32):
+        policy.bind, computed[0] = counting, 0
         t0 = time.perf_counter()
         res = rollout(policy, thetas, train, chunk, bank=bank)
         driven = int(res.steps.sum())
         end_to_end = driven / (time.perf_counter() - t0)
+        policy.bind, rows = bind, computed[0]
         forwards = [policy.bind(torch.from_numpy(thetas[k:k + chunk]).to(policy.device)) for k in range(0, p, chunk)]
         per = chunk * e
         forwards[0]([frames[:per]])
@@ -79,7 +93,7 @@ def main() -> None:
                 f([frames[:per]]).argmax(-1).cpu()  # the actions come back to the simulator
                 done += per
         inference = done / (time.perf_counter() - t0)
-        table[chunk] = {"end_to_end": end_to_end, "inference": inference, "frames": driven}
+        table[chunk] = {"end_to_end": end_to_end, "inference": inference, "frames": driven, "rows_computed": rows}
     best_inference = max(r["inference"] for r in table.values())
     best_chunk = max(table, key=lambda c: table[c]["end_to_end"])
 
@@ -99,11 +113,13 @@ def main() -> None:
     single = count / (time.perf_counter() - t0)
 
     print(f"| chunk | end to end, terminate (frames/s) | pure inference, same chunk | overhead | "
-          f"vs fastest inference ({best_inference:,.0f}) |\n|---:|---:|---:|---:|---:|")
+          f"vs fastest inference ({best_inference:,.0f}) | network rows computed (driven) |\n"
+          "|---:|---:|---:|---:|---:|---:|")
     for chunk, r in table.items():
         print(f"| {chunk} | {r['end_to_end']:,.0f} | {r['inference']:,.0f} | "
               f"{100 * (r['inference'] / r['end_to_end'] - 1):+.0f} % | "
-              f"{100 * (best_inference / r['end_to_end'] - 1):+.0f} % |")
+              f"{100 * (best_inference / r['end_to_end'] - 1):+.0f} % | "
+              f"{r['rows_computed']:,} ({r['frames'] / r['rows_computed']:.0%}) |")
     print(f"\nfastest end to end: chunks of {best_chunk} (the seed001 preset uses {config.chunk})")
     print(f"one individual at a time through gymnasium.make: {single:,.0f} frames/s; "
           f"batched (chunks of {best_chunk}) / one at a time: {table[best_chunk]['end_to_end'] / single:.1f}x")

@@ -79,6 +79,30 @@ def test_a_diverged_individual_fails_alone():
     assert res.fitness[0] == clean.fitness[0] and res.fitness[3] == clean.fitness[3]
 
 
+def test_the_individuals_still_driving_are_packed_into_fewer_calls():
+    """One driving individual in each of three chunks: after the first step they share one
+    batched call (chunk 4: three and a padding copy), and drive as they do alone."""
+    policy = BatchedPolicy(MLP)
+    thetas = np.stack([policy.flat.initial(s) for s in range(12)])
+    alone = rollout(policy, thetas[[0, 4, 8]], TASK, chunk=4)
+    thetas[[1, 2, 3, 5, 6, 7, 9, 10, 11]] = np.nan  # failed from the start: never driven
+    calls, bind = [0], policy.bind
+
+    def counting(t):
+        forward = bind(t)
+
+        def call(inputs):
+            calls[0] += 1
+            return forward(inputs)
+        return call
+
+    policy.bind = counting
+    res = rollout(policy, thetas, TASK, chunk=4)
+    assert res.fitness[[0, 4, 8]].tolist() == alone.fitness.tolist()
+    # one call a step (the drive lasts its longest episode); unpacked, each of the three chunks is called
+    assert calls[0] <= res.steps[[0, 4, 8]].max() <= 2 * calls[0]
+
+
 def test_camera_population_rollout_runs_batched():
     policy = BatchedPolicy(CNN)
     thetas = np.stack([policy.flat.initial(s) for s in range(3)])

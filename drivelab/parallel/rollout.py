@@ -137,7 +137,6 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     failed = ~np.isfinite(padded).all(axis=1)
     padded[failed] = 0.0
     theta_t = torch.from_numpy(padded).to(policy.device)
-    forwards = [policy.bind(theta_t[k * chunk:(k + 1) * chunk]) for k in range(n_chunks)]
     spec = policy.spec
     n = n_chunks * chunk * e
     core = DriveCore(n, task.style, obs_mode=spec.obs_mode if isinstance(spec.obs_mode, str) else list(spec.obs_mode),
@@ -154,20 +153,37 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     actions = np.zeros(n, dtype=np.int64) if spec.action_mode == "discrete" else \
         np.zeros((n, core.single_action_space.shape[0]), dtype=np.float32)
     moments = [0, 0.0, 0.0]
-    per_chunk = chunk * e
+    groups: list = []  # (cars, forward) per batched call: ``chunk`` individuals, their cars in order
+
+    def pack(individuals: np.ndarray) -> None:
+        """Batch these individuals ``chunk`` at a time (the last group padded with its last
+        individual, computed and never driven), so no call computes a finished chunk's cars."""
+        groups.clear()
+        for k in range(0, len(individuals), chunk):
+            who = individuals[k:k + chunk]
+            who = np.concatenate([who, np.repeat(who[-1:], chunk - len(who))])
+            cars = (who[:, None] * e + np.arange(e)[None, :]).ravel()
+            groups.append((cars, len(individuals[k:k + chunk]) * e, policy.bind(theta_t[torch.from_numpy(who)])))
+
+    pack(np.arange(n_chunks * chunk))
 
     def act(obs, live):
-        """Every chunk's networks at once; a diverged individual's cars all stop (it failed)."""
+        """Every group's networks at once; a diverged individual's cars all stop (it failed).
+        When the individuals still driving fit in fewer groups, they are packed again."""
+        driving = np.flatnonzero(live.reshape(-1, e).any(axis=1))
+        if -(-len(driving) // chunk) < len(groups):
+            pack(driving)
         inputs = [x.to(policy.device, non_blocking=True) for x in policy.driver.inputs(obs)]  # once per step
         if obs_moments:
             seen = inputs[-1][torch.from_numpy(live).to(policy.device)].double().cpu()
             moments[:] = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
-        for k in range(n_chunks):
-            rows = slice(k * per_chunk, (k + 1) * per_chunk)
-            if not live[rows].any():
+        for cars, real, forward in groups:
+            if not live[cars[:real]].any():
                 continue
-            out = forwards[k]([x[rows] for x in inputs])
-            out = out.reshape(per_chunk, -1).cpu().numpy()
+            index = torch.from_numpy(cars).to(policy.device)
+            out = forward([x.index_select(0, index) for x in inputs])
+            out = out.reshape(len(cars), -1)[:real].cpu().numpy()
+            rows = cars[:real]
             bad = ~np.isfinite(out).all(axis=1) & live[rows]
             if bad.any():
                 failed[np.unique(owner[rows][bad])] = True
