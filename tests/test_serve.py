@@ -96,6 +96,19 @@ def test_driving_through_the_server_gives_the_same_metrics_as_driving_directly(s
     assert remote["mean_abs_cte"] == pytest.approx(direct["mean_abs_cte"], rel=1e-9)
 
 
+def test_the_server_driven_car_reports_only_what_a_car_has(server, monkeypatch):
+    """The connector sends the frame and the telemetry's speed (proprio), never the lane
+    geometry only experts may read."""
+    from drivelab.envs.drive import DriveCore
+
+    def refused(self):
+        raise AssertionError("the connector read the privileged projection")
+
+    monkeypatch.setattr(DriveCore, "privileged", refused)
+    remote = drive_through_server(server.address, "circuit", 2001, 20, timeout_ms=20000)
+    assert remote["steps"] == 20
+
+
 def test_bad_requests_get_errors_that_name_the_problem_and_serving_goes_on(server):
     frame = np.zeros((*SHAPE, 3), np.uint8)
     header, data = predict_request(frame)

@@ -112,8 +112,8 @@ class ServerDriver:
     """The server's driver seen as a local one: each ``act`` is one predict request with the
     frame and the car's telemetry (speed, and the last command)."""
 
-    obs_mode = "camera"
-    uses_privileged = True  # the telemetry's speed is the car's own
+    obs_mode = ["camera", "proprio"]  # the frame, and the speed a car's telemetry reports
+    uses_privileged = False
 
     def __init__(self, conn: Connector, driver_info: dict):
         self.conn = conn
@@ -127,8 +127,8 @@ class ServerDriver:
         self.steer = self.throttle = 0.0
 
     def act(self, obs, state) -> np.ndarray:
-        out = self.conn.predict(obs[0], {"speed": float(state["speed"][0]), "steering": self.steer,
-                                         "throttle": self.throttle})
+        speed = float(obs["proprio"][0, 0])  # proprio: speed, steering angle, yaw rate, acceleration
+        out = self.conn.predict(obs["camera"][0], {"speed": speed, "steering": self.steer, "throttle": self.throttle})
         if not out.get("ok"):
             raise RuntimeError(f"server {self.conn.address}: {out.get('error')}")
         self.steer, self.throttle = out["steering"], out["throttle"]
