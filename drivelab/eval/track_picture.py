@@ -66,6 +66,13 @@ def nice_ticks(lo: float, hi: float, about: int = 6) -> np.ndarray:
     return np.arange(first, hi + 1e-9 * step, step)
 
 
+def pixels(xy, x0: float, y1: float, m: float) -> np.ndarray:
+    """World metres -> (column, row) floats in an image whose top-left corner is (x0, y1),
+    ``m`` metres a pixel."""
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    return np.stack([(xy[:, 0] - x0) / m, (y1 - xy[:, 1]) / m], axis=1)
+
+
 def label(value: float) -> str:
     return f"{value:.10g}".replace("-", "\u2212")
 
@@ -100,9 +107,7 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     draw = ImageDraw.Draw(plot)
 
     def to_px(xy) -> np.ndarray:
-        """World metres -> (column, row) in the axes, as floats."""
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        return np.stack([(xy[:, 0] - x_lo) / m, (y_hi - xy[:, 1]) / m], axis=1)
+        return pixels(xy, x_lo, y_hi, m)
 
     lane = track.lane_centre_points()
     lane_px = to_px(np.vstack([lane, lane[:1]]) if track.closed else lane)
@@ -148,18 +153,19 @@ def plot_track(bank, slot: int, path: str | Path, trajectory: np.ndarray | None 
     box_w, box_h = legend_size(legend)
     # the legend and the close-up go where they hide the least: the drive counts more than the road
     shown = np.vstack([to_px(track.points), *[traj_px] * 4])
-    legend_at = corners(plot_w, plot_h, shown)(box_w, box_h)
+    taken = []
     if drove and 2.0 * max(half) > 200.0:  # a long track: a close-up where the drive was worst
         side = int(0.36 * min(plot_w, plot_h))
         k = int(np.argmax(np.abs(cte))) if coloured else len(trajectory) // 2
         zoom_centre = trajectory[k, :2]
         (c, r), = to_px(zoom_centre)
         s = ZOOM_SPAN / m / 2.0
-        at = corners(plot_w, plot_h, shown, taken=[(c - s, r - s, 2 * s, 2 * s)])(side, side)
+        taken.append((c - s, r - s, 2 * s, 2 * s))
+        at = corners(plot_w, plot_h, shown, taken)(side, side)
         draw.rectangle([c - s, r - s, c + s, r + s], outline=(255, 255, 255), width=1)
         plot.paste(close_up(bank, slot, track, trajectory, marks, zoom_centre, side, coloured), at)
-        legend_at = corners(plot_w, plot_h, shown, taken=[(c - s, r - s, 2 * s, 2 * s), (*at, side, side)])(box_w, box_h)
-    draw_legend(draw, legend, legend_at, box_w, box_h)
+        taken.append((*at, side, side))
+    draw_legend(draw, legend, corners(plot_w, plot_h, shown, taken)(box_w, box_h), box_w, box_h)
 
     height = TOP + plot_h + BOTTOM
     canvas = Image.new("RGB", (width, height), (255, 255, 255))
@@ -215,12 +221,10 @@ def dashed(draw: ImageDraw.ImageDraw, px: np.ndarray, colour, on: float = 5.0, p
     if len(px) < 2:
         return
     along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(px, axis=0).T))])
-    lit = (along % period) < on
-    starts = np.flatnonzero(lit & ~np.concatenate([[False], lit[:-1]]))
-    for a in starts:
-        b = a
-        while b + 1 < len(px) and lit[b + 1]:
-            b += 1
+    lit = np.concatenate([[False], (along % period) < on, [False]])
+    starts = np.flatnonzero(lit[1:] & ~lit[:-1])  # each dash's first and last point
+    ends = np.flatnonzero(lit[:-1] & ~lit[1:]) - 1
+    for a, b in zip(starts, ends):
         if b > a:
             draw.line([tuple(p) for p in px[a:b + 1]], fill=colour, width=1)
 
@@ -297,8 +301,7 @@ def close_up(bank, slot, track, trajectory, marks, centre, side: int, coloured: 
     draw = ImageDraw.Draw(img)
 
     def to_px(xy):
-        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        return np.stack([(xy[:, 0] - zmap.x0) / zmap.m, (zmap.y1 - xy[:, 1]) / zmap.m], axis=1)
+        return pixels(xy, zmap.x0, zmap.y1, zmap.m)
 
     lane = track.lane_centre_points()
     dashed(draw, to_px(np.vstack([lane, lane[:1]]) if track.closed else lane), LANE_CENTRE, on=7.0, period=11.0)
