@@ -153,17 +153,18 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     actions = np.zeros(n, dtype=np.int64) if spec.action_mode == "discrete" else \
         np.zeros((n, core.single_action_space.shape[0]), dtype=np.float32)
     moments = [0, 0.0, 0.0]
-    groups: list = []  # (cars, forward) per batched call: ``chunk`` individuals, their cars in order
+    groups: list = []  # per batched call: its cars (``chunk`` individuals'), how many drive, their index, forward
 
     def pack(individuals: np.ndarray) -> None:
         """Batch these individuals ``chunk`` at a time (the last group padded with its last
         individual, computed and never driven), so no call computes a finished chunk's cars."""
         groups.clear()
         for k in range(0, len(individuals), chunk):
-            who = individuals[k:k + chunk]
-            who = np.concatenate([who, np.repeat(who[-1:], chunk - len(who))])
+            real = individuals[k:k + chunk]
+            who = np.concatenate([real, np.repeat(real[-1:], chunk - len(real))])
             cars = (who[:, None] * e + np.arange(e)[None, :]).ravel()
-            groups.append((cars, len(individuals[k:k + chunk]) * e, policy.bind(theta_t[torch.from_numpy(who)])))
+            groups.append((cars, len(real) * e, torch.from_numpy(cars).to(policy.device),
+                           policy.bind(theta_t[torch.from_numpy(who)])))
 
     pack(np.arange(n_chunks * chunk))
 
@@ -177,10 +178,9 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
         if obs_moments:
             seen = inputs[-1][torch.from_numpy(live).to(policy.device)].double().cpu()
             moments[:] = [moments[0] + len(seen), moments[1] + seen.sum(0), moments[2] + (seen * seen).sum(0)]
-        for cars, real, forward in groups:
+        for cars, real, index, forward in groups:
             if not live[cars[:real]].any():
                 continue
-            index = torch.from_numpy(cars).to(policy.device)
             out = forward([x.index_select(0, index) for x in inputs])
             out = out.reshape(len(cars), -1)[:real].cpu().numpy()
             rows = cars[:real]
