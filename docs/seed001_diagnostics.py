@@ -10,6 +10,11 @@
    1000-1002 (driven with random steering bins 5-9, seed 0); for 16 random networks of each
    initialisation (``torch``, ``keras``) the share of frames on the network's most frequent
    action, and the action each trained ES and CMA-ES driver picks on them.
+3. The same share with virtual batch normalization (``policy.model.vbn``): the same 16
+   networks of each initialisation normalised on the reference batch a seed-0 run of the
+   seed001 preset collects (32, 64 and 128 frames of ``road/train``), and, given a VBN
+   pilot's results folder (``--pilot results/vbn_pilot``), each of its trained drivers
+   found there.
 """
 
 from __future__ import annotations
@@ -23,8 +28,10 @@ import numpy as np
 import torch
 
 import drivelab.envs  # noqa: F401 - registers the envs
+from drivelab import learn
 from drivelab.drivers.policy import frames_to_tensor
 from drivelab.drivers.saved import load_driver
+from drivelab.learn.evolution import collect_reference
 from drivelab.models import build_model
 
 SPEC = {"name": "atari_cnn", "input_shape": [80, 80], "outputs": 15}
@@ -83,7 +90,35 @@ def spread(root: Path, images: np.ndarray) -> None:
         print(f"{run.parent.name}: action {np.bincount(actions).argmax()} on {modal_share(actions):.1%} of the frames")
 
 
+def vbn_spread(images: np.ndarray, pilot: Path | None) -> None:
+    x = frames_to_tensor(images)
+    for size in (32, 64, 128):
+        config = learn.make_config("es", preset="seed001", budget_steps=1,
+                                   policy={"model": {**SPEC, "vbn": size}})
+        reference = torch.from_numpy(collect_reference(config)[0])
+        for init in ("torch", "keras"):
+            shares = []
+            for seed in range(16):
+                torch.manual_seed(seed)  # VBN draws no random numbers: the same weights as above
+                model = build_model({**SPEC, "init": init, "vbn": size})
+                model.set_reference(reference)
+                with torch.no_grad():
+                    shares.append(modal_share(model(x).argmax(1).numpy()))
+            print(f"random networks, {init} initialisation, VBN on {size} reference frames: {np.mean(shares):.1%} "
+                  f"of the frames on their modal action (mean of 16)")
+    for run in sorted(pilot.glob("runs/*/seed=*")) if pilot else []:
+        if (run / "driver.pt").exists():
+            actions = np.asarray(load_driver(run, action_mode="discrete").act(images)).ravel()
+            print(f"{run.parent.name}/{run.name}: action {np.bincount(actions).argmax()} on "
+                  f"{modal_share(actions):.1%} of the frames")
+
+
 if __name__ == "__main__":
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else "results/seed001")
+    args = sys.argv[1:]
+    pilot = Path(args.pop(args.index("--pilot") + 1)) if "--pilot" in args else None
+    args = [a for a in args if a != "--pilot"]
+    root = Path(args[0] if args else "results/seed001")
     ties(root)
-    spread(root, frames())
+    images = frames()
+    spread(root, images)
+    vbn_spread(images, pilot)

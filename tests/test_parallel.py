@@ -88,8 +88,8 @@ def test_the_individuals_still_driving_are_packed_into_fewer_calls():
     thetas[[1, 2, 3, 5, 6, 7, 9, 10, 11]] = np.nan  # failed from the start: never driven
     calls, bind = [0], policy.bind
 
-    def counting(t):
-        forward = bind(t)
+    def counting(t, stats=None):
+        forward = bind(t, stats)
 
         def call(inputs):
             calls[0] += 1

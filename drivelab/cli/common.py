@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import typer
 from rich.console import Console
@@ -47,7 +48,7 @@ def check_output_file(path: Path | None, flag: str, suffixes=PICTURE_SUFFIXES) -
     if path.suffix.lower() not in suffixes:
         fail(f"{flag} {path}: write {' or '.join(suffixes)}")
     try:
-        check_writable_dir(path.parent if str(path.parent) else Path("."))
+        check_writable_dir(path.parent)  # a bare file name's parent is "."
     except OSError as exc:
         fail(f"{flag} {path}: cannot write there ({exc.strerror or exc})")
 

@@ -99,6 +99,9 @@ class Config(LearnerConfig):
             raise ValueError(f"target_sync must be 'episode' or a positive number of steps, got {self.target_sync}")
         if self.batch_size > self.buffer_size:
             raise ValueError(f"batch_size {self.batch_size} exceeds buffer_size {self.buffer_size}")
+        if self.model.kwargs.get("vbn"):
+            raise ValueError("model.vbn: virtual batch normalization is for the neuroevolution methods "
+                             "(its statistics are measured once per network, not per gradient step)")
         return self
 
     @property

@@ -22,8 +22,12 @@ from dataclasses import dataclass
 from typing import Callable, ClassVar, Literal
 
 import numpy as np
+import torch
 from pydantic import Field, model_validator
 
+from ..drivers.base import RandomDriver
+from ..envs.drive import DriveCore
+from ..envs.loop import Step, drive_until_done
 from ..parallel import FlatParams, Genome, PolicySpec, RolloutResult, RolloutTask, make_evaluator
 from ..sim.tracks import track_set
 from .base import Budget, ConfigError, LearnerConfig, Selection, Trained, begin
@@ -31,7 +35,7 @@ from .rundir import RunDirError
 from .settings import BackendName, ModelSpec, RewardName, Section, StyleName, setting
 
 # rng purposes: one independent stream per use within a generation
-TRAIN_EPISODES, SAMPLE, PARENTS = 0, 1, 2
+TRAIN_EPISODES, SAMPLE, PARENTS, REFERENCE = 0, 1, 2, 3
 
 
 class PolicyConfig(Section):
@@ -42,11 +46,18 @@ class PolicyConfig(Section):
     camera_shape: list[int] = [80, 80]
     cameras: list[str] = ["center"]
 
-    def spec(self, norm: list | None = None) -> PolicySpec:
-        """The population's policy; ``norm`` = measured input (means, stds), if any."""
+    def spec(self, norm: list | None = None, reference: np.ndarray | None = None) -> PolicySpec:
+        """The population's policy; ``norm`` = measured input (means, stds), ``reference`` =
+        a VBN model's reference frames, if any."""
         obs = self.obs_mode if isinstance(self.obs_mode, str) else tuple(self.obs_mode)
         model = self.model.spec() if norm is None else {**self.model.spec(), "norm": norm}
-        return PolicySpec(model, obs, self.action_mode, tuple(self.camera_shape), tuple(self.cameras))
+        return PolicySpec(model, obs, self.action_mode, tuple(self.camera_shape), tuple(self.cameras),
+                          reference=reference)
+
+    @property
+    def vbn(self) -> int:
+        """The size of the model's VBN reference batch (0: no virtual batch normalization)."""
+        return int(self.model.kwargs.get("vbn") or 0)
 
 
 class EvolutionConfig(LearnerConfig):
@@ -181,10 +192,15 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
     best_val, best_theta = -np.inf, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["generation"] <= ck["generation"])
     norm = None if ck is None else ck.get("norm")
+    reference = None if ck is None else ck.get("reference")
+    if ck is None and config.policy.vbn:
+        progress(0, config.budget_steps, f"collecting {config.policy.vbn} reference frames for VBN (generation 0)")
+        reference, steps = collect_reference(config)
     if ck is None and config.policy.normalize and "norm" not in config.policy.model.kwargs:
-        progress(0, config.budget_steps, "measuring input moments (generation 0)")
-        norm, steps = measure_input_norm(config)
-    spec = config.policy.spec(norm)
+        progress(steps, config.budget_steps, "measuring input moments (generation 0)")
+        norm, more = measure_input_norm(config, reference)
+        steps += more
+    spec = config.policy.spec(norm, reference)
     flat = FlatParams(spec.model)
     strategy = config.make_strategy(flat)
     vtask = val_task(config)
@@ -228,7 +244,7 @@ def train(config: EvolutionConfig, run_dir, resume: bool, progress, log) -> Trai
             run_dir.save_checkpoint({"generation": generation, "steps": evaluate.steps,
                                      "elapsed": budget.elapsed, "best_val": best_val, "best_theta": best_theta,
                                      "last_selection": last_selection,
-                                     "norm": norm, "strategy": strategy.state()})
+                                     "norm": norm, "reference": reference, "strategy": strategy.state()})
             progress(evaluate.steps, config.budget_steps,
                      f"gen {generation}  best {_num(row['fitness_best'])}  mean {_num(row['fitness_mean'])}  "
                      f"val {_num(val)}  {row['steps_per_s']:,.0f} steps/s")
@@ -253,10 +269,39 @@ def _num(x) -> str:
     return "-" if x is None else f"{x:.1f}"
 
 
-def measure_input_norm(config: EvolutionConfig) -> tuple[list, int]:
+def collect_reference(config: EvolutionConfig) -> tuple[np.ndarray, int]:
+    """VBN's reference batch: ``vbn`` frames as the model takes them (uint8 (R, C, H, W)),
+    one per car of ``vbn`` cars that a seeded random driver drives on training roads, each
+    frame drawn uniformly from its car's episode (the steps count against the budget)."""
+    size, spec = config.policy.vbn, config.policy.spec()
+    pool = track_set(config.style, f"{config.style}/train")
+    g = rng(config.seed, 0, REFERENCE)
+    tracks = [int(pool[i]) for i in g.integers(0, len(pool), size=size)]
+    core = DriveCore(size, config.style, obs_mode=spec.obs_mode if isinstance(spec.obs_mode, str) else
+                     list(spec.obs_mode), action_mode=spec.action_mode, reward=config.reward,
+                     camera_shape=spec.camera_shape, cameras=spec.cameras, tracks=sorted(set(tracks)),
+                     max_episode_steps=config.episode_steps, cte_limit=config.cte_limit,
+                     random_start=config.random_start)
+    core.reset_cars(np.arange(size), seeds(g, size), {"track_seed": tracks})
+    driver, random = spec.driver(), RandomDriver(spec.action_mode, seed=seeds(g, 1)[0])
+    kept, seen = None, np.zeros(size)
+
+    def keep(s: Step):  # reservoir sampling of one frame per car
+        nonlocal kept
+        frames = (driver.inputs(s.obs)[0] * 255.0).round().to(torch.uint8)
+        kept = frames.clone() if kept is None else kept
+        seen[s.live] += 1
+        swap = torch.from_numpy(s.live & (g.random(size) * seen < 1.0))
+        kept[swap] = frames[swap]
+
+    drive_until_done(core, lambda obs, live: random.act(obs, None), on_step=keep)
+    return kept.numpy(), int(seen.sum())
+
+
+def measure_input_norm(config: EvolutionConfig, reference: np.ndarray | None = None) -> tuple[list, int]:
     """Input (means, stds) from generation 0: ``pop`` networks from their initialisation
     drive one generation's training episodes (the steps count against the budget)."""
-    spec = config.policy.spec()
+    spec = config.policy.spec(reference=reference)
     evaluator = make_evaluator("local", spec, chunk=config.chunk, threads=config.threads, device=config.device)
     try:
         genomes = [Genome(init_seed=s) for s in seeds(rng(config.seed, 0, SAMPLE), config.pop)]

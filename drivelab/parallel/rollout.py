@@ -9,7 +9,7 @@ never depend on how the population was cut up between workers.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -18,7 +18,7 @@ from torch.func import functional_call, vmap
 from ..drivers.policy import TorchDriver
 from ..envs.drive import DriveCore
 from ..envs.loop import Step, drive_until_done
-from ..models import MLP
+from ..models import MLP, build_model
 from ..sim.bank import TrackBank
 from .genome import FlatParams
 
@@ -33,16 +33,18 @@ class PolicySpec:
     camera_shape: tuple = (80, 80)
     cameras: tuple = ("center",)
     output: str | None = None
+    # a VBN model's reference frames (uint8 (R, C, H, W)), shared by every individual
+    reference: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def driver(self, theta: np.ndarray | None = None) -> TorchDriver:
         """A driver for one individual (theta None: the model's own initialisation)."""
         obs = self.obs_mode if isinstance(self.obs_mode, str) else list(self.obs_mode)
         sd = None if theta is None else FlatParams(self.model).state_dict(theta)
-        return TorchDriver(self.model, obs, self.action_mode, state_dict=sd, camera_shape=self.camera_shape,
-                           cameras=self.cameras, output=self.output)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+        driver = TorchDriver(self.model, obs, self.action_mode, state_dict=sd, camera_shape=self.camera_shape,
+                             cameras=self.cameras, output=self.output)
+        if self.reference is not None:
+            driver.model.set_reference(torch.from_numpy(self.reference))  # its statistics, for these weights
+        return driver
 
 
 @dataclass(frozen=True)
@@ -78,7 +80,9 @@ class BatchedPolicy:
 
     ``bind(thetas)`` splits a chunk's parameters once per rollout and returns the
     forward function for that chunk: batched matrix products for an MLP (the fast path:
-    no per-step tracing), ``vmap(functional_call)`` for any other module.
+    no per-step tracing), ``vmap(functional_call)`` for any other module. A model with
+    virtual batch normalization also gets each individual's statistics, measured once per
+    rollout on the reference frames through its own weights (``statistics``).
     """
 
     def __init__(self, spec: PolicySpec, device: str = "cpu"):
@@ -87,10 +91,13 @@ class BatchedPolicy:
         self.device = self.driver.device
         self.flat = FlatParams(spec.model)
         model = self.driver.model
-        buffers = dict(model.named_buffers())
+        self.vbn = bool(getattr(model, "vbn", 0))
+        # with VBN the steps run the network without it, each individual's statistics folded in
+        net = build_model({**spec.model, "vbn": 0}).to(self.device) if self.vbn else model
+        buffers = dict(net.named_buffers())
 
         def one(params, *inputs):
-            return functional_call(model, (params, buffers), inputs)
+            return functional_call(net, (params, buffers), inputs)
 
         self._batched = vmap(one)
         self._mlp = isinstance(model, MLP)
@@ -99,10 +106,26 @@ class BatchedPolicy:
     def dim(self) -> int:
         return self.flat.dim
 
-    def bind(self, thetas: torch.Tensor):
-        """thetas (C, D) -> forward(inputs with leading dim C*E) -> raw outputs (C, E, K)."""
+    @torch.no_grad()
+    def statistics(self, thetas: torch.Tensor) -> dict[str, torch.Tensor] | None:
+        """Each individual's VBN statistics ({buffer name: (P, channels)}), measured on the
+        reference frames through its own weights, one individual at a time (so they do not
+        depend on the company it is computed in); None without VBN."""
+        if not self.vbn:
+            return None
+        measure = _Statistics(self.driver.model)
+        buffers = {f"model.{k}": v for k, v in self.driver.model.named_buffers()}
+        each = [functional_call(measure, ({f"model.{k}": v for k, v in self.flat.split(theta).items()}, buffers), ())
+                for theta in thetas]
+        return {name: torch.stack([s[name] for s in each]) for name in each[0]}
+
+    def bind(self, thetas: torch.Tensor, stats: dict[str, torch.Tensor] | None = None):
+        """thetas (C, D) (and their VBN ``stats``) -> forward(inputs with leading dim C*E) ->
+        raw outputs (C, E, K)."""
         c = thetas.shape[0]
         params = self.flat.split(thetas)
+        if self.vbn:
+            params = self.driver.model.fold(params, stats)
         if self._mlp:
             mean, scale = self.driver.model.in_mean, self.driver.model.in_scale
             layers = [(params[n].transpose(1, 2).contiguous(), params[n.replace("weight", "bias")].unsqueeze(1))
@@ -121,6 +144,18 @@ class BatchedPolicy:
         return torch.no_grad()(forward)
 
 
+class _Statistics(torch.nn.Module):
+    """A VBN model's ``reference_statistics()`` as a module call, so ``functional_call`` can
+    measure them through an individual's weights."""
+
+    def __init__(self, model: torch.nn.Module):
+        super().__init__()
+        self.model = model
+
+    def forward(self):
+        return self.model.reference_statistics()
+
+
 def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk: int,
             progress=None, bank: TrackBank | None = None, obs_moments: bool = False) -> RolloutResult:
     """Drive every individual (rows of ``thetas``) through the task's episodes.
@@ -137,6 +172,7 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     failed = ~np.isfinite(padded).all(axis=1)
     padded[failed] = 0.0
     theta_t = torch.from_numpy(padded).to(policy.device)
+    stats = policy.statistics(theta_t[:p])  # VBN: once per individual, not per step
     spec = policy.spec
     n = n_chunks * chunk * e
     core = DriveCore(n, task.style, obs_mode=spec.obs_mode if isinstance(spec.obs_mode, str) else list(spec.obs_mode),
@@ -163,8 +199,10 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
             real = individuals[k:k + chunk]
             who = np.concatenate([real, np.repeat(real[-1:], chunk - len(real))])
             cars = (who[:, None] * e + np.arange(e)[None, :]).ravel()
+            index = torch.from_numpy(who).to(policy.device)
             groups.append((cars, len(real) * e, torch.from_numpy(cars).to(policy.device),
-                           policy.bind(theta_t[torch.from_numpy(who)])))
+                           policy.bind(theta_t[index], None if stats is None else  # padding: the last's
+                                       {name: value[index.clamp(max=p - 1)] for name, value in stats.items()})))
 
     pack(np.arange(n_chunks * chunk))
 
