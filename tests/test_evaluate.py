@@ -181,6 +181,24 @@ def test_report_videos_of_the_best_and_worst_episode(tmp_path):
     assert frames[40, 2:12, 2:80].mean() < frames[40, 2:12, 200:260].mean()  # the overlay's dark band
 
 
+def test_a_long_episode_is_time_lapsed_into_at_most_the_video_frames():
+    from drivelab.eval.drive import drive
+    from drivelab.eval.evaluate import suite_env_kwargs
+    from drivelab.eval.report import record_episode
+    from drivelab.eval.suites import Episode, Suite
+
+    suite = Suite("short", 1, "one drive", (Episode("circuit", 2001, "intervene", 83),))
+    drv = PurePursuit()
+    result = evaluate(drv, suite)
+    frames = []
+    record_episode(drv, result, 0, frames.append, max_frames=20)
+    # every 5th of the 83 steps and the last: the whole drive in 1 + 17 frames
+    assert len(frames) == 18
+    _, every, _ = drive(drv, "circuit", 2001, 83, seed=result.seed, record=True, **suite_env_kwargs(suite))
+    for k, frame in zip([0, 5, 10, 80, 83], [frames[0], frames[1], frames[2], frames[16], frames[17]]):
+        assert np.array_equal(frame[21:], every[k][21:]), k  # below the text band (it says "x5")
+
+
 def test_a_video_is_whole_or_absent_and_a_gif_when_ffmpeg_cannot_run(tmp_path, monkeypatch):
     import imageio.v3 as iio
     import imageio_ffmpeg

@@ -13,14 +13,16 @@ from .video import overlay
 
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
           seed: int = 0, record: bool = False, progress=None, track_params: dict | None = None,
-          tracks=None, options: dict | None = None, on_frame=None,
+          tracks=None, options: dict | None = None, on_frame=None, frame_every: int = 1,
           **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
 
     ``tracks`` is the env's track pool (default: just ``track_seed``; a car's seeded
     draws depend on the pool, so re-driving an evaluation episode passes the suite's);
     ``options`` are extra reset options (a start pose). With ``record``, each frame goes
-    to ``on_frame`` as it is drawn (a video writer) when given, else into the returned list.
+    to ``on_frame`` as it is drawn (a video writer) when given, else into the returned list;
+    ``frame_every`` k > 1 draws the first frame, every k-th step's and the last (a time-lapse,
+    the text band saying "x k").
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
     (m), ``laps`` (None on open roads), ``interventions``, ``off_track`` (events),
@@ -28,6 +30,9 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     """
     if steps < 1:
         raise ValueError(f"steps must be at least 1, got {steps}")
+    if frame_every < 1:
+        raise ValueError(f"frame_every must be at least 1, got {frame_every}")
+    speedup = f" (x{frame_every})" if frame_every > 1 else ""
     core = DriveCore(1, style, termination=termination, tracks=tracks or [track_seed], track_params=track_params,
                      **{**driver_env_kwargs(driver), **env_kwargs})
     core.reset_cars(np.arange(1), [seed], {**(options or {}), "track_seed": track_seed})
@@ -50,7 +55,8 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         traj.append(np.array([car.x[0], car.y[0]]))
         if record:
             renderer.record()
-            keep(overlay(renderer.frame(), f"step {s.k} | {float(info['speed'][0]):4.1f} m/s | "
+        if record and (s.k % frame_every == 0 or s.ended[0] or s.k == steps):
+            keep(overlay(renderer.frame(), f"step {s.k}{speedup} | {float(info['speed'][0]):4.1f} m/s | "
                                            f"steer {float(car.steer[0]):+.2f} rad | "
                                            f"cte {float(info['cte'][0]):+.2f} m | "
                                            f"interventions: {int(info['interventions'][0])}"))

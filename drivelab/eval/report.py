@@ -12,6 +12,9 @@ import numpy as np
 from .evaluate import EvaluationResult
 from ..files import atomic_write
 
+# a drive video's frames after the first: 30 s at 20 fps; a longer episode is time-lapsed
+VIDEO_FRAMES = 600
+
 
 
 
@@ -104,12 +107,14 @@ def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool
     return written
 
 
-def record_episode(driver, result: EvaluationResult, i: int, on_frame, max_frames: int = 3000) -> None:
-    """Re-drive episode i of an evaluation (same seed, same track), each frame to ``on_frame``."""
+def record_episode(driver, result: EvaluationResult, i: int, on_frame, max_frames: int = VIDEO_FRAMES) -> None:
+    """Re-drive episode i of an evaluation (same seed, same track), each frame to ``on_frame``:
+    the whole episode in at most ``max_frames`` frames after the first (a longer one
+    time-lapsed: every k-th step, and its last)."""
     from .drive import drive
     from .evaluate import episode_options, suite_env_kwargs
 
     e = result.suite.episodes[i]
-    drive(driver, e.style, e.track_seed, min(result.episodes[i]["steps"], max_frames),
-          seed=result.seed + i, record=True, options=episode_options([e]), on_frame=on_frame,
-          **suite_env_kwargs(result.suite))
+    steps = result.episodes[i]["steps"]
+    drive(driver, e.style, e.track_seed, steps, seed=result.seed + i, record=True, options=episode_options([e]),
+          on_frame=on_frame, frame_every=max(1, -(-steps // max_frames)), **suite_env_kwargs(result.suite))
