@@ -8,12 +8,16 @@
 
 The initial models come from ``docs/seed002_tables.py``: the weak PilotNet (``weak_s0``,
 one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-lap static
-recording (``pilotnet_s0``) for Table 5; the baseline's frames come from that recording
-(``human10``, in order).
+recording (``pilotnet_s0``) for Table 5. Tables 3-4's baseline adds frames of that recording
+(``human10``, in order); Table 5's incremental arm adds frames its static model has not seen:
+10 new human-like laps on the static recording's tracks (``table5/human10_unseen``, another
+seed), so both arms of Table 5 fine-tune on new data.
 
 Tables 4 and 5 use Table 3's best DAgger cell (the RC-car thesis: "the best found iteration
-count and decay constant"); ``--cell`` runs Table 4 at another (kept in ``cell.json``),
-as a smaller grid where the best cell's iteration lengths take too long.
+count and decay constant"), chosen on ``seed002-val`` (each run's kept iteration's
+validation score), never on a suite the tables report; ``--cell`` runs Table 4 at another
+(kept in ``cell.json``), as a smaller grid where the best cell's iteration lengths take too
+long. Each DAgger cell states the iteration it kept and that iteration's beta.
 
 Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
 do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
@@ -78,9 +82,15 @@ def table4_cell(root: Path) -> tuple[int, float]:
 
 
 def best_cell(root: Path) -> tuple[int, float]:
-    cells = {(n, c): ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
+    """The DAgger cell of Table 3 with the fewest interventions per lap on seed002-val (the
+    kept iteration's validation; fewer iterations first on a tie)."""
+    cells = {(n, c): val_ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
     cells = {k: v for k, v in cells.items() if v is not None}
     return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
+
+
+def val_ipl(path: Path) -> float | None:
+    return json.loads(path.read_text()).get("best_val_interventions_per_lap") if path.exists() else None
 
 
 def table4_dirs(root: Path, m: int, c: float) -> tuple[Path, Path]:
@@ -99,6 +109,18 @@ def table4(seed002: Path, root: Path) -> None:
         staged(dagger, [*weak, "--decay", str(c), *length], [n])
 
 
+def unseen_laps(seed002: Path, root: Path) -> Path:
+    """10 new human-like laps on the tracks of the static model's recording (another seed)."""
+    out = root / "table5" / "human10_unseen"
+    if not (out / "driving_log.csv").exists():
+        meta = json.loads((seed002 / "human10" / "drivelab.json").read_text())
+        sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
+            meta["style"], "--every", str(meta["every"]), "--laps", str(len(meta["track_seeds"])),
+            "--tracks", ",".join(map(str, meta["track_seeds"])), "--seed", str(meta["seed"] + 100),
+            "--out", str(out)])
+    return out
+
+
 def table5(seed002: Path, root: Path) -> None:
     n, c = best_cell(root)
     static = root / "table5" / "static"
@@ -106,8 +128,8 @@ def table5(seed002: Path, root: Path) -> None:
         sh([*DRIVELAB, "eval", str(seed002 / "pilotnet_s0"), "--suite", "seed002-endurance", "--out", str(static),
             "--no-videos", "--json"])
     full = ["--init", str(seed002 / "pilotnet_s0")]
-    staged(root / "table5" / "incremental", [*full, "--baseline", "incremental", "--data", str(seed002 / "human10")],
-           [n], "seed002-endurance")
+    staged(root / "table5" / "incremental",
+           [*full, "--baseline", "incremental", "--data", str(unseen_laps(seed002, root))], [n], "seed002-endurance")
     staged(root / "table5" / f"decay={c}", [*full, "--decay", str(c)], [n], "seed002-endurance")
 
 
@@ -118,18 +140,23 @@ def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
     return (data["eval"][suite] if "eval" in data else data)["summary"]
 
 
-def ipl(path: Path) -> float | None:
-    s = summary(path)
-    return None if s is None else s["interventions_per_lap"]
-
-
 def cell(path: Path, missing: list) -> str:
-    """Interventions per lap, with the count in the suite's laps ('-' and noted in ``missing``)."""
+    """Interventions per lap, with the count in the suite's laps ('-' and noted in ``missing``);
+    a DAgger run also says the iteration it kept and its beta."""
     s = summary(path)
     if s is None:
         missing.append(path)
         return "-"
-    return f"{s['interventions_per_lap']:.2f} ({s['interventions']})"
+    return f"{s['interventions_per_lap']:.2f} ({s['interventions']}){kept(path)}"
+
+
+def kept(path: Path) -> str:
+    """", kept i (beta b)" for a DAgger result that names its kept iteration, else ""."""
+    data = json.loads(path.read_text())
+    i, betas = data.get("best_iteration"), data.get("betas")
+    if not i or not betas:
+        return ""
+    return f", kept {i} (beta {betas[i - 1]:.2f})"
 
 
 def table3_text(root: Path, missing: list) -> list[str]:
@@ -154,7 +181,8 @@ def table5_text(root: Path, missing: list) -> list[str]:
     t5 = root / "table5"
     n, c = best_cell(root)
     out = [f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
-           f"N = {n}, decay {c}", "", "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
+           f"N = {n}, decay {c} (Table 3's cell with the fewest interventions per lap on seed002-val)", "",
+           "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
     for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
                        ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
                        ("DAgger fine-tuned", t5 / f"decay={c}" / f"N={n}.json")):
@@ -163,7 +191,7 @@ def table5_text(root: Path, missing: list) -> list[str]:
             missing.append(path)
         out.append(f"| {name} | " + ("- | - | - |" if s is None else
                                      f"{s['interventions_per_5min']:.2f} | {s['interventions']} | "
-                                     f"{s['mlhp_mean']:.3f} |"))
+                                     f"{s['mlhp_mean']:.3f}{kept(path)} |"))
     return out
 
 

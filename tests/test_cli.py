@@ -51,6 +51,8 @@ def test_bad_input_gets_a_clear_error(tmp_path):
     assert proc.returncode == 2 and "--track-seed" in proc.stderr and "Traceback" not in proc.stderr
     proc = cli("record", "expert", "--out", str(tmp_path / "rec"), "--quality", "500", check=False)
     assert proc.returncode == 2 and "--quality" in proc.stderr and not (tmp_path / "rec").exists()
+    proc = cli("record", "expert", "--out", str(tmp_path / "rec"), "--tracks", "459,x", check=False)
+    assert proc.returncode == 2 and "--tracks '459,x'" in proc.stderr and not (tmp_path / "rec").exists()
     proc = cli("tracks", "--style", "moon", "--out", str(tmp_path / "x.png"), check=False)
     assert proc.returncode == 2 and "unknown track style 'moon'" in proc.stderr
     bad = tmp_path / "bad.csv"

@@ -215,6 +215,9 @@ def test_cli_record_and_stats(tmp_path, recording):
     rec = cli("record", "expert", "--out", str(tmp_path / "r"), "--style", "road", "--track-seed", "4",
               "--max-steps", "30", "--height", "40", "--width", "80", "--json")
     assert json.loads(rec.stdout)["rows"] == 30 and (tmp_path / "r" / "driving_log.csv").is_file()
+    listed = cli("record", "expert", "--out", str(tmp_path / "l"), "--tracks", "459,206", "--laps", "2",
+                 "--max-steps", "5", "--height", "40", "--width", "80", "--json")
+    assert sorted(json.loads(listed.stdout)["track_seeds"]) == [206, 459]  # --tracks: a comma list of seeds
 
 
 def test_record_gives_a_trained_driver_what_it_sees(tmp_path):

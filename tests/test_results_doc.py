@@ -88,3 +88,15 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
             (d / "N=4.json").write_text(json.dumps({"eval": {"seed002-laps": {"summary": summary}}}))
     full = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--tables=4")
     assert full.returncode == 0 and "| 1600 | 1.60 (16) | 1.60 (16) |" in full.stdout
+
+    # Tables 4 and 5 take Table 3's cell by its validation, never by the suite the tables report
+    t3 = tmp_path / "dagger3" / "table3"
+    for c, val, laps in ((-0.02, 0.4, 0.1), (-0.05, 0.2, 0.9)):  # -0.05 validates better, reports worse
+        (t3 / f"decay={c}").mkdir(parents=True)
+        (t3 / f"decay={c}" / "N=4.json").write_text(json.dumps({
+            "best_val_interventions_per_lap": val, "best_iteration": 3, "betas": [0.98, 0.96, 0.94, 0.92],
+            "eval": {"seed002-laps": {"summary": {"interventions_per_lap": laps, "interventions": 2}}}}))
+    chosen = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger3", "--table", "--tables=3,5",
+                    "--iterations=4")
+    assert "N = 4, decay -0.05 (Table 3's cell with the fewest interventions per lap on seed002-val)" in chosen.stdout
+    assert "0.90 (2), kept 3 (beta 0.94)" in chosen.stdout  # the kept iteration and its beta

@@ -271,3 +271,17 @@ def test_a_column_key_may_hold_dots_of_its_own():
     assert lookup(result, "offline.acc_0.1", None) == 0.64 and lookup(result, "offline.acc_0.05", None) == 0.32
     assert lookup(result, "offline.mae", None) == 0.09 and lookup(result, "offline.acc_0.2", None) is None
     assert lookup(result, "summary.interventions_per_lap", "seed002-laps") == 1.9
+
+
+def test_a_neat_runs_estimate_counts_its_training_tracks_and_held_out_drives():
+    from drivelab import learn
+    from drivelab.study.plan import StudyConfig, estimate_run
+
+    plan = StudyConfig(name="n", suites=["seed003"], learners=[{"name": "neat", "method": "neat"}])
+    one = estimate_run(learn.make_config("neat", generations=10), plan)
+    four = estimate_run(learn.make_config("neat", generations=10, episodes=4), plan)
+    thirty = estimate_run(learn.make_config("neat", generations=30, episodes=4), plan)
+    # the population's episodes: 10 x 50 x 1,500 steps a track at 40,000 a second; each
+    # generation's best also drives the 20 seed003 tracks (up to 3,000 steps each)
+    assert four - one == pytest.approx(10 * 50 * 3 * 1_500 / 40_000)
+    assert thirty - four == pytest.approx(20 * (50 * 4 * 1_500 + 20 * 3_000) / 40_000)

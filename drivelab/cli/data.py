@@ -21,7 +21,8 @@ def register(app: typer.Typer) -> None:
 def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (keyboard / joystick window)"),
            out: Path = typer.Option(..., help="dataset folder to create (IMG/ and driving_log.csv)"),
            style: str = typer.Option("circuit", help="road | circuit | ninety"),
-           tracks: Optional[str] = typer.Option(None, help="track set, e.g. circuit/train (default: <style>/train)"),
+           tracks: Optional[str] = typer.Option(None, help="track set, e.g. circuit/train, or a comma list of track "
+                                                         "seeds (default: <style>/train)"),
            track_seed: Optional[int] = typer.Option(None, min=0, help="one track instead of a set"),
            laps: int = typer.Option(1, min=1, help="drives to record: one lap (a road: to its end) on each of this many tracks"),
            cameras: str = typer.Option("center", help="comma list of left,center,right"),
@@ -63,6 +64,11 @@ def record(driver: str = typer.Argument("expert", help=f"{DRIVER_HELP} | human (
         elif demonstrator != "exact":
             fail(f"--demonstrator {demonstrator!r}: expected exact or human-like")
         track_set = [track_seed] if track_seed is not None else (tracks or f"{style}/train")
+        if isinstance(track_set, str) and "/" not in track_set:  # a list of seeds: "459,206,222"
+            if not all(t.strip().isdigit() for t in track_set.split(",")):
+                raise ValueError(f"--tracks {tracks!r}: expected a track set such as {style}/train or a comma list "
+                                 "of seeds")
+            track_set = [int(t) for t in track_set.split(",")]
         hook = drv.show if driver == "human" else None
         with Progress(console=err, transient=True) as bar:
             task = bar.add_task(f"recording {driver} on {style}", total=max_steps)

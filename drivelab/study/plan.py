@@ -338,8 +338,10 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
     if getattr(config, "budget_steps", None):
         rate = (CAMERA_STEPS_PER_S if camera else STEPS_PER_S).get(method, 5_000)
         train = config.budget_steps / rate
-    elif method == "neat":
-        train = config.generations * (config.pop or 50) * 1_500 / 40_000
+    elif method == "neat":  # a generation: every genome's episodes, then its best on the held-out suite
+        heldout = sum(e.max_steps for e in get_suite(config.heldout_suite).episodes)
+        train = config.generations * ((config.pop or 50) * config.episodes * config.episode_steps / 40_000
+                                      + heldout / EVAL_CAR_STEPS_PER_S["rays"])
     elif method == "bc":
         train = config.epochs * rows * len(config.cameras) * (1 - config.val_fraction) / \
             _images_per_s(config.model.name, config.input_shape)
