@@ -1,23 +1,29 @@
 """The RC-car thesis's Tables 3, 4 and 5 (DAgger against the incremental baseline) on the rc profile.
 
-    python docs/dagger_tables.py runs/seed002 runs/dagger          # runs what is missing, prints the tables
-    python docs/dagger_tables.py runs/seed002 runs/dagger --table  # only prints the tables (exit 1 if a cell is empty)
-    python docs/dagger_tables.py runs/seed002 runs/dagger --table --tables=4  # only Table 4
-    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=3 --iterations=4,8   # a smaller grid
-    python docs/dagger_tables.py runs/seed002 runs/dagger --tables=4 --cell=4,-0.02   # Table 4 at a chosen cell
+    python docs/dagger_tables.py results/seed002 results/dagger --seeds=0,1,2   # runs what is missing, prints
+    python docs/dagger_tables.py results/seed002 results/dagger --seeds=0,1,2 --table  # only prints (exit 1 if a cell is empty)
+    python docs/dagger_tables.py results/seed002 results/dagger --table --tables=4    # only Table 4
+    python docs/dagger_tables.py results/seed002 results/dagger --tables=3 --iterations=4,8   # a smaller grid
+    python docs/dagger_tables.py results/seed002 results/dagger --tables=4 --cell=4,-0.02     # Table 4 at a chosen cell
 
-The initial models come from ``docs/seed002_tables.py``: the weak PilotNet (``weak_s0``,
-one lap of human-like driving) for Tables 3-4, the PilotNet trained on the 10-lap static
-recording (``pilotnet_s0``) for Table 5. Tables 3-4's baseline adds frames of that recording
-(``human10``, in order); Table 5's incremental arm adds frames its static model has not seen:
-10 new human-like laps on the static recording's tracks (``table5/human10_unseen``, another
-seed), so both arms of Table 5 fine-tune on new data.
+The first folder holds the initial models and recordings: the seed002 study's output
+(``runs/weak/seed=S``, ``runs/pilotnet/seed=S``, ``data/human10``) or the layout of
+``docs/seed002_tables.py`` (``weak_sS``, ``pilotnet_sS``, ``human10``). The weak PilotNet (one
+lap of human-like driving) starts Tables 3-4, the PilotNet trained on the 10-lap static
+recording Table 5; seed S of every run starts from seed S's models (``--seeds``, default 0),
+and its outputs go to ``seed=S/`` of the second folder. Tables 3-4's baseline adds frames of
+the static recording (``human10``, in order); Table 5's incremental arm adds frames its static
+model has not seen: 10 new human-like laps on the static recording's tracks
+(``table5/human10_unseen``, another seed), so both arms of Table 5 fine-tune on new data.
 
 Tables 4 and 5 use Table 3's best DAgger cell (the RC-car thesis: "the best found iteration
 count and decay constant"), chosen on ``seed002-val`` (each run's kept iteration's
-validation score), never on a suite the tables report; ``--cell`` runs Table 4 at another
-(kept in ``cell.json``), as a smaller grid where the best cell's iteration lengths take too
-long. Each DAgger cell states the iteration it kept and that iteration's beta.
+validation score, the mean over seeds), never on a suite the tables report; ``--cell`` runs
+Table 4 at another (kept in ``cell.json``), as a smaller grid where the best cell's iteration
+lengths take too long. Each DAgger cell states the iteration it kept and that iteration's
+beta. With 3 or more seeds a cell is the mean +- std over seeds, and each DAgger cell gets a
+verdict on the RC-car thesis's claim (fewer interventions than the baseline at the same
+iteration count), as does the pooled grid (drivelab.study.stats.verdict).
 
 Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
 do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
@@ -35,15 +41,29 @@ import subprocess
 import sys
 from pathlib import Path
 
+from drivelab.study.stats import runs_text, verdict
+
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
 ITERATIONS = [4, 8, 12]
 DECAYS = [-0.02, -0.05, -0.08]
 LENGTHS = [400, 800, 1600]  # the RC-car thesis: 400, 600, 800, 1200, 1600, 2000 (a subset on 2 cores)
+SEEDS = [0]
 
 
 def sh(args: list[str]) -> None:
     print("$ drivelab " + " ".join(args[len(DRIVELAB):]), flush=True)
     subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+
+
+def model(seed002: Path, name: str, seed: int) -> Path:
+    """Seed ``seed``'s run of ``name``: the study's layout, else docs/seed002_tables.py's."""
+    study = seed002 / "runs" / name / f"seed={seed}"
+    return study if study.exists() else seed002 / f"{name}_s{seed}"
+
+
+def recording(seed002: Path, name: str) -> Path:
+    study = seed002 / "data" / name
+    return study if study.exists() else seed002 / name
 
 
 def staged(out: Path, flags: list[str], stages: list[int], suites: str = "seed002-laps") -> None:
@@ -58,12 +78,14 @@ def staged(out: Path, flags: list[str], stages: list[int], suites: str = "seed00
 
 
 def table3(seed002: Path, root: Path) -> None:
-    weak = ["--init", str(seed002 / "weak_s0")]
-    staged(root / "table3" / "baseline", [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10")],
-           ITERATIONS)
-    for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
-        for c in DECAYS:
-            staged(root / "table3" / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
+    for s in SEEDS:
+        t3 = root / f"seed={s}" / "table3"
+        weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
+        staged(t3 / "baseline", [*weak, "--baseline", "incremental", "--data", str(recording(seed002, "human10"))],
+               ITERATIONS)
+        for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
+            for c in DECAYS:
+                staged(t3 / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
 
 
 CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
@@ -83,9 +105,15 @@ def table4_cell(root: Path) -> tuple[int, float]:
 
 def best_cell(root: Path) -> tuple[int, float]:
     """The DAgger cell of Table 3 with the fewest interventions per lap on seed002-val (the
-    kept iteration's validation; fewer iterations first on a tie)."""
-    cells = {(n, c): val_ipl(root / "table3" / f"decay={c}" / f"N={n}.json") for n in ITERATIONS for c in DECAYS}
-    cells = {k: v for k, v in cells.items() if v is not None}
+    kept iteration's validation, the mean over the seeds that have it; fewer iterations
+    first on a tie)."""
+    cells = {}
+    for n in ITERATIONS:
+        for c in DECAYS:
+            vals = [v for s in SEEDS if (v := val_ipl(root / f"seed={s}" / "table3" / f"decay={c}" / f"N={n}.json"))
+                    is not None]
+            if vals:
+                cells[(n, c)] = sum(vals) / len(vals)
     return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
 
 
@@ -93,27 +121,29 @@ def val_ipl(path: Path) -> float | None:
     return json.loads(path.read_text()).get("best_val_interventions_per_lap") if path.exists() else None
 
 
-def table4_dirs(root: Path, m: int, c: float) -> tuple[Path, Path]:
+def table4_dirs(root: Path, seed: int, m: int, c: float) -> tuple[Path, Path]:
     """The baseline's and DAgger's run folders at iteration length ``m``: 800 is Table 3's."""
-    d = root / "table3" if m == 800 else root / "table4" / f"length={m}"
+    d = root / f"seed={seed}" / ("table3" if m == 800 else f"table4/length={m}")
     return d / "baseline", d / f"decay={c}"
 
 
 def table4(seed002: Path, root: Path) -> None:
     n, c = table4_cell(root)
-    weak = ["--init", str(seed002 / "weak_s0")]
-    for m in LENGTHS:
-        base, dagger = table4_dirs(root, m, c)
-        length = ["--iteration-length", str(m)]
-        staged(base, [*weak, "--baseline", "incremental", "--data", str(seed002 / "human10"), *length], [n])
-        staged(dagger, [*weak, "--decay", str(c), *length], [n])
+    for s in SEEDS:
+        weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
+        for m in LENGTHS:
+            base, dagger = table4_dirs(root, s, m, c)
+            length = ["--iteration-length", str(m)]
+            staged(base, [*weak, "--baseline", "incremental", "--data", str(recording(seed002, "human10")), *length],
+                   [n])
+            staged(dagger, [*weak, "--decay", str(c), *length], [n])
 
 
 def unseen_laps(seed002: Path, root: Path) -> Path:
     """10 new human-like laps on the tracks of the static model's recording (another seed)."""
     out = root / "table5" / "human10_unseen"
     if not (out / "driving_log.csv").exists():
-        meta = json.loads((seed002 / "human10" / "drivelab.json").read_text())
+        meta = json.loads((recording(seed002, "human10") / "drivelab.json").read_text())
         sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
             meta["style"], "--every", str(meta["every"]), "--laps", str(len(meta["track_seeds"])),
             "--tracks", ",".join(map(str, meta["track_seeds"])), "--seed", str(meta["seed"] + 100),
@@ -123,16 +153,19 @@ def unseen_laps(seed002: Path, root: Path) -> Path:
 
 def table5(seed002: Path, root: Path) -> None:
     n, c = best_cell(root)
-    static = root / "table5" / "static"
-    if not (static / "results.json").exists():
-        sh([*DRIVELAB, "eval", str(seed002 / "pilotnet_s0"), "--suite", "seed002-endurance", "--out", str(static),
-            "--no-videos", "--json"])
-    full = ["--init", str(seed002 / "pilotnet_s0")]
-    staged(root / "table5" / "incremental",
-           [*full, "--baseline", "incremental", "--data", str(unseen_laps(seed002, root))], [n], "seed002-endurance")
-    staged(root / "table5" / f"decay={c}", [*full, "--decay", str(c)], [n], "seed002-endurance")
+    for s in SEEDS:
+        t5 = root / f"seed={s}" / "table5"
+        static = model(seed002, "pilotnet", s)
+        if not (t5 / "static" / "results.json").exists():
+            sh([*DRIVELAB, "eval", str(static), "--suite", "seed002-endurance", "--out", str(t5 / "static"),
+                "--no-videos", "--json"])
+        full = ["--init", str(static), "--seed", str(s)]
+        staged(t5 / "incremental",
+               [*full, "--baseline", "incremental", "--data", str(unseen_laps(seed002, root))], [n], "seed002-endurance")
+        staged(t5 / f"decay={c}", [*full, "--decay", str(c)], [n], "seed002-endurance")
 
 
+# -- the tables ------------------------------------------------------------------------
 def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
     if not path.exists():
         return None
@@ -140,58 +173,96 @@ def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
     return (data["eval"][suite] if "eval" in data else data)["summary"]
 
 
-def cell(path: Path, missing: list) -> str:
-    """Interventions per lap, with the count in the suite's laps ('-' and noted in ``missing``);
-    a DAgger run also says the iteration it kept and its beta."""
-    s = summary(path)
-    if s is None:
-        missing.append(path)
-        return "-"
-    return f"{s['interventions_per_lap']:.2f} ({s['interventions']}){kept(path)}"
-
-
 def kept(path: Path) -> str:
-    """", kept i (beta b)" for a DAgger result that names its kept iteration, else ""."""
+    """"kept i (beta b)" for a DAgger result that names its kept iteration, else ""."""
     data = json.loads(path.read_text())
     i, betas = data.get("best_iteration"), data.get("betas")
-    if not i or not betas:
-        return ""
-    return f", kept {i} (beta {betas[i - 1]:.2f})"
+    return f"kept {i} (beta {betas[i - 1]:.2f})" if i and betas else ""
+
+
+def values(paths: list[Path], key: str, missing: list, suite: str = "seed002-laps") -> list[float | None]:
+    """``key`` of each seed's result ('-' cells noted in ``missing``)."""
+    out = []
+    for path in paths:
+        s = summary(path, suite)
+        if s is None:
+            missing.append(path)
+        out.append(None if s is None else s[key])
+    return out
+
+
+def cell(paths: list[Path], missing: list, key: str = "interventions_per_lap", suite: str = "seed002-laps",
+         spec: str = "{:.2f}", notes: bool = True) -> str:
+    """The seeds' values; with ``notes``, one seed's intervention count and the kept iterations."""
+    xs = values(paths, key, missing, suite)
+    if all(x is None for x in xs):
+        return "-"
+    text = runs_text(xs, spec, count=len(paths) > 1)
+    if not notes:
+        return text
+    found = [p for p, x in zip(paths, xs) if x is not None]
+    if len(paths) == 1:
+        text += f" ({summary(found[0], suite)['interventions']})"
+    notes = [k for p in found if (k := kept(p))]
+    return text + (", " + "; ".join(notes) if notes else "")
+
+
+def seeds_note() -> str:
+    return f"seed {SEEDS[0]}" if len(SEEDS) == 1 else f"{len(SEEDS)} seeds ({', '.join(map(str, SEEDS))})"
 
 
 def table3_text(root: Path, missing: list) -> list[str]:
-    t3 = root / "table3"
-    rows = [("incremental baseline", t3 / "baseline")] + [(f"DAgger, decay {c}", t3 / f"decay={c}") for c in DECAYS]
-    return ["Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800", "",
-            "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS)] + \
-           [f"| {name} | " + " | ".join(cell(d / f"N={n}.json", missing) for n in ITERATIONS) + " |" for name, d in rows]
+    def at(name: str, n: int) -> list[Path]:
+        return [root / f"seed={s}" / "table3" / name / f"N={n}.json" for s in SEEDS]
+
+    rows = [("incremental baseline", "baseline")] + [(f"DAgger, decay {c}", f"decay={c}") for c in DECAYS]
+    out = [f"Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800, {seeds_note()}", "",
+           "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS)]
+    out += [f"| {name} | " + " | ".join(cell(at(d, n), missing) for n in ITERATIONS) + " |" for name, d in rows]
+    # the RC-car thesis's claim, cell by cell and pooled: DAgger needs fewer interventions than the baseline
+    out += ["", "| DAgger below the baseline | " + " | ".join(map(str, ITERATIONS)) + " |",
+            "|---|" + "---|" * len(ITERATIONS)]
+    ignore: list = []
+    pooled_x, pooled_y = [], []
+    for c in DECAYS:
+        words = []
+        for n in ITERATIONS:
+            x, y = values(at(f"decay={c}", n), "interventions_per_lap", ignore), \
+                values(at("baseline", n), "interventions_per_lap", ignore)
+            pooled_x += x
+            pooled_y += y
+            words.append(verdict(x, y, higher_is_better=False)["verdict"])
+        out.append(f"| decay {c} | " + " | ".join(words) + " |")
+    pooled = verdict(pooled_x, pooled_y, higher_is_better=False)
+    out += ["", f"Pooled over the grid (every DAgger cell against the baseline at its iteration count): "
+                f"{pooled['verdict']}" + ("" if pooled["low"] is None else
+                                           f", difference {pooled['diff']:+.2f} [{pooled['low']:+.2f}, "
+                                           f"{pooled['high']:+.2f}] interventions per lap")]
+    return out
 
 
 def table4_text(root: Path, missing: list) -> list[str]:
     n, c = table4_cell(root)
-    out = [f"Table 4: interventions per lap by iteration length (N = {n}, decay {c})", "",
+    out = [f"Table 4: interventions per lap by iteration length (N = {n}, decay {c}), {seeds_note()}", "",
            "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
     for m in LENGTHS:
-        base, dagger = table4_dirs(root, m, c)
-        out.append(f"| {m} | {cell(base / f'N={n}.json', missing)} | {cell(dagger / f'N={n}.json', missing)} |")
+        base = [table4_dirs(root, s, m, c)[0] / f"N={n}.json" for s in SEEDS]
+        dagger = [table4_dirs(root, s, m, c)[1] / f"N={n}.json" for s in SEEDS]
+        out.append(f"| {m} | {cell(base, missing)} | {cell(dagger, missing)} |")
     return out
 
 
 def table5_text(root: Path, missing: list) -> list[str]:
-    t5 = root / "table5"
     n, c = best_cell(root)
     out = [f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
-           f"N = {n}, decay {c} (Table 3's cell with the fewest interventions per lap on seed002-val)", "",
-           "| model | interventions / 5 min | interventions | MLHP |", "|---|---:|---:|---:|"]
-    for name, path in (("statically trained (PilotNet, 10 laps)", t5 / "static" / "results.json"),
-                       ("incrementally tuned", t5 / "incremental" / f"N={n}.json"),
-                       ("DAgger fine-tuned", t5 / f"decay={c}" / f"N={n}.json")):
-        s = summary(path, "seed002-endurance")
-        if s is None:
-            missing.append(path)
-        out.append(f"| {name} | " + ("- | - | - |" if s is None else
-                                     f"{s['interventions_per_5min']:.2f} | {s['interventions']} | "
-                                     f"{s['mlhp_mean']:.3f}{kept(path)} |"))
+           f"N = {n}, decay {c} (Table 3's cell with the fewest interventions per lap on seed002-val), {seeds_note()}",
+           "", "| model | interventions / 5 min | MLHP |", "|---|---:|---:|"]
+    for name, rel in (("statically trained (PilotNet, 10 laps)", Path("static") / "results.json"),
+                      ("incrementally tuned (10 new laps)", Path("incremental") / f"N={n}.json"),
+                      ("DAgger fine-tuned", Path(f"decay={c}") / f"N={n}.json")):
+        paths = [root / f"seed={s}" / "table5" / rel for s in SEEDS]
+        out.append(f"| {name} | {cell(paths, missing, 'interventions_per_5min', 'seed002-endurance')} | "
+                   f"{cell(paths, [], 'mlhp_mean', 'seed002-endurance', '{:.3f}', notes=False)} |")
     return out
 
 
@@ -202,12 +273,16 @@ def tables(root: Path, parts=("3", "4", "5")) -> tuple[str, list[Path]]:
     return "\n\n".join("\n".join(texts[p](root, missing)) for p in sorted(parts)), missing
 
 
+def option(name: str, default: str) -> str:
+    return next((a.split("=", 1)[1] for a in sys.argv if a.startswith(f"--{name}=")), default)
+
+
 if __name__ == "__main__":
     seed002, root = Path(sys.argv[1]), Path(sys.argv[2])
-    parts = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--tables=")), "3,5,4").split(",")
-    ITERATIONS[:] = [int(x) for x in next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--iterations=")),
-                                          "4,8,12").split(",")]
-    CELL[:] = next((a.split("=", 1)[1].split(",") for a in sys.argv if a.startswith("--cell=")), [])
+    parts = option("tables", "3,5,4").split(",")
+    ITERATIONS[:] = [int(x) for x in option("iterations", "4,8,12").split(",")]
+    SEEDS[:] = [int(x) for x in option("seeds", "0").split(",")]
+    CELL[:] = option("cell", "").split(",") if option("cell", "") else []
     if "--table" not in sys.argv:
         root.mkdir(parents=True, exist_ok=True)
         for part in parts:

@@ -82,7 +82,7 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     assert "(N = 4, decay -0.02)" in again.stdout and "Table 5" in again.stdout and "N = 12, decay -0.02" in again.stdout
     for m in (400, 800, 1600):  # every cell of Table 4 present: printed and exit 0
         for arm in ("baseline", "decay=-0.02"):
-            d = tmp_path / "dagger" / ("table3" if m == 800 else f"table4/length={m}") / arm
+            d = tmp_path / "dagger" / "seed=0" / ("table3" if m == 800 else f"table4/length={m}") / arm
             d.mkdir(parents=True, exist_ok=True)
             summary = {"interventions_per_lap": m / 1000, "interventions": m // 100}
             (d / "N=4.json").write_text(json.dumps({"eval": {"seed002-laps": {"summary": summary}}}))
@@ -90,7 +90,7 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     assert full.returncode == 0 and "| 1600 | 1.60 (16) | 1.60 (16) |" in full.stdout
 
     # Tables 4 and 5 take Table 3's cell by its validation, never by the suite the tables report
-    t3 = tmp_path / "dagger3" / "table3"
+    t3 = tmp_path / "dagger3" / "seed=0" / "table3"
     for c, val, laps in ((-0.02, 0.4, 0.1), (-0.05, 0.2, 0.9)):  # -0.05 validates better, reports worse
         (t3 / f"decay={c}").mkdir(parents=True)
         (t3 / f"decay={c}" / "N=4.json").write_text(json.dumps({
@@ -100,3 +100,19 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
                     "--iterations=4")
     assert "N = 4, decay -0.05 (Table 3's cell with the fewest interventions per lap on seed002-val)" in chosen.stdout
     assert "0.90 (2), kept 3 (beta 0.94)" in chosen.stdout  # the kept iteration and its beta
+
+    # three seeds: each cell is mean +- std, and DAgger's claim gets a verdict per cell and pooled
+    for seed in (0, 1, 2):
+        for arm, ipl in (("baseline", 1.0 + seed / 10), *((f"decay={c}", 0.2 + seed / 10) for c in (-0.02, -0.05, -0.08))):
+            d = tmp_path / "dagger9" / f"seed={seed}" / "table3" / arm
+            d.mkdir(parents=True)
+            (d / "N=4.json").write_text(json.dumps({
+                "best_val_interventions_per_lap": ipl, "eval": {"seed002-laps": {"summary": {
+                    "interventions_per_lap": ipl, "interventions": 5}}}}))
+    seeded = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
+                    "--iterations=4", "--seeds=0,1,2")
+    assert seeded.returncode == 0, seeded.stderr
+    assert "| incremental baseline | 1.10 +- 0.10 |" in seeded.stdout and "3 seeds (0, 1, 2)" in seeded.stdout
+    assert "| decay -0.05 | supported |" in seeded.stdout
+    assert "Pooled over the grid (every DAgger cell against the baseline at its iteration count): supported, " \
+           "difference -0.80" in seeded.stdout
