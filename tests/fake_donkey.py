@@ -37,6 +37,12 @@ class FakeDonkeySim:
         self.received: list[dict] = []
         self.errors: list[str] = []
         self.ctes: list[float] = []
+        # the real simulator answers in real time: build (and on a fresh machine, compile) the
+        # simulator's kernels now, not while the client waits on its 10 s timeout
+        self.default = DriveEnv(style="circuit", obs_mode="camera", camera_shape=(120, 160),
+                                action_mode="continuous", tracks=[track_seed])
+        self.default.reset(seed=0)
+        self.default.step(np.zeros(2, dtype=np.float32))
         self.thread = threading.Thread(target=self._serve, daemon=True)
         self.thread.start()
 
@@ -86,10 +92,8 @@ class FakeDonkeySim:
                                    tracks=[self.track_seed])
                     _, info = env.reset(seed=0)
                     if self.stale_frames:
-                        default = DriveEnv(style="circuit", obs_mode="camera", camera_shape=(120, 160),
-                                           action_mode="continuous", tracks=[self.track_seed])
-                        _, stale_info = default.reset(seed=0)
-                        self._send(conn, *[self._telemetry(default, stale_info)] * self.stale_frames)
+                        _, stale_info = self.default.reset(seed=0)
+                        self._send(conn, *[self._telemetry(self.default, stale_info)] * self.stale_frames)
                     self._send(conn, self._telemetry(env, info))
                 elif kind == "control":
                     steer, thr, brake = float(msg["steering"]), float(msg["throttle"]), float(msg["brake"])
