@@ -168,10 +168,11 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
     if p == 0:
         return RolloutResult(np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=bool), np.zeros((0, e)))
     n_chunks = -(-p // chunk)
-    padded = np.concatenate([thetas, np.repeat(thetas[-1:], n_chunks * chunk - p, axis=0)])
-    failed = ~np.isfinite(padded).all(axis=1)
-    padded[failed] = 0.0
-    theta_t = torch.from_numpy(padded).to(policy.device)
+    failed = np.zeros(n_chunks * chunk, dtype=bool)  # per individual, the padding's included (never driven)
+    failed[:p] = ~np.isfinite(thetas).all(axis=1)
+    if failed.any() or not thetas.flags.writeable:  # a copy: the caller's parameters stay as they are
+        thetas = np.where(failed[:p, None], np.float32(0.0), thetas)
+    theta_t = torch.from_numpy(thetas).to(policy.device)  # no copy on the CPU
     stats = policy.statistics(theta_t[:p])  # VBN: once per individual, not per step
     spec = policy.spec
     n = n_chunks * chunk * e
@@ -200,11 +201,13 @@ def rollout(policy: BatchedPolicy, thetas: np.ndarray, task: RolloutTask, chunk:
             who = np.concatenate([real, np.repeat(real[-1:], chunk - len(real))])
             cars = (who[:, None] * e + np.arange(e)[None, :]).ravel()
             index = torch.from_numpy(who).to(policy.device)
+            # consecutive individuals are a view of the parameters; others are gathered
+            params = theta_t[who[0]:who[0] + chunk] if np.array_equal(who, np.arange(who[0], who[0] + chunk)) \
+                else theta_t[index]
             groups.append((cars, len(real) * e, torch.from_numpy(cars).to(policy.device),
-                           policy.bind(theta_t[index], None if stats is None else  # padding: the last's
-                                       {name: value[index.clamp(max=p - 1)] for name, value in stats.items()})))
+                           policy.bind(params, None if stats is None else {n: v[index] for n, v in stats.items()})))
 
-    pack(np.arange(n_chunks * chunk))
+    pack(np.arange(p))  # the last group padded with the last individual (its outputs unused)
 
     def act(obs, live):
         """Every group's networks at once; a diverged individual's cars all stop (it failed).
