@@ -96,7 +96,6 @@ def main() -> None:
     bank = TrackBank(capacity=8)  # the tracks are built once, as a worker's bank keeps them
     train = RolloutTask("road", tuple(range(e)), tuple(range(e)), steps, cte_limit=config.cte_limit)
     rollout(policy, thetas[:4], RolloutTask("road", (0,), (0,), 5), 4, bank=bank)  # warm up kernels, tracks
-    table = {}
     loop = rollout_module.drive_until_done
     table = {}
     for chunk in ([8] if args.quick else [4, 8, 16, 32]):
@@ -127,8 +126,9 @@ def main() -> None:
         sim_s = time.perf_counter() - t0
         assert again[0] == driven, f"the simulation alone drove {again[0]} frames, the rollout {driven}"
 
-        # inference alone: the frames driven, in full calls of `chunk` individuals
-        forwards = [policy.bind(torch.from_numpy(thetas[k:k + chunk]).to(policy.device)) for k in range(0, p, chunk)]
+        # inference alone: the frames driven, in full calls of `chunk` individuals (the last padded)
+        forwards = [policy.bind(torch.from_numpy(thetas[np.minimum(np.arange(k, k + chunk), p - 1)]).to(policy.device))
+                    for k in range(0, p, chunk)]
         frames = torch.rand(chunk * e, 3, 80, 80, device=policy.device)
         forwards[0]([frames])
         t0, done = time.perf_counter(), 0
