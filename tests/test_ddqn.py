@@ -123,3 +123,24 @@ def test_ddqn_learns_to_drive_held_out_roads_better_than_a_random_driver(tmp_pat
     rand = evaluate(load_driver("random", seed=0), get_suite("seed001"), keep_trajectories=False).to_json()["summary"]
     # measured: Eval 89 against 14, 150 m against 15 m on the 20 held-out roads; the margin asked is 3x
     assert learned["eval_mean"] > 3 * rand["eval_mean"] and learned["distance_mean"] > 3 * rand["distance_mean"]
+
+
+def test_a_checkpoint_also_comes_after_checkpoint_minutes_of_training(tmp_path, monkeypatch):
+    """A camera run makes a few steps a second: checkpoints by steps alone would come an hour apart."""
+    saved = []
+    real = RunDir.save_checkpoint
+
+    def counting(self, state, **kw):
+        saved.append(state["step"])
+        return real(self, state, **kw)
+
+    monkeypatch.setattr(RunDir, "save_checkpoint", counting)
+    settings = dict(preset="rays", budget_steps=160, learning_starts=50, eval_suites=[], checkpoint_every=10**6,
+                    selection={"every": 160, "episodes": 1, "steps": 20})
+    learn.run(learn.make_config("ddqn", **settings), tmp_path / "steps")
+    assert saved == [160]  # by steps alone: only the last
+    saved.clear()
+    learn.run(learn.make_config("ddqn", checkpoint_minutes=1e-9, **settings), tmp_path / "minutes")
+    assert len(saved) > 1 and saved[-1] == 160 and saved == sorted(saved)
+    with pytest.raises(learn.ConfigError, match="checkpoint_minutes"):
+        learn.make_config("ddqn", preset="rays", checkpoint_minutes=0)

@@ -27,10 +27,11 @@ cars, replay 100,000, one update per 16 steps, target synced every 1,000 steps, 
 over 50,000 steps, Adam 3e-4, 3 M steps: a run of about 8 minutes on 2 cores (at 1 M
 steps its greedy validation return was still rising).
 
-Checkpoints (every ``checkpoint_every`` steps and at the end) hold the networks, the
-optimiser, the counters, the generators and the replay ring, so a resumed run continues
-learning from the same memory; the episodes in flight restart from fresh resets, so a
-resumed run is not bit-identical to an uninterrupted one.
+Checkpoints (every ``checkpoint_every`` steps or ``checkpoint_minutes`` of training, whichever
+comes first, and at the end) hold the networks, the optimiser, the counters, the generators
+and the replay ring, so a resumed run continues learning from the same memory; the episodes
+in flight restart from fresh resets, so a resumed run is not bit-identical to an
+uninterrupted one (an uninterrupted run does not depend on when it checkpointed).
 """
 
 from __future__ import annotations
@@ -87,7 +88,10 @@ class Config(LearnerConfig):
     budget_steps: int | None = setting(None, "environment steps to spend", flag=True, resumable=True, ge=1)
     selection: Selection = Field(Selection(), description="greedy selection episodes (learn.base.Selection); "
                                                           "every 20,000 steps unless it says")
-    checkpoint_every: int = Field(20_000, ge=1)
+    checkpoint_every: int = Field(20_000, ge=1, description="environment steps between checkpoints")
+    checkpoint_minutes: float = Field(10.0, gt=0, description="a checkpoint also after this many minutes of "
+                                                              "training since the last (a stopped camera run, "
+                                                              "a few steps a second, loses at most that)")
     SELECT_EVERY: ClassVar[int] = 20_000  # environment steps between selections when selection.every does not say
 
 
@@ -312,7 +316,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         x = frames.reset(obs)
     autoreset = np.zeros(config.num_envs, dtype=bool)  # cars whose next step only resets them
     huber = config.loss == "huber"
-    elapsed_at_row = budget.elapsed
+    elapsed_at_row = last_ck_s = budget.elapsed
 
     def checkpoint():
         run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
@@ -383,9 +387,10 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
             run_dir.log(row)
             log(f"{step:,} steps: eps {eps:.2f}  loss {_num(row['loss'], 4)}  return {_num(row['return_recent'])}  "
                 f"val {val:.1f} (best {best_val:.1f})  {row['steps_per_s']:,.0f} steps/s")
-        if step - last_ck >= config.checkpoint_every or budget.spent(step):
+        if (step - last_ck >= config.checkpoint_every or budget.now() - last_ck_s >= 60.0 * config.checkpoint_minutes
+                or budget.spent(step)):
             checkpoint()
-            last_ck = step
+            last_ck, last_ck_s = step, budget.now()
         progress(step, config.budget_steps, f"eps {eps:.2f}  return {_num(np.mean(recent) if recent else None)}  "
                                             f"val best {_num(best_val if best_state is not None else None)}")
     if best_state is None:
