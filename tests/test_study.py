@@ -162,6 +162,26 @@ def test_bad_study_files_are_named(tmp_path, change, message):
     assert bad.returncode == 2 and message.split("'")[0] in bad.stderr
 
 
+def test_only_some_learners_run_with_the_recordings_they_need(tmp_path):
+    path = tiny_study(tmp_path, recordings={"demo": {"tracks": "circuit/train"}},
+                      learners=[{"name": "rs", "method": "rs", "preset": "rays", "set": TINY_ES},
+                                {"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}])
+    jobs = study.plan(study.read_study(path), tmp_path / "out")
+    assert [j.key for j in study.only(jobs, ["bc"])] == ["recording/demo", "run/bc/seed=0", "run/bc/seed=1"]
+    assert [j.key for j in study.only(jobs, ["rs"])] == ["run/rs/seed=0", "run/rs/seed=1"]
+    assert study.only(jobs, None) == jobs
+    dry = json.loads(cli("study", str(path), "--out", str(tmp_path / "out"), "--dry-run", "--json",
+                         "--only", "rs").stdout)
+    assert [j["key"] for j in dry["jobs"]] == ["run/rs/seed=0", "run/rs/seed=1"]
+    bad = cli("study", str(path), "--out", str(tmp_path / "out"), "--dry-run", "--only", "rs,ddqn", check=False)
+    assert bad.returncode == 2 and "--only ddqn: not a learner of this study; it has: rs, bc" in bad.stderr
+    empty = cli("study", str(path), "--out", str(tmp_path / "out"), "--only", ",", check=False)
+    assert empty.returncode == 2 and "--only names no learner" in empty.stderr
+    config = study.read_study(path).model_copy(update={"seeds": [0]})
+    ran = study.run_study(config, tmp_path / "run", learners=["rs"])
+    assert [j.key for j in ran if j.done] == ["run/rs/seed=0"]  # neither bc nor its recording
+
+
 # -- end to end ------------------------------------------------------------------------
 PAPER_TABLE = {"title": "A paper's table", "suite": "circuit/val", "learners": ["es", "rs"],
                "columns": [{"key": "summary.mlhp_mean", "label": "MLHP", "format": "{:.1%}"},

@@ -21,37 +21,42 @@ def study_cmd(config: Path = typer.Argument(..., help="a study file, or the name
               address: Optional[str] = typer.Option(None, help="ray: the cluster to join (default: a local Ray)"),
               dry_run: bool = typer.Option(False, "--dry-run", help="print the plan and its estimated time, run nothing"),
               report_only: bool = typer.Option(False, "--report-only", help="write the report from the runs so far"),
+              learners: Optional[str] = typer.Option(None, "--only", metavar="NAME[,NAME...]",
+                                                     help="run only these learners (and the recordings they need), "
+                                                          "to split a study over machines or cores"),
               json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Run a comparison study (resumable: a finished run is never run again), then write report.html."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ..study import plan, read_study, run_study, write_report
+    from ..study import only, plan, read_study, run_study, write_report
 
     if backend not in ("local", "ray"):
         fail(f"--backend {backend!r}: expected local or ray")
     try:
         study = read_study(config)
         jobs = plan(study, out)
+        names = None if learners is None else [name.strip() for name in learners.split(",") if name.strip()]
+        chosen = only(jobs, names)
     except (ValueError, OSError) as exc:
         fail(str(exc))
     if dry_run:
-        todo = [j for j in jobs if not j.done]
+        todo = [j for j in chosen if not j.done]
         rows = [(j.key + ("  (done)" if j.done else ""), f"{j.estimate_s / 60:.1f} min"
-                 + (f", after {', '.join(j.needs)}" if j.needs else "")) for j in jobs]
+                 + (f", after {', '.join(j.needs)}" if j.needs else "")) for j in chosen]
         total = sum(j.estimate_s for j in todo) / 60
         if json_out:
             emit_json({"jobs": [{"key": j.key, "done": j.done, "needs": j.needs, "estimate_s": round(j.estimate_s, 1)}
-                                for j in jobs], "estimate_s": round(60 * total / max(workers, 1), 1)})
+                                for j in chosen], "estimate_s": round(60 * total / max(workers, 1), 1)})
             return
-        print_table(f"study {study.name}: {len(todo)} of {len(jobs)} jobs to run, about {total / max(workers, 1):.0f} "
+        print_table(f"study {study.name}: {len(todo)} of {len(chosen)} jobs to run, about {total / max(workers, 1):.0f} "
                     f"min with {workers} worker(s) (rates of 2 quiet cores)", rows)
         return
     if not report_only:
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[status]}"),
                       TimeElapsedColumn(), console=err) as bar:
-            task = bar.add_task(f"study {study.name}", total=len(jobs), status="starting")
+            task = bar.add_task(f"study {study.name}", total=len(chosen), status="starting")
             try:
-                run_study(study, out, backend=backend, workers=workers, address=address, log=err.print,
+                run_study(study, out, backend=backend, workers=workers, address=address, log=err.print, learners=names,
                           progress=lambda done, total, status: bar.update(task, completed=done, status=status))
             except (ValueError, RuntimeError, OSError) as exc:
                 fail(str(exc))

@@ -9,8 +9,8 @@
 on Ray), :mod:`.stats` holds the few-runs statistics, :mod:`.report` writes the report.
 """
 
-from .plan import Job, StudyConfig, plan, read_study
+from .plan import Job, StudyConfig, only, plan, read_study
 from .report import write_report
 from .run import run_job, run_study
 
-__all__ = ["Job", "StudyConfig", "plan", "read_study", "run_job", "run_study", "write_report"]
+__all__ = ["Job", "StudyConfig", "only", "plan", "read_study", "run_job", "run_study", "write_report"]

@@ -277,6 +277,32 @@ def _ordered(jobs: list[Job]) -> list[Job]:
     return out
 
 
+def only(jobs: list[Job], learners: list[str] | None) -> list[Job]:
+    """The jobs of these learners and every job they need (a recording), in plan order;
+    None: every job. A study split by learner over machines or cores runs each part with
+    its own list; an unknown name is an error naming the study's learners."""
+    if learners is None:
+        return jobs
+    if not learners:
+        raise ConfigError("--only names no learner")
+    known = list(dict.fromkeys(j.learner for j in jobs if j.kind == "run"))
+    unknown = [name for name in learners if name not in known]
+    if unknown:
+        raise ConfigError(f"--only {','.join(unknown)}: not a learner of this study; it has: {', '.join(known)}")
+    by_key, keep = {j.key: j for j in jobs}, set()
+
+    def take(job: Job) -> None:
+        if job.key not in keep:
+            keep.add(job.key)
+            for n in job.needs:
+                take(by_key[n])
+
+    for j in jobs:
+        if j.learner in learners:
+            take(j)
+    return [j for j in jobs if j.key in keep]
+
+
 # -- estimates (for --dry-run): rates measured on 2 quiet cores; a guide, not a promise --
 # Calibrated on the quick study (measured 9.97 min, estimated 10.2) and per-model training
 # rates at 66x200 (images/s relative to PilotNet's 450).

@@ -14,7 +14,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
-from .plan import Job, StudyConfig, plan
+from .plan import Job, StudyConfig, only, plan
 
 
 def run_job(job: Job, threads: int | None = None, progress=None, log=None) -> dict:
@@ -62,8 +62,9 @@ def _pool_job(job: Job, threads: int) -> tuple[str, dict]:
 
 
 def run_study(study: StudyConfig, out: str | Path, backend: str = "local", workers: int = 1,
-              address: str | None = None, progress=None, log=None) -> list[Job]:
-    """Run every job not yet done, each after the jobs it needs. Returns the plan.
+              address: str | None = None, progress=None, log=None, learners: list[str] | None = None) -> list[Job]:
+    """Run every job not yet done, each after the jobs it needs (with ``learners``, only
+    theirs and what they need: :func:`.plan.only`). Returns the whole plan.
 
     ``backend``: ``local`` (``workers`` jobs at once, each in its own process when more
     than one, the cores shared between them) or ``ray`` (``address`` joins a cluster;
@@ -76,12 +77,13 @@ def run_study(study: StudyConfig, out: str | Path, backend: str = "local", worke
     (out / "study.json").write_text(json.dumps({"study": study.model_dump(), "jobs": [
         {"key": j.key, "out": str(j.out.relative_to(out)), "needs": j.needs, "estimate_s": round(j.estimate_s, 1)}
         for j in jobs]}, indent=1) + "\n")
-    todo = [j for j in jobs if not j.done]
-    finished = {j.key for j in jobs if j.done}
-    if len(todo) < len(jobs):
-        log(f"{len(jobs) - len(todo)} of {len(jobs)} jobs already done: skipped")
+    chosen = only(jobs, learners)
+    todo = [j for j in chosen if not j.done]
+    finished = {j.key for j in chosen if j.done}
+    if len(todo) < len(chosen):
+        log(f"{len(chosen) - len(todo)} of {len(chosen)} jobs already done: skipped")
     t0 = time.perf_counter()
-    total = len(jobs)
+    total = len(chosen)
     report = lambda: progress(len(finished), total, f"{len(finished)}/{total} jobs") if progress else None  # noqa: E731
     report()
     if backend == "local" and workers <= 1:
