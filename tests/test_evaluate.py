@@ -199,6 +199,44 @@ def test_a_long_episode_is_time_lapsed_into_at_most_the_video_frames():
         assert np.array_equal(frame[21:], every[k][21:]), k  # below the text band (it says "x5")
 
 
+def test_a_video_shows_the_drive_that_was_evaluated_whatever_the_driver(tmp_path):
+    """A driver whose actions depend on its company (the random driver draws for every car
+    from one generator) drives another episode alone: the video comes from the evaluation's
+    own batch instead. For a driver that does not, both ways draw the same frames."""
+    import imageio.v3 as iio
+
+    from drivelab.drivers import builtin_driver
+    from drivelab.eval.drive import DriveDiverged
+    from drivelab.eval.report import record_episode, write_videos
+    from drivelab.eval.suites import Episode, Suite
+
+    suite = Suite("short", 1, "three drives", tuple(Episode("circuit", s, "intervene", n)
+                                                    for s, n in ((2001, 83), (2004, 60), (2002, 70))))
+    expert = PurePursuit()
+    result = evaluate(expert, suite)
+    alone, batched = [], []
+    record_episode(expert, result, 1, alone.append, max_frames=20)
+    evaluate(expert, suite, videos={1: (batched.append, 3)})  # 60 steps in 20 frames: every 3rd
+    assert len(alone) == len(batched) == 21 and all(np.array_equal(a, b) for a, b in zip(alone, batched))
+
+    random = builtin_driver("random")
+    result = evaluate(random, suite, seed=3)
+    with pytest.raises(DriveDiverged, match="left the one it retraces at step"):
+        record_episode(random, result, 1, lambda frame: None)
+    written = write_videos(random, result, tmp_path)
+    best = int(np.argmax([r["eval"] for r in result.episodes]))
+    assert len(iio.imread(written["best.mp4"])) == result.episodes[best]["steps"] + 1
+    # the batch drawn again is the evaluated one: the same frames twice, and the same episode
+    once, twice = [], []
+    again = evaluate(random, suite, seed=3, videos={best: (once.append, 1)})
+    evaluate(random, suite, seed=3, videos={best: (twice.append, 1)})
+    assert again.episodes == result.episodes and all(np.array_equal(a, b) for a, b in zip(once, twice))
+    # no positions to retrace (a report read back): the batch, once, for a best that is also the worst
+    one = Suite("one", 1, "one drive", suite.episodes[1:2])
+    written = write_videos(expert, evaluate(expert, one, keep_trajectories=False), tmp_path / "one")
+    assert [len(iio.imread(written[k])) for k in ("best.mp4", "worst.mp4")] == [61, 61]
+
+
 def test_a_video_is_whole_or_absent_and_a_gif_when_ffmpeg_cannot_run(tmp_path, monkeypatch):
     import imageio.v3 as iio
     import imageio_ffmpeg

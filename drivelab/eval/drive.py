@@ -11,10 +11,23 @@ from ..envs.render import FrameRenderer
 from .video import overlay
 
 
+class DriveDiverged(RuntimeError):
+    """A re-drive left the positions it was to retrace: the driver's actions depend on the
+    cars it drives beside (random draws shared across a batch, batch-dependent arithmetic)."""
+
+
+def frame_text(info: dict, car, i: int, steps: int, frame_every: int) -> str:
+    """The text band of car ``i``'s video frame after ``steps`` steps (``info``: the
+    core's ``info_arrays`` of this step; ``car``: the world's car view)."""
+    speedup = f" (x{frame_every})" if frame_every > 1 else ""
+    return (f"step {steps}{speedup} | {float(info['speed'][i]):4.1f} m/s | steer {float(car.steer[i]):+.2f} rad | "
+            f"cte {float(info['cte'][i]):+.2f} m | interventions: {int(info['interventions'][i])}")
+
+
 def drive(driver, style: str, track_seed: int, steps: int, termination: str = "intervene",
           seed: int = 0, record: bool = False, progress=None, track_params: dict | None = None,
           tracks=None, options: dict | None = None, on_frame=None, frame_every: int = 1,
-          **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
+          follow: np.ndarray | None = None, **env_kwargs) -> tuple[dict, list[np.ndarray], np.ndarray]:
     """Drive up to `steps` steps (until the episode ends in ``terminate`` mode or the road's end).
 
     ``tracks`` is the env's track pool (default: just ``track_seed``; a car's seeded
@@ -22,7 +35,8 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
     ``options`` are extra reset options (a start pose). With ``record``, each frame goes
     to ``on_frame`` as it is drawn (a video writer) when given, else into the returned list;
     ``frame_every`` k > 1 draws the first frame, every k-th step's and the last (a time-lapse,
-    the text band saying "x k").
+    the text band saying "x k"). ``follow`` (T, 2): the positions the drive must retrace (an
+    evaluated episode's, step by step); leaving them raises :class:`DriveDiverged`.
 
     Returns (metrics, frames, trajectory). Metrics: ``distance`` (m), ``mean_abs_cte``
     (m), ``laps`` (None on open roads), ``interventions``, ``off_track`` (events),
@@ -32,7 +46,6 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         raise ValueError(f"steps must be at least 1, got {steps}")
     if frame_every < 1:
         raise ValueError(f"frame_every must be at least 1, got {frame_every}")
-    speedup = f" (x{frame_every})" if frame_every > 1 else ""
     core = DriveCore(1, style, termination=termination, tracks=tracks or [track_seed], track_params=track_params,
                      **{**driver_env_kwargs(driver), **env_kwargs})
     core.reset_cars(np.arange(1), [seed], {**(options or {}), "track_seed": track_seed})
@@ -53,13 +66,12 @@ def drive(driver, style: str, track_seed: int, steps: int, termination: str = "i
         abs_cte.append(abs(float(info["cte"][0])))
         off_events += int(info["off_track"][0])
         traj.append(np.array([car.x[0], car.y[0]]))
+        if follow is not None and (s.k > len(follow) or np.abs(traj[-1] - follow[s.k - 1]).max() > 1e-6):
+            raise DriveDiverged(f"the drive left the one it retraces at step {s.k}")
         if record:
             renderer.record()
         if record and (s.k % frame_every == 0 or s.ended[0] or s.k == steps):
-            keep(overlay(renderer.frame(), f"step {s.k}{speedup} | {float(info['speed'][0]):4.1f} m/s | "
-                                           f"steer {float(car.steer[0]):+.2f} rad | "
-                                           f"cte {float(info['cte'][0]):+.2f} m | "
-                                           f"interventions: {int(info['interventions'][0])}"))
+            keep(overlay(renderer.frame(), frame_text(info, car, 0, s.k, frame_every)))
         if progress is not None:
             progress(1)
 

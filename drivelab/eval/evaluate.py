@@ -17,7 +17,10 @@ import drivelab
 from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
 from ..envs.loop import Step, driver_actions, drive_until_done
+from ..envs.render import FrameRenderer
 from . import metrics as M
+from .drive import frame_text
+from .video import overlay
 from .suites import Suite
 
 
@@ -55,11 +58,14 @@ def end_reason(episode, steps: int, laps: int | None, finished: bool, crashed: b
 
 
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
-             keep_trajectories: bool = True, expert: EvaluationResult | None = None) -> EvaluationResult:
+             keep_trajectories: bool = True, expert: EvaluationResult | None = None,
+             videos: dict | None = None) -> EvaluationResult:
     """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
 
     With ``expert`` (an evaluation of the expert on the same suite) each episode also
-    reports its progress relative to the expert's on the same episode.
+    reports its progress relative to the expert's on the same episode. ``videos``
+    ({episode index: (on_frame, k)}) draws those episodes as they are driven, the first
+    frame, every k-th step's and the last (the frames of :func:`.drive.drive`).
     """
     eps = suite.episodes
     first = eps[0]
@@ -80,6 +86,11 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     eq1_sum = np.zeros(n)
     lap_steps = np.zeros(n)  # steps up to each episode's last completed lap (lap time excludes a partial lap)
     steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
+    drawn = {}  # episode index: (its renderer, on_frame, k)
+    for i, (on_frame, every) in (videos or {}).items():
+        drawn[i] = (FrameRenderer(core, car=i), on_frame, every)
+        drawn[i][0].reset()
+        on_frame(drawn[i][0].frame())
 
     def on_step(s: Step):
         cte = np.abs(car.step_cte)
@@ -89,6 +100,13 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
                               happened.intervened != 0))
         lap_steps[:] = np.where(s.live & (happened.lap != 0), car.steps, lap_steps)
         crashed[:] |= s.live & s.terminated & (car.finished == 0)
+        info = None
+        for i, (renderer, on_frame, every) in drawn.items():
+            if s.live[i]:
+                renderer.record()
+                if car.steps[i] % every == 0 or s.ended[i]:
+                    info = core.info_arrays(core.world.events) if info is None else info
+                    on_frame(overlay(renderer.frame(), frame_text(info, car, i, int(car.steps[i]), every)))
         if progress is not None:
             progress(1)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -92,29 +93,58 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 
 def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool = False) -> dict[str, Path]:
     """best_episode.mp4 and worst_episode.mp4 (by Eval) into `out`, re-driven by
-    `driver`; with ``missing_only`` those already there (as .mp4 or .gif) are kept."""
+    `driver`: alone when the drive retraces the evaluated one, else within the whole
+    evaluation driven again, so a video always shows the drive its numbers come from; with
+    ``missing_only`` those already there (as .mp4 or .gif) are kept."""
+    from .drive import DriveDiverged
+    from .evaluate import evaluate
     from .video import VideoWriter
 
-    written = {}
+    written, batch = {}, []  # batch: the episodes drawn from the evaluation driven again
+    alone = bool(result.trajectories)  # re-driving an episode alone needs its positions to retrace
     evals = [r["eval"] if r["eval"] is not None else -1.0 for r in result.episodes]
     for label, i in (("best", int(np.argmax(evals))), ("worst", int(np.argmin(evals)))):
         path = out / f"{label}_episode.mp4"
         if missing_only and (path.exists() or path.with_suffix(".gif").exists()):
             continue
-        with VideoWriter(path) as video:
-            record_episode(driver, result, i, video.write)
-        written[f"{label}.mp4"] = video.path
+        if alone:
+            try:  # the episode alone, retracing the evaluated drive: cheap, and exact for most drivers
+                with VideoWriter(path) as video:
+                    record_episode(driver, result, i, video.write)
+                written[f"{label}.mp4"] = video.path
+                continue
+            except DriveDiverged:  # its actions depend on its company: so will the next episode's
+                alone = False
+        batch.append((label, i, path))
+    if batch:  # the whole evaluation again, these episodes drawn: the very drives evaluated
+        with ExitStack() as stack:
+            videos = {label: stack.enter_context(VideoWriter(path)) for label, _, path in batch}
+            draw = {}
+            for label, i, _ in batch:  # best and worst may be one episode
+                write = [videos[lb].write for lb, j, _ in batch if j == i]
+                draw[i] = (lambda frame, write=write: [w(frame) for w in write],
+                           frame_every(result.episodes[i]["steps"]))
+            evaluate(driver, result.suite, seed=result.seed, keep_trajectories=False, videos=draw)
+        written.update({f"{label}.mp4": video.path for label, video in videos.items()})
     return written
+
+
+def frame_every(steps: int, max_frames: int = VIDEO_FRAMES) -> int:
+    """The time-lapse that shows ``steps`` steps in at most ``max_frames`` frames after the first."""
+    return max(1, -(-steps // max_frames))
 
 
 def record_episode(driver, result: EvaluationResult, i: int, on_frame, max_frames: int = VIDEO_FRAMES) -> None:
     """Re-drive episode i of an evaluation (same seed, same track), each frame to ``on_frame``:
     the whole episode in at most ``max_frames`` frames after the first (a longer one
-    time-lapsed: every k-th step, and its last)."""
+    time-lapsed: every k-th step, and its last). With the evaluation's trajectories the
+    drive must retrace them (:class:`.drive.DriveDiverged` when it does not)."""
     from .drive import drive
     from .evaluate import episode_options, suite_env_kwargs
 
     e = result.suite.episodes[i]
     steps = result.episodes[i]["steps"]
+    follow = result.trajectories[i]["xy_cte"][:, :2] if result.trajectories else None
     drive(driver, e.style, e.track_seed, steps, seed=result.seed + i, record=True, options=episode_options([e]),
-          on_frame=on_frame, frame_every=max(1, -(-steps // max_frames)), **suite_env_kwargs(result.suite))
+          on_frame=on_frame, frame_every=frame_every(steps, max_frames), follow=follow,
+          **suite_env_kwargs(result.suite))
