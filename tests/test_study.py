@@ -182,6 +182,17 @@ def test_only_some_learners_run_with_the_recordings_they_need(tmp_path):
     assert [j.key for j in ran if j.done] == ["run/rs/seed=0"]  # neither bc nor its recording
 
 
+def test_the_report_says_how_far_an_unfinished_run_has_come(tmp_path):
+    from drivelab.study.report import unfinished
+
+    jobs = study.plan(study.read_study(tiny_study(tmp_path)), tmp_path / "out")
+    started = jobs[1].out
+    started.mkdir(parents=True)
+    (started / "metrics.jsonl").write_text(json.dumps({"generation": 3, "steps": 1200}) + "\n")
+    assert unfinished(jobs) == ["run/rs/seed=0", "run/rs/seed=1 (under way: 1,200 of 2,000 steps)",
+                                "run/es/seed=0", "run/es/seed=1"]
+
+
 # -- end to end ------------------------------------------------------------------------
 PAPER_TABLE = {"title": "A paper's table", "suite": "circuit/val", "learners": ["es", "rs"],
                "columns": [{"key": "summary.mlhp_mean", "label": "MLHP", "format": "{:.1%}"},

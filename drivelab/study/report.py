@@ -264,6 +264,22 @@ def _inline(path: Path) -> str:
     return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
 
 
+def unfinished(jobs: list[Job]) -> list[str]:
+    """The runs not finished, each with how far it has come when it has started (its last
+    metrics row: a long study's report says what is under way, not only what is missing)."""
+    from ..learn.rundir import RunDir
+
+    out = []
+    for job in jobs:
+        if job.kind != "run" or job.done:
+            continue
+        rows = [r for r in RunDir(job.out).metrics() if isinstance(r, dict) and isinstance(r.get("steps"), int)]
+        budget = job.settings.get("budget_steps")
+        out.append(job.key if not rows else f"{job.key} (under way: {rows[-1]['steps']:,}"
+                   + (f" of {budget:,}" if isinstance(budget, int) else "") + " steps)")
+    return out
+
+
 def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int = 0) -> dict[str, Path]:
     """report.html and report.md in ``out`` from the finished runs of ``jobs``."""
     from jinja2 import Environment, PackageLoader, select_autoescape
@@ -305,7 +321,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
     context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
                "selection": selection_statement(study, entries),
                "paper_tables": paper_tables(study, entries), "claims": claim_tables(study, entries, seed),
-               "missing": [j.key for j in jobs if j.kind == "run" and not j.done]}
+               "missing": unfinished(jobs)}
     env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
     html = env.get_template("report.html").render(**context)
     atomic_write(out / "report.html", html)
