@@ -40,28 +40,6 @@ import numpy as np
 import torch
 
 
-def counted(policy, thetas, task, chunk, bank) -> int:
-    """The network rows a rollout computes (a second, untimed rollout with each call counted)."""
-    from drivelab.parallel import rollout
-
-    bind, rows = policy.bind, [0]
-
-    def counting(t, stats=None):
-        forward = bind(t, stats)
-
-        def call(inputs):
-            rows[0] += inputs[0].shape[0]
-            return forward(inputs)
-        return call
-
-    policy.bind = counting
-    try:
-        rollout(policy, thetas, task, chunk, bank=bank)
-    finally:
-        policy.bind = bind
-    return rows[0]
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="chunks of 8 only, 4 individuals one at a time")
@@ -96,13 +74,15 @@ def main() -> None:
     bank = TrackBank(capacity=8)  # the tracks are built once, as a worker's bank keeps them
     train = RolloutTask("road", tuple(range(e)), tuple(range(e)), steps, cte_limit=config.cte_limit)
     rollout(policy, thetas[:4], RolloutTask("road", (0,), (0,), 5), 4, bank=bank)  # warm up kernels, tracks
-    loop = rollout_module.drive_until_done
+    loop, bind = rollout_module.drive_until_done, policy.bind
     table = {}
     for chunk in ([8] if args.quick else [4, 8, 16, 32]):
-        taken = {}  # the rollout's cars as they started, their live mask and each step's actions
+        taken = {"rows": 0}  # the rollout's cars as they started, their live mask, each step's actions
 
         def recording(core, act, live, **kw):
+            t0 = time.perf_counter()
             taken.update(core=copy.deepcopy(core), live=live.copy(), actions=[])
+            taken["copy_s"] = time.perf_counter() - t0  # not the rollout's own work: left out of its time
 
             def acting(obs, now):
                 actions = act(obs, now)
@@ -110,13 +90,21 @@ def main() -> None:
                 return actions
             return loop(core, acting, live=live, **kw)
 
-        rollout_module.drive_until_done = recording
+        def counting(t, stats=None):  # the network rows each batched call computes, driven or not
+            forward = bind(t, stats)
+
+            def call(inputs):
+                taken["rows"] += inputs[0].shape[0]
+                return forward(inputs)
+            return call
+
+        rollout_module.drive_until_done, policy.bind = recording, counting
         try:
             t0 = time.perf_counter()
             res = rollout(policy, thetas, train, chunk, bank=bank)
-            end_to_end_s = time.perf_counter() - t0
+            end_to_end_s = time.perf_counter() - t0 - taken["copy_s"]
         finally:
-            rollout_module.drive_until_done = loop
+            rollout_module.drive_until_done, policy.bind = loop, bind
         driven = int(res.steps.sum())
 
         actions, again = iter(taken["actions"]), [0]
@@ -139,7 +127,7 @@ def main() -> None:
         inference_s = (time.perf_counter() - t0) * driven / done
         table[chunk] = {"end_to_end": driven / end_to_end_s, "simulation": driven / sim_s,
                         "inference": driven / inference_s, "serial_bound": driven / (sim_s + inference_s),
-                        "frames": driven, "rows_computed": counted(policy, thetas, train, chunk, bank)}
+                        "frames": driven, "rows_computed": taken["rows"]}
     best_chunk = max(table, key=lambda c: table[c]["end_to_end"])
 
     n_single = 4 if args.quick else 8  # individuals timed one at a time (the rate is per frame)

@@ -119,11 +119,11 @@ def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool
     if batch:  # the whole evaluation again, these episodes drawn: the very drives evaluated
         with ExitStack() as stack:
             videos = {label: stack.enter_context(VideoWriter(path)) for label, _, path in batch}
-            draw = {}
-            for label, i, _ in batch:  # best and worst may be one episode
-                write = [videos[lb].write for lb, j, _ in batch if j == i]
-                draw[i] = (lambda frame, write=write: [w(frame) for w in write],
-                           frame_every(result.episodes[i]["steps"]))
+            writers: dict[int, list] = {}  # best and worst may be one episode
+            for label, i, _ in batch:
+                writers.setdefault(i, []).append(videos[label].write)
+            draw = {i: (lambda frame, ws=ws: [w(frame) for w in ws], frame_every(result.episodes[i]["steps"]))
+                    for i, ws in writers.items()}
             evaluate(driver, result.suite, seed=result.seed, keep_trajectories=False, videos=draw)
         written.update({f"{label}.mp4": video.path for label, video in videos.items()})
     return written
