@@ -237,6 +237,36 @@ def test_a_video_shows_the_drive_that_was_evaluated_whatever_the_driver(tmp_path
     assert [len(iio.imread(written[k])) for k in ("best.mp4", "worst.mp4")] == [61, 61]
 
 
+def test_a_video_drawn_from_the_evaluations_poses_is_the_drive_evaluated(tmp_path):
+    """Drawn from the poses kept during the evaluation, without the driver, a video's frames
+    are the ones drawn while the evaluation drove, for a driver whose actions depend on its
+    company too (the random driver); write_videos then drives nothing."""
+    import imageio.v3 as iio
+
+    from drivelab.drivers import builtin_driver
+    from drivelab.eval.report import draw_episode, write_videos
+    from drivelab.eval.suites import Episode, Suite
+
+    suite = Suite("short", 1, "three drives", tuple(Episode("circuit", s, "intervene", n)
+                                                    for s, n in ((2001, 83), (2004, 60), (2002, 70))))
+    for driver, seed in ((PurePursuit(), 0), (builtin_driver("random"), 3)):
+        live = []
+        result = evaluate(driver, suite, seed=seed, keep_poses=True, videos={1: (live.append, 3)})
+        assert [len(p) for p in result.poses] == [r["steps"] + 1 for r in result.episodes]
+        assert all(np.isfinite(p).all() for p in result.poses)
+        drawn = []
+        draw_episode(result, 1, drawn.append, max_frames=20)  # 60 steps in 20 frames: every 3rd
+        assert len(drawn) == len(live) == 21 and all(np.array_equal(a, b) for a, b in zip(drawn, live))
+
+    class Refuses:  # a driver asked to act again would fail the test
+        def __getattr__(self, name):
+            raise AssertionError(f"the driver was used again ({name})")
+
+    written = write_videos(Refuses(), result, tmp_path)
+    best = int(np.argmax([r["eval"] for r in result.episodes]))
+    assert len(iio.imread(written["best.mp4"])) == result.episodes[best]["steps"] + 1
+
+
 def test_a_video_is_whole_or_absent_and_a_gif_when_ffmpeg_cannot_run(tmp_path, monkeypatch):
     import imageio.v3 as iio
     import imageio_ffmpeg

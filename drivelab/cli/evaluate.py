@@ -77,7 +77,7 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
                              progress=lambda k: bar.advance(task, k))
         task = bar.add_task(f"{driver} on {suite}", total=cap)
         result = evaluate(drv, the_suite, name=driver, seed=seed, progress=lambda k: bar.advance(task, k),
-                          expert=reference)
+                          expert=reference, keep_poses=out is not None and videos)
     from ..drivers.saved import driver_fingerprint
 
     result.driver_fingerprint = driver_fingerprint(drv)

@@ -18,10 +18,16 @@ from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
 from ..envs.loop import Step, driver_actions, drive_until_done
 from ..envs.render import FrameRenderer
+from ..sim import world as W
 from . import metrics as M
 from .drive import frame_text
 from .video import overlay
 from .suites import Suite
+
+
+# What a drive video draws at each step: the pose the camera and the map need, the text
+# band's numbers, and whether the safety driver stepped in (the map's marks).
+POSE_ROWS = (W.X, W.Y, W.YAW, W.SPEED, W.STEER, W.STEP_CTE, W.INTERVENTIONS)
 
 
 @dataclass
@@ -33,6 +39,7 @@ class EvaluationResult:
     summary: dict
     trajectories: list[dict] = field(default_factory=list, repr=False)  # x, y, |cte|, intervention points
     driver_fingerprint: str | None = None  # drivers.saved.driver_fingerprint of the driver, when known
+    poses: list[np.ndarray] = field(default_factory=list, repr=False)  # per episode (steps + 1, 8): POSE_ROWS, intervened
 
     def to_json(self) -> dict:
         return {
@@ -59,13 +66,15 @@ def end_reason(episode, steps: int, laps: int | None, finished: bool, crashed: b
 
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
              keep_trajectories: bool = True, expert: EvaluationResult | None = None,
-             videos: dict | None = None) -> EvaluationResult:
+             videos: dict | None = None, keep_poses: bool = False) -> EvaluationResult:
     """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
 
     With ``expert`` (an evaluation of the expert on the same suite) each episode also
     reports its progress relative to the expert's on the same episode. ``videos``
     ({episode index: (on_frame, k)}) draws those episodes as they are driven, the first
-    frame, every k-th step's and the last (the frames of :func:`.drive.drive`).
+    frame, every k-th step's and the last (the frames of :func:`.drive.drive`). With
+    ``keep_poses`` the result holds every episode's poses step by step, from which
+    :func:`.report.draw_episode` draws the very drive evaluated without driving it again.
     """
     eps = suite.episodes
     first = eps[0]
@@ -86,6 +95,13 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     eq1_sum = np.zeros(n)
     lap_steps = np.zeros(n)  # steps up to each episode's last completed lap (lap time excludes a partial lap)
     steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
+    poses_log: list[np.ndarray] = []  # per step (N, 8), the start's first
+
+    def pose() -> np.ndarray:
+        return np.concatenate([core.world.state[list(POSE_ROWS)], core.world.events[W.E_INTERVENED][None]]).T
+
+    if keep_poses:
+        poses_log.append(pose())
     drawn = {}  # episode index: (its renderer, on_frame, k)
     for i, (on_frame, every) in (videos or {}).items():
         drawn[i] = (FrameRenderer(core, car=i), on_frame, every)
@@ -98,6 +114,8 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         if keep_trajectories:
             steps_log.append((s.live, np.stack([car.x, car.y, np.minimum(cte, 99.0)], axis=1),
                               happened.intervened != 0))
+        if keep_poses:
+            poses_log.append(np.where(s.live[:, None], pose(), np.nan))
         lap_steps[:] = np.where(s.live & (happened.lap != 0), car.steps, lap_steps)
         crashed[:] |= s.live & s.terminated & (car.finished == 0)
         info = None
@@ -136,6 +154,9 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         hit = np.stack([h for _, _, h in steps_log]) & alive
         result.trajectories = [{"xy_cte": xyc[alive[:, i], i], "interventions": xyc[hit[:, i], i, :2]}
                                for i in range(n)]
+    if keep_poses:
+        log = np.stack(poses_log)  # (T + 1, N, 8): an ended car's steps are NaN
+        result.poses = [log[: 1 + int(car.steps[i]), i] for i in range(n)]
     return result
 
 

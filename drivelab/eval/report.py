@@ -92,10 +92,11 @@ def write_report(result: EvaluationResult, out: str | Path, driver=None, videos:
 
 
 def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool = False) -> dict[str, Path]:
-    """best_episode.mp4 and worst_episode.mp4 (by Eval) into `out`, re-driven by
-    `driver`: alone when the drive retraces the evaluated one, else within the whole
-    evaluation driven again, so a video always shows the drive its numbers come from; with
-    ``missing_only`` those already there (as .mp4 or .gif) are kept."""
+    """best_episode.mp4 and worst_episode.mp4 (by Eval) into `out`, each the drive its
+    numbers come from: drawn from the evaluation's poses when it kept them, else driven
+    again by `driver`, alone when the drive retraces the evaluated one, else within the
+    whole evaluation driven again; with ``missing_only`` those already there (as .mp4 or
+    .gif) are kept."""
     from .drive import DriveDiverged
     from .evaluate import evaluate
     from .video import VideoWriter
@@ -107,8 +108,13 @@ def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool
         path = out / f"{label}_episode.mp4"
         if missing_only and (path.exists() or path.with_suffix(".gif").exists()):
             continue
+        if result.poses:  # the evaluated drive itself, step by step: no driving at all
+            with VideoWriter(path) as video:
+                draw_episode(result, i, video.write)
+            written[f"{label}.mp4"] = video.path
+            continue
         if alone:
-            try:  # the episode alone, retracing the evaluated drive: cheap, and exact for most drivers
+            try:  # the episode alone, retracing the evaluated drive: exact for most drivers
                 with VideoWriter(path) as video:
                     record_episode(driver, result, i, video.write)
                 written[f"{label}.mp4"] = video.path
@@ -127,6 +133,36 @@ def write_videos(driver, result: EvaluationResult, out: Path, missing_only: bool
             evaluate(driver, result.suite, seed=result.seed, keep_trajectories=False, videos=draw)
         written.update({f"{label}.mp4": video.path for label, video in videos.items()})
     return written
+
+
+def draw_episode(result: EvaluationResult, i: int, on_frame, max_frames: int = VIDEO_FRAMES) -> None:
+    """Draw episode i of an evaluation kept with ``keep_poses`` from its poses, each frame to
+    ``on_frame``: the frames :func:`record_episode` draws (the same time-lapse), without the
+    driver and without stepping the simulator, so for any driver they show the drive evaluated."""
+    from ..envs.drive import DriveCore
+    from ..envs.render import FrameRenderer
+    from ..sim import world as W
+    from .drive import frame_text
+    from .evaluate import POSE_ROWS, episode_options, suite_env_kwargs
+    from .video import overlay
+
+    e, poses = result.suite.episodes[i], result.poses[i]
+    steps = len(poses) - 1
+    every = frame_every(steps, max_frames)
+    core = DriveCore(1, e.style, **suite_env_kwargs(result.suite))
+    core.reset_cars(np.arange(1), [result.seed + i], episode_options([e]))  # its track and palette
+    st, ev, car = core.world.state, core.world.events, core.world.car
+    renderer = FrameRenderer(core, car=0)
+    for k, row in enumerate(poses):
+        st[list(POSE_ROWS), 0] = row[:-1]
+        ev[W.E_INTERVENED, 0] = int(row[-1])
+        if k == 0:
+            renderer.reset()
+            on_frame(renderer.frame())
+            continue
+        renderer.record()
+        if k % every == 0 or k == steps:
+            on_frame(overlay(renderer.frame(), frame_text(core.info_arrays(), car, 0, k, every)))
 
 
 def frame_every(steps: int, max_frames: int = VIDEO_FRAMES) -> int:

@@ -356,7 +356,7 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
                     progress(done[0], cap, f"evaluating on {name}")
 
             result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step,
-                              keep_trajectories=pictures)  # the track pictures draw them
+                              keep_trajectories=pictures, keep_poses=videos)  # the pictures and videos draw them
             result.driver_fingerprint = fingerprint
             write_report(result, folder, driver=driver, videos=videos)
             data = result.to_json()
