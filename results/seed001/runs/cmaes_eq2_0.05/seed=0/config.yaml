@@ -7,6 +7,7 @@ eval_suites:
 - seed001
 - road/test
 eval_videos: true
+eval_pictures: true
 preset: seed001
 policy:
   model:
@@ -29,8 +30,12 @@ episodes: 1
 episode_steps: 600
 cte_limit: 1.75
 random_start: false
-val_episodes: 2
-val_steps: 600
+selection:
+  tracks: null
+  episodes: 2
+  steps: 600
+  every: null
+  reward: null
 pop: 32
 sigma: 0.05
 budget_steps: 300000
