@@ -6,6 +6,11 @@
 # run's own training reward (so an Eq. 2 run selects with Eq. 2), each generation for the
 # neuroevolution methods and every 20,000 steps for Double DQN. The report gives each of
 # the paper's claimed orderings a verdict from the seeds.
+# ES uses virtual batch normalization on 32 reference frames, as the VBN pilot decided
+# (configs/studies/vbn_pilot.yaml: it raised ES's Avg Eval, supported at 3 seeds a side, and
+# left the GA's not resolved, so the GA keeps the network without it; CMA-ES and random search
+# were not piloted and keep it too). The pilot's ES-with-VBN and GA runs have these learners'
+# settings exactly, so they are this study's seeds 0-2 of es_eq1 and ga_eq1.
 name: seed001_seeds
 description: The neuroevolution study's Tables 1 and 2 over seeds, one selection rule for every learner.
 seeds: [0, 1, 2, 3, 4]
@@ -16,11 +21,13 @@ videos: true
 learners:
   - {name: ga_eq1, method: ga, preset: seed001, title: "GA, Eq. 1, sigma 0.01", set: {reward: cte, sigma: 0.01}}
   - {name: rs_eq1, method: rs, preset: seed001, title: "random search, Eq. 1", set: {reward: cte}}
-  - {name: es_eq1, method: es, preset: seed001, title: "ES, Eq. 1, sigma 0.02", set: {reward: cte, sigma: 0.02}}
+  - {name: es_eq1, method: es, preset: seed001, title: "ES, Eq. 1, sigma 0.02, VBN",
+     set: {reward: cte, sigma: 0.02, policy: {model: {vbn: 32}}}}
   - {name: cmaes_eq1, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 1, sigma 0.02", set: {reward: cte, sigma: 0.02}}
   - {name: ga_eq2, method: ga, preset: seed001, title: "GA, Eq. 2, sigma 0.01", set: {reward: cte_delta, sigma: 0.01}}
   - {name: rs_eq2, method: rs, preset: seed001, title: "random search, Eq. 2", set: {reward: cte_delta}}
-  - {name: es_eq2, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
+  - {name: es_eq2, method: es, preset: seed001, title: "ES, Eq. 2, sigma 0.02, VBN",
+     set: {reward: cte_delta, sigma: 0.02, policy: {model: {vbn: 32}}}}
   - {name: cmaes_eq2, method: cmaes, preset: seed001, title: "CMA-ES, Eq. 2, sigma 0.02", set: {reward: cte_delta, sigma: 0.02}}
   - {name: ddqn_eq1, method: ddqn, preset: seed001, title: "Double DQN, Eq. 1", seeds: [0, 1, 2], set: {reward: cte}}
   - {name: ddqn_eq2, method: ddqn, preset: seed001, title: "Double DQN, Eq. 2", seeds: [0, 1, 2], set: {reward: cte_delta}}

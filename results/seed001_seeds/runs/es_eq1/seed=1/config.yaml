@@ -16,6 +16,7 @@ policy:
     - 80
     - 80
     outputs: 15
+    vbn: 32
   normalize: false
   obs_mode: camera
   action_mode: discrete

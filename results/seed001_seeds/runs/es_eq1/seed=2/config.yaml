@@ -6,7 +6,7 @@ threads: null
 eval_suites:
 - seed001
 - road/test
-eval_videos: false
+eval_videos: true
 eval_pictures: true
 preset: seed001
 policy:
@@ -16,6 +16,7 @@ policy:
     - 80
     - 80
     outputs: 15
+    vbn: 32
   normalize: false
   obs_mode: camera
   action_mode: discrete
