@@ -3,9 +3,11 @@
 # one action for 99.8 % of 400 road frames), so perturbed networks drive identical episodes.
 # ES sigma 0.02 and GA sigma 0.01, Eq. 1, 300,000 steps, 3 seeds, each without and with VBN
 # on a reference batch of 32 frames (the network then picks its modal action on about 31 %
-# of the same frames; 64 and 128 frames give 31 and 30 % at 2x and 4x the cost). The arms
-# without VBN are the seed001_seeds study's es_eq1 and ga_eq1, setting for setting, so
-# their runs serve both. The verdicts decide whether the seeded study uses VBN.
+# of the same frames; 64 and 128 frames give 31 and 30 % at 2x and 4x the cost). The
+# verdicts decide whether the seeded study uses VBN.
+# Result (docs/results.md): VBN raised ES's Avg Eval (supported at 3 seeds a side) and left the
+# GA's not resolved, so seed001_seeds trains ES with VBN and the GA without: es_eq1_vbn and
+# ga_eq1 here are that study's es_eq1 and ga_eq1, setting for setting, so their runs serve both.
 name: vbn_pilot
 description: Virtual batch normalization for ES and GA on the neuroevolution study's CNN, 3 seeds with and without.
 seeds: [0, 1, 2]
