@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from drivelab import learn
-from drivelab.drivers.saved import load_driver
+from drivelab.drivers.saved import driver_fingerprint, load_driver
 from drivelab.learn import RunDir
 from drivelab.learn.ddqn import Replay, adam, double_dqn_targets, restore_adam
 from tests.conftest import cli
@@ -86,6 +86,30 @@ def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path)
     assert more.result["steps"] == 2_400 and [r["steps"] for r in rows] == [800, 1600, 2400]
     assert rows[-1]["updates"] > rows[1]["updates"]
 
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_run_stopped_between_checkpoints_resumes_to_the_uninterrupted_numbers(tmp_path):
+    """A long run is cut off (a session ends, a machine goes) wherever it is; its checkpoint
+    keeps the env with the episodes in flight, so the resumed run is the uninterrupted one."""
+    settings = dict(TINY, budget_steps=2_400, checkpoint_every=600)  # checkpoints between the selections
+    whole = learn.run(learn.make_config("ddqn", preset="rays", **settings), tmp_path / "whole")
+
+    def stop_after_1_300(step, total, text):
+        if step >= 1_300:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        learn.run(learn.make_config("ddqn", preset="rays", **settings), tmp_path / "cut", progress=stop_after_1_300)
+    assert RunDir(tmp_path / "cut").load_checkpoint()["step"] == 1_200  # the last one before the stop
+    cut = learn.run(learn.make_config("ddqn", preset="rays", resume_from=tmp_path / "cut"), tmp_path / "cut", resume=True)
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
+    assert strip(RunDir(tmp_path / "cut").metrics()) == strip(RunDir(tmp_path / "whole").metrics())
+    assert cut.result["eval"]["seed001"]["summary"] == whole.result["eval"]["seed001"]["summary"]
+    assert driver_fingerprint(load_driver(tmp_path / "cut")) == driver_fingerprint(load_driver(tmp_path / "whole"))
 
 def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_path):
     cfg = learn.make_config("ddqn", preset="seed001", camera_shape=[40, 40],

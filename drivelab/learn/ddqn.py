@@ -28,10 +28,10 @@ over 50,000 steps, Adam 3e-4, 3 M steps: a run of about 8 minutes on 2 cores (at
 steps its greedy validation return was still rising).
 
 Checkpoints (every ``checkpoint_every`` steps or ``checkpoint_minutes`` of training, whichever
-comes first, and at the end) hold the networks, the optimiser, the counters, the generators
-and the replay ring, so a resumed run continues learning from the same memory; the episodes
-in flight restart from fresh resets, so a resumed run is not bit-identical to an
-uninterrupted one (an uninterrupted run does not depend on when it checkpointed).
+comes first, and at the end) hold the networks, the optimiser, the counters, the generators,
+the replay ring and the env itself with the episodes in flight, so a run stopped and resumed
+gives the numbers of the uninterrupted one, wherever it checkpointed (a checkpoint made
+before the env was kept in it restarts the episodes in flight from fresh resets).
 """
 
 from __future__ import annotations
@@ -312,9 +312,15 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         step, updates, episodes = ck["step"], ck["updates"], ck["episodes"]
         best_val, best_state, last_eval = ck["best_val"], ck["best_state"], ck["last_eval"]
         last_ck = step
-        obs, _ = env.reset(seed=config.seed + step)  # the episodes in flight restart (module doc)
-        x = frames.reset(obs)
     autoreset = np.zeros(config.num_envs, dtype=bool)  # cars whose next step only resets them
+    learning = False
+    if ck is not None and "env" in ck:  # the episodes in flight go on where they were
+        env, x, frames.stack, autoreset = ck["env"], ck["x"], ck["stack"], ck["autoreset"]
+        ep_return, recent, loss_sum, loss_n, learning = (ck["ep_return"], ck["recent"], ck["loss_sum"], ck["loss_n"],
+                                                         ck["learning"])
+    elif ck is not None:  # a checkpoint without the env's state restarts them (module doc)
+        obs, _ = env.reset(seed=config.seed + step)
+        x = frames.reset(obs)
     huber = config.loss == "huber"
     elapsed_at_row = last_ck_s = budget.elapsed
 
@@ -322,10 +328,13 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
                                  "optimizer": opt.state_dict(), "replay": replay.state(), "rng": rng.bit_generator.state,
                                  "step": step, "updates": updates, "episodes": episodes, "elapsed": budget.elapsed,
-                                 "best_val": best_val, "best_state": best_state, "last_eval": last_eval},
-                                compress=True)  # the frames in the replay shrink ~40x
+                                 "best_val": best_val, "best_state": best_state, "last_eval": last_eval,
+                                 # the env and the loop's running state, so a resumed run is the uninterrupted one
+                                 "env": env, "x": x, "stack": frames.stack, "autoreset": autoreset,
+                                 "ep_return": ep_return, "recent": recent, "loss_sum": loss_sum, "loss_n": loss_n,
+                                 "learning": learning},
+                                compress=True)  # the frames in the replay and the tracks' tiles shrink ~40x
 
-    learning = False
     while not budget.spent(step):
         budget.lap()
         if not config.threads:  # torch's threads spin and stall on a busy machine: idle cores only
