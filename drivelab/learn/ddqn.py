@@ -333,7 +333,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                                  "env": env, "x": x, "stack": frames.stack, "autoreset": autoreset,
                                  "ep_return": ep_return, "recent": recent, "loss_sum": loss_sum, "loss_n": loss_n,
                                  "learning": learning},
-                                compress=True)  # the frames in the replay and the tracks' tiles shrink ~40x
+                                compress=True)  # replay frames and track tiles shrink: 425 MB to 116 MB
 
     while not budget.spent(step):
         budget.lap()

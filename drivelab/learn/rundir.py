@@ -160,7 +160,8 @@ class RunDir:
 
     def save_checkpoint(self, state: dict, compress: bool = False) -> None:
         """``compress``: zlib at level 1, for states that shrink (DDQN's replay of rendered frames:
-        192 MB to 5 MB in about a second); weights barely do, and CMA-ES's 1.6 GB at seed001 would
+        a full seed001 checkpoint, replay and env's track tiles included, 425 MB to 116 MB in 8.5 s
+        on one core, every 10 minutes); weights barely do, and CMA-ES's 1.6 GB at seed001 would
         take 50 s a generation, so the others write a plain pickle."""
         if self.method is not None:
             state = {**state, "method": self.method}
