@@ -42,6 +42,11 @@ def straight_csv(tmp_path):
     return write_csv(tmp_path / "straight.csv", np.stack([xs, np.zeros_like(xs)], axis=1))
 
 
+def without_timings(rows):
+    """Metrics rows without their wall-clock fields (elapsed_s, steps_per_s): what two equal runs share."""
+    return [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]
+
+
 def cli(*args, check=True, process=False):
     """Run the drivelab command: in this process by default (the CLI's own parsing, exit
     codes and output, stdout and stderr apart, without a new interpreter's 5 s of imports),

@@ -12,6 +12,7 @@ from drivelab.learn import agbc
 from drivelab.learn.rundir import RunDir
 from drivelab.models import build_model, count_macs
 from drivelab.models.agbc import GenomeCNN, channel_chain, check, macs, max_pools, parse
+from tests.conftest import without_timings
 
 SHAPES = [(66, 200), (33, 100), (8, 8), (200, 66), (3, 40)]
 
@@ -110,8 +111,7 @@ def test_search_resume_and_cache(drives, tmp_path):
     part = learn.run(learn.make_config("agbc", resume_from=tmp_path / "part", generations=2), tmp_path / "part",
                      resume=True)
     assert whole.result["best_genome"] == part.result["best_genome"]
-    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s",)} for r in rows]  # noqa: E731
-    assert strip(RunDir(tmp_path / "whole").metrics()) == strip(RunDir(tmp_path / "part").metrics())
+    assert without_timings(RunDir(tmp_path / "whole").metrics()) == without_timings(RunDir(tmp_path / "part").metrics())
     lines = (tmp_path / "whole" / "cache.jsonl").read_text().splitlines()
     assert len(lines) == whole.result["trained"] and len({json.loads(x)["genome"] for x in lines}) == len(lines)
     assert (tmp_path / "whole" / "architecture.png").stat().st_size > 0

@@ -12,7 +12,7 @@ from drivelab.data import read_udacity
 from drivelab.learn import dagger
 from drivelab.learn.rundir import RunDir, RunDirError
 
-from conftest import cli
+from conftest import cli, without_timings
 
 TINY = dict(iteration_length=30, cars=2, keep_best=False, eval_suites=[], every=1,
             threads=1)  # one torch thread: fine-tuning sums that do not depend on the load
@@ -115,8 +115,7 @@ def test_dagger_run_aggregates_fine_tunes_and_resumes_as_if_never_stopped(init_r
         assert [len(read_udacity(run.out / "data" / f"iter_{i:02d}")) for i in range(2)] == [30, 30]
         assert run.result["betas"] == [1.0, round(math.exp(-0.5), 4)]
     a, b = RunDir(tmp_path / "whole").metrics(), RunDir(tmp_path / "parts").metrics()
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "elapsed_s"} for r in rows]  # noqa: E731
-    assert strip(a) == strip(b) and [r["iteration"] for r in a] == [0, 1, 2]
+    assert without_timings(a) == without_timings(b) and [r["iteration"] for r in a] == [0, 1, 2]
     init_rows = len(read_udacity(init_run / "rec"))
     assert a[1]["aggregate_rows"] == init_rows + 30 and a[2]["aggregate_rows"] == init_rows + 60
     wa, wb = whole.driver.state(), parts.driver.state()

@@ -10,7 +10,7 @@ from drivelab import learn
 from drivelab.drivers.saved import driver_fingerprint, load_driver
 from drivelab.learn import RunDir
 from drivelab.learn.ddqn import Replay, adam, double_dqn_targets, restore_adam
-from tests.conftest import cli
+from tests.conftest import cli, without_timings
 
 TINY = dict(budget_steps=1_600, selection={"every": 800, "episodes": 2, "steps": 100}, episode_steps=150,
             learning_starts=200, eps_steps=800, checkpoint_every=800, eval_suites=["seed001"], seed=5,
@@ -72,8 +72,7 @@ def test_a_restored_adam_keeps_its_kernel_and_its_params_layout():
 def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path):
     a = learn.run(learn.make_config("ddqn", preset="rays", **TINY), tmp_path / "a")
     b = learn.run(learn.make_config("ddqn", preset="rays", **TINY), tmp_path / "b")
-    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
-    assert strip(RunDir(tmp_path / "a").metrics()) == strip(RunDir(tmp_path / "b").metrics())
+    assert without_timings(RunDir(tmp_path / "a").metrics()) == without_timings(RunDir(tmp_path / "b").metrics())
     assert a.result["steps"] == 1_600 and a.result["eval"]["seed001"]["n_episodes"] == 20
     assert {"driver.pt", "learning_curve.png", "result.json", "config.yaml"} <= {p.name for p in (tmp_path / "a").iterdir()}
     assert (tmp_path / "a" / "checkpoints" / "last.pkl").read_bytes()[:1] == b"\x78"  # compressed: the replay shrinks
@@ -85,7 +84,6 @@ def test_ddqn_runs_through_the_interface_deterministically_and_resumes(tmp_path)
     rows = RunDir(tmp_path / "a").metrics()
     assert more.result["steps"] == 2_400 and [r["steps"] for r in rows] == [800, 1600, 2400]
     assert rows[-1]["updates"] > rows[1]["updates"]
-
 
 
 class _Stop(Exception):
@@ -106,10 +104,10 @@ def test_a_run_stopped_between_checkpoints_resumes_to_the_uninterrupted_numbers(
         learn.run(learn.make_config("ddqn", preset="rays", **settings), tmp_path / "cut", progress=stop_after_1_300)
     assert RunDir(tmp_path / "cut").load_checkpoint()["step"] == 1_200  # the last one before the stop
     cut = learn.run(learn.make_config("ddqn", preset="rays", resume_from=tmp_path / "cut"), tmp_path / "cut", resume=True)
-    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
-    assert strip(RunDir(tmp_path / "cut").metrics()) == strip(RunDir(tmp_path / "whole").metrics())
+    assert without_timings(RunDir(tmp_path / "cut").metrics()) == without_timings(RunDir(tmp_path / "whole").metrics())
     assert cut.result["eval"]["seed001"]["summary"] == whole.result["eval"]["seed001"]["summary"]
     assert driver_fingerprint(load_driver(tmp_path / "cut")) == driver_fingerprint(load_driver(tmp_path / "whole"))
+
 
 def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_path):
     cfg = learn.make_config("ddqn", preset="seed001", camera_shape=[40, 40],

@@ -10,7 +10,7 @@ from drivelab.drivers.saved import load_driver
 from drivelab.learn import ConfigError, RunDir, RunDirError
 from drivelab.learn.es import Adam
 from drivelab.learn.evolution import ranks_centered
-from tests.conftest import cli
+from tests.conftest import cli, without_timings
 
 FAST = dict(pop=16, episode_steps=300, selection={"steps": 300, "episodes": 2}, eval_suites=[],
             eval_pictures=False)  # the track pictures have their own tests (test_evaluate)
@@ -51,10 +51,9 @@ def test_same_seed_same_run_other_seed_other_run(tmp_path):
     a = run(fast_config("ga", budget=15_000, eval_suites=["seed001"]), tmp_path / "a")
     b = run(fast_config("ga", budget=15_000, eval_suites=["seed001"]), tmp_path / "b")
     c = run(fast_config("ga", budget=15_000, seed=1), tmp_path / "c")
-    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("elapsed_s", "steps_per_s")} for r in rows]  # noqa: E731
-    assert strip(rows_of(a)) == strip(rows_of(b))
+    assert without_timings(rows_of(a)) == without_timings(rows_of(b))
     assert np.array_equal(best_theta(a), best_theta(b))
-    assert strip(rows_of(a)) != strip(rows_of(c))
+    assert without_timings(rows_of(a)) != without_timings(rows_of(c))
     assert a.result["eval"] == b.result["eval"]
 
 

@@ -16,7 +16,7 @@ from drivelab.drivers.saved import load_driver  # noqa: E402
 from drivelab.learn import RunDir  # noqa: E402
 from drivelab.learn import neat as N  # noqa: E402
 from drivelab.learn.neat_reproduction import SCHEMES  # noqa: E402
-from tests.conftest import cli  # noqa: E402
+from tests.conftest import cli, without_timings  # noqa: E402
 
 QUICK = dict(pop=12, generations=3, episode_steps=150, eval_suites=[], heldout_suite="ninety/val")
 
@@ -100,8 +100,7 @@ def test_same_seed_same_best_genome_and_resume_ends_with_it(tmp_path):
     key = lambda g: (g.key, g.fitness, sorted((k, c.weight, c.enabled) for k, c in g.connections.items()))  # noqa: E731
     assert key(genome(tmp_path / "a")) == key(genome(tmp_path / "b")) == key(genome(tmp_path / "split"))
     assert a.result["best_fitness"] == resumed.result["best_fitness"] and resumed.result["generations"] == 3
-    strip = lambda rows: [{k: v for k, v in r.items() if k != "elapsed_s"} for r in rows]  # noqa: E731
-    assert strip(RunDir(tmp_path / "a").metrics()) == strip(RunDir(tmp_path / "split").metrics())
+    assert without_timings(RunDir(tmp_path / "a").metrics()) == without_timings(RunDir(tmp_path / "split").metrics())
     for name in ("best_network.png", "species.png", "learning_curve.png", "neat.ini", "driver.pt"):
         assert (tmp_path / "a" / name).is_file(), name
     drv = load_driver(tmp_path / "a")  # kind "neat": the compiled network, weights-only loadable
