@@ -94,10 +94,12 @@ def bc(root: Path) -> None:
     for name, rs in groups.items():
         laps = [summary(r, "seed002-laps") for r in rs]
         val = [summary(r, "circuit/val") for r in rs]
+        # the validation drives that chose the epoch (runs before the test-drive split kept them as offline)
+        chose = [r.get("selection_offline") or r["offline"] for r in rs]
         print(f"| {name} | {len(rs)} | {rs[0]['epochs']} | {mean_std([r['train_s'] / 60 for r in rs], '{:.1f}')} | "
-              f"{mean_std([r['offline']['mae'] for r in rs], '{:.3f}')} | "
-              f"{mean_std([r['offline']['balanced_mae'] for r in rs], '{:.3f}')} | "
-              f"{mean_std([r['offline']['acc_0.1'] for r in rs], '{:.2f}')} | "
+              f"{mean_std([v['mae'] for v in chose], '{:.3f}')} | "
+              f"{mean_std([v['balanced_mae'] for v in chose], '{:.3f}')} | "
+              f"{mean_std([v['acc_0.1'] for v in chose], '{:.2f}')} | "
               f"{mean_std([s['interventions_per_lap'] for s in laps])} | "
               f"{mean_std([s['mlhp_mean'] for s in laps], '{:.3f}')} | "
               f"{mean_std([s['lap_time_mean'] for s in laps], '{:.1f}')} | "

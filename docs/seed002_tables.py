@@ -87,11 +87,13 @@ def table(root: Path) -> str:
         if not rs:
             continue
         ev = [r["eval"]["seed002-laps"]["summary"] for r in rs]
+        # the validation drives that chose the epoch (runs before the test-drive split kept them as offline)
+        val = [r.get("selection_offline") or r["offline"] for r in rs]
         laps = sum(e["interventions"] for e in ev)
         lines.append(
             f"| {TITLES[name]} | {len(rs)} | {ms([r['epochs'] for r in rs], '{:.0f}')} | "
-            f"{ms([r['train_s'] for r in rs], '{:.0f}')} | {ms([r['offline']['mae'] for r in rs], '{:.3f}')} | "
-            f"{ms([r['offline']['acc_0.1'] for r in rs])} | {ms([e['interventions_per_lap'] for e in ev])} "
+            f"{ms([r['train_s'] for r in rs], '{:.0f}')} | {ms([v['mae'] for v in val], '{:.3f}')} | "
+            f"{ms([v['acc_0.1'] for v in val])} | {ms([e['interventions_per_lap'] for e in ev])} "
             f"({laps} in {25 * len(rs)} laps) | {ms([e['mlhp_mean'] for e in ev], '{:.3f}')} | "
             f"{ms([e['lap_time_mean'] for e in ev], '{:.1f}')} | {ms([e['autonomy'] for e in ev])} |")
     return "\n".join(lines)

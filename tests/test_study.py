@@ -153,6 +153,10 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     ({"learners": [{"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}],
       "recordings": {"demo": {"tracks": "circuit/val"}}}, "tracks the run uses for train: seeds 1000"),
     ({"learners": [{"name": "a", "method": "rs", "preset": "rays", "set": {"pop": -1}}]}, "pop"),
+    # offline.* is the test drives' metrics: without test_data every cell would be empty
+    ({"learners": [{"name": "bc", "method": "bc", "set": {"data": ["{recording:demo}"]}}],
+      "recordings": {"demo": {}}, "tables": [{"title": "T", "columns": [{"key": "offline.mae"}]}]},
+     "offline.mae reads the test drives, and learner 'bc' has no test_data"),
 ])
 def test_bad_study_files_are_named(tmp_path, change, message):
     path = tiny_study(tmp_path, **change)

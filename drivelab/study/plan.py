@@ -160,7 +160,25 @@ def read_study(path: str | Path) -> StudyConfig:
         if claim.suite is not None and claim.suite not in study.suites:
             raise ConfigError(f"{path}: claims[{k}] ({claim.text}): suite {claim.suite!r} is not among the "
                               f"study's suites ({', '.join(study.suites)})")
+    _check_offline_keys(path, study)
     return study
+
+
+def _check_offline_keys(path, study: StudyConfig) -> None:
+    """``offline.*`` of behavior cloning and AGBC are the test drives' metrics: a learner without
+    ``test_data`` has none, so such a column would print an empty cell for every run."""
+    by_name = {lr.name: lr for lr in study.learners}
+    uses = [(f"tables[{k}] ({t.title})", c.key, t.learners or list(by_name)) for k, t in enumerate(study.tables)
+            for c in t.columns]
+    uses += [(f"claims[{k}] ({c.text})", c.key, c.better + c.worse) for k, c in enumerate(study.claims)]
+    for where, key, names in uses:
+        if not key.startswith("offline."):
+            continue
+        for name in names:
+            lr = by_name[name]
+            if lr.method in ("bc", "agbc") and not lr.set.get("test_data"):
+                raise ConfigError(f"{path}: {where}: {key} reads the test drives, and learner {name!r} has no "
+                                  f"test_data; set it, or use selection_{key} (the drives that chose the model)")
 
 
 @dataclass

@@ -35,7 +35,7 @@ tables:
       - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
       - {key: summary.lap_time_mean, label: lap time s, format: "{:.1f}"}
       - {key: summary.autonomy, label: autonomy}
-      - {key: offline.mae, label: val MAE, format: "{:.3f}"}
+      - {key: selection_offline.mae, label: "val MAE (chose the epoch)", format: "{:.3f}"}
   - title: "The RC-car thesis's Table 3's method: DAgger against the incremental baseline (N = 8, length 800)"
     suite: seed002-laps
     learners: [weak, incremental, dagger]
