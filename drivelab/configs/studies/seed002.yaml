@@ -42,3 +42,23 @@ tables:
     columns:
       - {key: summary.interventions_per_lap, label: interventions / lap}
       - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+# The orderings the RC-car thesis reports (Tables 1, 2 and 3); the report gives each a verdict from 3 runs a side.
+claims:
+  - text: "Table 1: the simple CNN (PilotNet, steering) needs fewer interventions per lap than the CNN+MLP (steering + throttle)"
+    suite: seed002-laps
+    key: summary.interventions_per_lap
+    higher_is_better: false
+    better: [pilotnet]
+    worse: [cnn_mlp]
+  - text: "Table 2: PilotNet without frame memory needs fewer interventions per lap than with memory 2x2"
+    suite: seed002-laps
+    key: summary.interventions_per_lap
+    higher_is_better: false
+    better: [pilotnet]
+    worse: [memory_2x2]
+  - text: "Table 3: from the weak model, DAgger needs fewer interventions per lap than the incremental baseline (N = 8)"
+    suite: seed002-laps
+    key: summary.interventions_per_lap
+    higher_is_better: false
+    better: [dagger]
+    worse: [incremental]
