@@ -21,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
+from drivelab.study.stats import runs_text
 
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
 COMMON = ["--set", "cameras=[center]", "--set", "eval_suites=[seed002-laps]", "--no-eval-videos"]
@@ -73,10 +73,8 @@ def train(root: Path) -> None:
 
 
 def ms(xs, fmt="{:.2f}") -> str:
-    xs = [x for x in xs if x is not None]
-    if not xs:
-        return "-"
-    return fmt.format(np.mean(xs)) + (" +- " + fmt.format(np.std(xs)) if len(xs) > 1 else "")
+    # the studies' cell: mean +- sample std from 3 runs, the runs themselves below that
+    return runs_text(xs, fmt, count=False)
 
 
 def table(root: Path) -> str:

@@ -71,6 +71,16 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     for name in ("neat_table.py", "seed002_tables.py"):  # a partial table must not replace a published one
         partial = script(name, tmp_path / "none", "--table")
         assert partial.returncode == 1 and "have no result yet" in partial.stderr
+    # three runs: the sample std (ddof 1), as the study reports print it; one run: its value alone
+    for seed, ipl in enumerate((0.2, 0.4, 0.9)):
+        d = tmp_path / "bc" / f"pilotnet_s{seed}"
+        d.mkdir(parents=True)
+        (d / "result.json").write_text(json.dumps({
+            "epochs": 6, "train_s": 100, "offline": None, "selection_offline": {"mae": 0.1, "acc_0.1": 0.5},
+            "eval": {"seed002-laps": {"summary": {"interventions": 5, "interventions_per_lap": ipl, "mlhp_mean": 0.8,
+                                                   "lap_time_mean": 86.0, "autonomy": 0.99}}}}))
+    bc = script("seed002_tables.py", tmp_path / "bc", "--table")
+    assert "| 0.50 +- 0.36 (15 in 75 laps) |" in bc.stdout and bc.returncode == 1  # the other models are missing
     first = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--cell=4,-0.02")
     assert "Table 4: interventions per lap by iteration length (N = 4, decay -0.02)" in first.stdout \
         and "| 400 | - | - |" in first.stdout
