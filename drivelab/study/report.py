@@ -219,7 +219,8 @@ def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
     if not metrics:
         return None
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 0.5 + 0.45 * max(
+    # 1.3 in for the title and the axis labels, so a study with one learner so far stays legible
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 1.3 + 0.45 * max(
         len(m["rows"]) for m in metrics.values())), squeeze=False)
     for ax, (key, m) in zip(axes[0], metrics.items()):
         names = [r[0] for r in m["rows"]][::-1]
