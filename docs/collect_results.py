@@ -15,9 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from drivelab.eval.report import pct
+from drivelab.study.stats import runs_text
 
 
 def load(pattern: str, root: Path) -> dict[str, dict]:
@@ -33,10 +32,8 @@ def load(pattern: str, root: Path) -> dict[str, dict]:
 
 
 def mean_std(xs, fmt="{:.2f}"):
-    xs = [x for x in xs if x is not None]
-    if not xs:
-        return "-"
-    return fmt.format(np.mean(xs)) + (" +- " + fmt.format(np.std(xs)) if len(xs) > 1 else "")
+    # the studies' cell: mean +- sample std from 3 runs, the runs themselves below that
+    return runs_text(xs, fmt, count=False)
 
 
 def summary(r: dict, suite: str) -> dict:
