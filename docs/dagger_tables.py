@@ -25,6 +25,13 @@ beta. With 3 or more seeds a cell is the mean +- std over seeds, and each DAgger
 verdict on the RC-car thesis's claim (fewer interventions than the baseline at the same
 iteration count), as does the pooled grid (drivelab.study.stats.verdict).
 
+Table 3 is printed twice from the same runs: with the iteration each run kept on
+``seed002-val`` (the protocol of drivelab's studies), and with the policy after the N-th
+iteration, unselected (the RC-car thesis's own protocol; the run's ``last_driver.pt``
+evaluated on the same suite where the kept iteration is an earlier one). Five validation
+laps rarely separate policies that need 0-3 interventions in 25, so the kept iteration is
+often an early one; the second table says what N itself does.
+
 Iteration counts are prefixes of one run: DAgger's iterations and its beta_i = exp(c i)
 do not depend on N, so the run for N = 4 is resumed to 8, then to 12 (``--resume
 --iterations``), and each stage's result (best-of-prefix on ``seed002-val``, evaluated on
@@ -66,15 +73,29 @@ def recording(seed002: Path, name: str) -> Path:
     return study if study.exists() else seed002 / name
 
 
-def staged(out: Path, flags: list[str], stages: list[int], suites: str = "seed002-laps") -> None:
-    """One run resumed through ``stages`` iteration counts, each stage's result kept."""
+def staged(out: Path, flags: list[str], stages: list[int], suites: str = "seed002-laps", last: bool = False) -> None:
+    """One run resumed through ``stages`` iteration counts, each stage's result kept; with
+    ``last``, also the last iteration's policy where it is not the kept one (``last_N=<n>/``)."""
+    seed = flags[flags.index("--seed") + 1]
     for n in stages:
         if (out / f"N={n}.json").exists():
             continue
         started = (out / "checkpoints").exists()
         cmd = [*DRIVELAB, "train", "dagger", "--out", str(out), "--iterations", str(n), "--json"]
         sh(cmd + ["--resume"] if started else cmd + flags + ["--eval-suite", suites])
-        shutil.copy(out / "result.json", out / f"N={n}.json")
+        if last and (out / "last_driver.pt").exists():
+            sh([*DRIVELAB, "eval", str(out / "last_driver.pt"), "--suite", suites, "--seed", seed,
+                "--out", str(out / f"last_N={n}"), "--no-videos", "--json"])
+        shutil.copy(out / "result.json", out / f"N={n}.json")  # last: a stage cut off before it is redone
+
+
+def last_result(out: Path, n: int) -> Path:
+    """The result of the policy after iteration ``n`` (the RC-car thesis's protocol): its own
+    evaluation, else the stage's result where the kept iteration was the last."""
+    own, stage = out / f"last_N={n}" / "results.json", out / f"N={n}.json"
+    if not own.exists() and stage.exists() and json.loads(stage.read_text()).get("last_driver") is False:
+        return stage
+    return own
 
 
 def table3(seed002: Path, root: Path) -> None:
@@ -82,10 +103,10 @@ def table3(seed002: Path, root: Path) -> None:
         t3 = root / f"seed={s}" / "table3"
         weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
         staged(t3 / "baseline", [*weak, "--baseline", "incremental", "--data", str(recording(seed002, "human10"))],
-               ITERATIONS)
+               ITERATIONS, last=True)
         for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
             for c in DECAYS:
-                staged(t3 / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k])
+                staged(t3 / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k], last=True)
 
 
 CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
@@ -192,7 +213,7 @@ def values(paths: list[Path], key: str, missing: list, suite: str = "seed002-lap
 
 
 def cell(paths: list[Path], missing: list, key: str = "interventions_per_lap", suite: str = "seed002-laps",
-         spec: str = "{:.2f}", notes: bool = True) -> str:
+         spec: str = "{:.2f}", notes: bool = True, kept_notes: bool = True) -> str:
     """The seeds' values; with ``notes``, one seed's intervention count and the kept iterations."""
     xs = values(paths, key, missing, suite)
     if all(x is None for x in xs):
@@ -203,7 +224,7 @@ def cell(paths: list[Path], missing: list, key: str = "interventions_per_lap", s
     found = [p for p, x in zip(paths, xs) if x is not None]
     if len(paths) == 1:
         text += f" ({summary(found[0], suite)['interventions']})"
-    notes = [k for p in found if (k := kept(p))]
+    notes = [k for p in found if (k := kept(p))] if kept_notes else []
     return text + (", " + "; ".join(notes) if notes else "")
 
 
@@ -212,14 +233,25 @@ def seeds_note() -> str:
 
 
 def table3_text(root: Path, missing: list) -> list[str]:
-    def at(name: str, n: int) -> list[Path]:
+    def kept_at(name: str, n: int) -> list[Path]:
         return [root / f"seed={s}" / "table3" / name / f"N={n}.json" for s in SEEDS]
 
+    def last_at(name: str, n: int) -> list[Path]:
+        return [last_result(root / f"seed={s}" / "table3" / name, n) for s in SEEDS]
+
+    head = f"interventions per lap on seed002-laps (in 25 laps), iteration length 800, {seeds_note()}"
+    return grid_text(f"Table 3: {head}; the iteration kept on seed002-val", kept_at, missing) + ["", ""] + \
+        grid_text(f"Table 3, the RC-car thesis's protocol (the policy after the N-th iteration, beta "
+                  f"exp(c (N - 1)) at its last): {head}", last_at, missing, kept_notes=False)
+
+
+def grid_text(title: str, at, missing: list, kept_notes: bool = True) -> list[str]:
+    """Table 3's grid of ``at(arm, n)``'s results, then the RC-car thesis's claim (DAgger fewer
+    interventions than the baseline) per cell and pooled."""
     rows = [("incremental baseline", "baseline")] + [(f"DAgger, decay {c}", f"decay={c}") for c in DECAYS]
-    out = [f"Table 3: interventions per lap on seed002-laps (in 25 laps), iteration length 800, {seeds_note()}", "",
-           "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS)]
-    out += [f"| {name} | " + " | ".join(cell(at(d, n), missing) for n in ITERATIONS) + " |" for name, d in rows]
-    # the RC-car thesis's claim, cell by cell and pooled: DAgger needs fewer interventions than the baseline
+    out = [title, "", "| iterations | " + " | ".join(map(str, ITERATIONS)) + " |", "|---|" + "---:|" * len(ITERATIONS)]
+    out += [f"| {name} | " + " | ".join(cell(at(d, n), missing, kept_notes=kept_notes) for n in ITERATIONS) + " |"
+            for name, d in rows]
     out += ["", "| DAgger below the baseline | " + " | ".join(map(str, ITERATIONS)) + " |",
             "|---|" + "---|" * len(ITERATIONS)]
     ignore: list = []

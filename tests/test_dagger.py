@@ -143,6 +143,23 @@ def test_incremental_baseline_draws_static_frames_in_order_and_says_when_they_ru
         learn.run(too_long, tmp_path / "short")
 
 
+def test_the_last_iterations_policy_is_kept_beside_the_best_where_they_differ(init_run, tmp_path):
+    from drivelab.drivers.saved import load_driver
+
+    learner = load_driver(init_run / "bc")
+    run_dir = RunDir(tmp_path / "run")
+    run_dir.path.mkdir()
+    dagger.keep_last(run_dir, learner, best_iteration=1, last_iteration=4)  # the thesis's model: the 4th
+    saved = load_driver(tmp_path / "run" / "last_driver.pt").state()
+    assert all(torch.equal(saved[k], v) for k, v in learner.state().items())
+    dagger.keep_last(run_dir, learner, best_iteration=8, last_iteration=8)  # resumed to 8: the last is the kept
+    assert not (tmp_path / "run" / "last_driver.pt").exists()
+    # a run without validation keeps its last iteration: no second driver file
+    run = learn.run(learn.make_config("dagger", init=str(init_run / "bc"), expert="pure-pursuit", iterations=1,
+                                      seed=1, **TINY), tmp_path / "plain")
+    assert run.result["last_driver"] is False and not (tmp_path / "plain" / "last_driver.pt").exists()
+
+
 def test_cli_grid_sweeps_make_nested_runs(init_run, tmp_path):
     proc = cli("train", "dagger", "--init", str(init_run / "bc"), "--expert", "pure-pursuit", "--realism", "none",
                "--iterations", "1", "--sweep", "decay=-0.1,-0.2", "--sweep", "iteration_length=10",

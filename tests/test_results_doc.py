@@ -117,12 +117,24 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
             d = tmp_path / "dagger9" / f"seed={seed}" / "table3" / arm
             d.mkdir(parents=True)
             (d / "N=4.json").write_text(json.dumps({
-                "best_val_interventions_per_lap": ipl, "eval": {"seed002-laps": {"summary": {
-                    "interventions_per_lap": ipl, "interventions": 5}}}}))
+                "best_val_interventions_per_lap": ipl, "last_driver": arm != "baseline", "eval": {
+                    "seed002-laps": {"summary": {"interventions_per_lap": ipl, "interventions": 5}}}}))
+            if arm != "baseline":  # DAgger kept an earlier iteration: its last policy has its own evaluation
+                (d / "last_N=4").mkdir()
+                (d / "last_N=4" / "results.json").write_text(json.dumps({"summary": {
+                    "interventions_per_lap": 1.5 + seed / 10, "interventions": 9}}))
     seeded = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
                     "--iterations=4", "--seeds=0,1,2")
     assert seeded.returncode == 0, seeded.stderr
     assert "| incremental baseline | 1.10 +- 0.10 |" in seeded.stdout and "3 seeds (0, 1, 2)" in seeded.stdout
     assert "| decay -0.05 | supported |" in seeded.stdout
+    kept, thesis = seeded.stdout.split("Table 3, the RC-car thesis's protocol")
     assert "Pooled over the grid (every DAgger cell against the baseline at its iteration count): supported, " \
-           "difference -0.80" in seeded.stdout
+           "difference -0.80" in kept
+    # the same runs by the thesis's protocol: the policy after the N-th iteration (the baseline's is its kept one)
+    assert "| incremental baseline | 1.10 +- 0.10 |" in thesis and "| DAgger, decay -0.02 | 1.60 +- 0.10 |" in thesis
+    assert "| decay -0.05 | contradicted |" in thesis and "difference +0.50" in thesis
+    (tmp_path / "dagger9" / "seed=2" / "table3" / "decay=-0.08" / "last_N=4" / "results.json").unlink()
+    cut = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
+                 "--iterations=4", "--seeds=0,1,2")
+    assert cut.returncode == 1 and "last_N=4" in cut.stderr  # a missing evaluation is named, not filled in

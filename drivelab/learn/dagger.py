@@ -14,6 +14,8 @@
         fine-tune the policy on D for `epochs` epochs (retrain="scratch": from new weights)
         score it on the validation suite; keep the best; checkpoint
     driver.pt <- the best policy
+    last_driver.pt <- the last iteration's policy, where it is not the best (the RC-car
+        thesis's own protocol drives the policy after the N-th iteration, unselected)
 
 baseline="incremental" is the RC-car thesis's control: no driving; D_i is the next m rows of a
 static recording (--data DIR, in order), so both see equally many frames.
@@ -44,7 +46,7 @@ from ..data.record import EPISODE_CLOCK
 from ..data.transforms import Augment
 from ..data.udacity import UdacityWriter
 from ..drivers.policy import TorchDriver, camera_keys
-from ..drivers.saved import load_driver
+from ..drivers.saved import load_driver, save_driver
 from ..envs.drive import DriveCore
 from ..envs.loop import Step, drive_until_done
 from ..models import build_model, resolve_device
@@ -314,6 +316,16 @@ def validation_score(driver, config: Config) -> dict:
     return {"val_interventions_per_lap": s["interventions_per_lap"], "val_mlhp": s["mlhp_mean"]}
 
 
+def keep_last(run_dir: RunDir, learner: TorchDriver, best_iteration: int, last_iteration: int) -> None:
+    """``last_driver.pt``: the last iteration's policy beside the kept one, where they differ (a
+    resumed run's earlier stage may have left one: it is removed when the last is the kept)."""
+    path = run_dir.path / "last_driver.pt"
+    if best_iteration == last_iteration:
+        path.unlink(missing_ok=True)
+    else:
+        save_driver(learner, path)
+
+
 def better(row: dict, best: dict | None) -> bool:
     if best is None:
         return True
@@ -389,12 +401,13 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     driver = TorchDriver.from_file(learner.config(), best_state, device=config.device)
     rows = run_dir.metrics()
     done = [r for r in rows if r["iteration"] > 0]
+    keep_last(run_dir, learner, best["iteration"], len(done))
     mixing = config.baseline != "incremental"  # the baseline drives nothing: no beta applies to it
     summary = {"init": str(init), "baseline": config.baseline, "iterations": len(done),
                "iteration_length": config.iteration_length, "schedule": config.schedule if mixing else None,
                "decay": config.decay if mixing else None,
                "betas": [round(b, 4) for b in schedule[:len(done)]] if mixing else None,
-               "best_iteration": best["iteration"],
+               "best_iteration": best["iteration"], "last_driver": best["iteration"] != len(done),
                "best_val_interventions_per_lap": best["val_interventions_per_lap"],
                "states": sum(r["states"] for r in done), "train_s": round(budget.elapsed, 2),
                "collection_interventions": [r.get("interventions") for r in done]}
