@@ -137,6 +137,7 @@ def test_incremental_baseline_draws_static_frames_in_order_and_says_when_they_ru
     assert [r["aggregate_rows"] for r in rows[1:]] == [init_rows + 25, init_rows + 50]
     assert not (tmp_path / "base" / "data").exists() and result["collection_interventions"] == [None, None]
     assert result["betas"] is None and result["decay"] is None  # no beta applies to the baseline
+    assert all(r["beta"] is None for r in rows)  # nor to its rows
     too_long = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=rec,
                                  iterations=1, **{**TINY, "iteration_length": 500})
     with pytest.raises(ValueError, match=r"rec: the incremental baseline needs 500 rows"):

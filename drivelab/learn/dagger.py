@@ -386,7 +386,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         progress(0, None, f"{tag}: validation")
         score = validation_score(learner, config)
         budget.stop()
-        row = {"iteration": i + 1, "beta": beta, **{k: v for k, v in driven.items() if k != "track_seeds"},
+        row = {"iteration": i + 1, "beta": None if config.baseline == "incremental" else beta,  # the baseline mixes nothing
+               **{k: v for k, v in driven.items() if k != "track_seeds"},
                **fit, **score, "elapsed_s": round(budget.elapsed, 2)}
         is_best = better(row, best)
         if is_best:
