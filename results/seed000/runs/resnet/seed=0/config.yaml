@@ -8,7 +8,7 @@ eval_suites:
 eval_videos: true
 eval_pictures: true
 data:
-- /work/out/s0/data/human5
+- results/seed000/data/human5
 model:
   name: resnet
 targets: steering
@@ -36,7 +36,7 @@ batch_size: 128
 val_fraction: 0.2
 val_drives: null
 test_data:
-- /work/out/s0/data/human_test
+- results/seed000/data/human_test
 patience: 3
 skip_bad: false
 cache_dir: null

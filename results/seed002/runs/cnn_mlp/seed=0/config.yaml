@@ -8,7 +8,7 @@ eval_suites:
 eval_videos: true
 eval_pictures: true
 data:
-- /work/out/s2/data/human10
+- results/seed002/data/human10
 model:
   name: cnn_mlp
 targets: steering_throttle

@@ -7,7 +7,7 @@ eval_suites:
 - seed002-laps
 eval_videos: false
 eval_pictures: true
-init: /work/out/s2/runs/weak/seed=2
+init: results/seed002/runs/weak/seed=2
 iterations: 8
 iteration_length: 800
 schedule: exponential

@@ -7,7 +7,7 @@ eval_suites:
 - seed002-laps
 eval_videos: false
 eval_pictures: true
-init: /work/out/s2/runs/weak/seed=1
+init: results/seed002/runs/weak/seed=1
 iterations: 8
 iteration_length: 800
 schedule: exponential
@@ -20,7 +20,7 @@ gate_cte: 1.0
 control: model_drives
 share: 0.5
 baseline: incremental
-data: /work/out/s2/data/human10
+data: results/seed002/data/human10
 retrain: finetune
 epochs: 1
 include_init_data: true

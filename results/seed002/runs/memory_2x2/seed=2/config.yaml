@@ -8,7 +8,7 @@ eval_suites:
 eval_videos: false
 eval_pictures: true
 data:
-- /work/out/s2/data/human10
+- results/seed002/data/human10
 model:
   name: pilotnet
 targets: steering

@@ -8,7 +8,7 @@ eval_suites:
 eval_videos: false
 eval_pictures: true
 data:
-- /work/out/s2/data/weak2
+- results/seed002/data/weak2
 model:
   name: pilotnet
 targets: steering
