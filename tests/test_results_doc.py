@@ -138,3 +138,16 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     cut = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
                  "--iterations=4", "--seeds=0,1,2")
     assert cut.returncode == 1 and "last_N=4" in cut.stderr  # a missing evaluation is named, not filled in
+
+
+def test_committed_runs_name_their_folders_relative_to_the_repository():
+    """A run folder under results/ names itself and its inputs as a clone has them, never by
+    the absolute path of the machine that ran it."""
+    results = sorted((ROOT / "results").rglob("result.json"))
+    assert results, "no committed runs found"
+    absolute = []
+    for path in results:
+        data = json.loads(path.read_text())
+        absolute += [f"{path.relative_to(ROOT)}: {k} {data[k]}" for k in ("out", "init")
+                     if isinstance(data.get(k), str) and data[k].startswith("/")]
+    assert not absolute, absolute[:5]
