@@ -322,7 +322,9 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         obs, _ = env.reset(seed=config.seed + step)
         x = frames.reset(obs)
     huber = config.loss == "huber"
-    elapsed_at_row = last_ck_s = budget.elapsed
+    last_ck_s = budget.elapsed
+    # the training time at the last metrics row, so a resumed run's first rate spans that row's steps
+    elapsed_at_row = budget.elapsed if ck is None else ck.get("elapsed_at_row", budget.elapsed)
 
     def checkpoint():
         run_dir.save_checkpoint({"q": q.state_dict(), "target": target.state_dict(),
@@ -332,7 +334,7 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                                  # the env and the loop's running state, so a resumed run is the uninterrupted one
                                  "env": env, "x": x, "stack": frames.stack, "autoreset": autoreset,
                                  "ep_return": ep_return, "recent": recent, "loss_sum": loss_sum, "loss_n": loss_n,
-                                 "learning": learning},
+                                 "learning": learning, "elapsed_at_row": elapsed_at_row},
                                 compress=True)  # replay frames and track tiles shrink: 425 MB to 116 MB
 
     while not budget.spent(step):
