@@ -316,14 +316,16 @@ def validation_score(driver, config: Config) -> dict:
     return {"val_interventions_per_lap": s["interventions_per_lap"], "val_mlhp": s["mlhp_mean"]}
 
 
-def keep_last(run_dir: RunDir, learner: TorchDriver, best_iteration: int, last_iteration: int) -> None:
+def keep_last(run_dir: RunDir, learner: TorchDriver, best_iteration: int, last_iteration: int) -> bool:
     """``last_driver.pt``: the last iteration's policy beside the kept one, where they differ (a
-    resumed run's earlier stage may have left one: it is removed when the last is the kept)."""
+    resumed run's earlier stage may have left one: it is removed when the last is the kept).
+    Returns whether it was written."""
     path = run_dir.path / "last_driver.pt"
     if best_iteration == last_iteration:
         path.unlink(missing_ok=True)
-    else:
-        save_driver(learner, path)
+        return False
+    save_driver(learner, path)
+    return True
 
 
 def better(row: dict, best: dict | None) -> bool:
@@ -347,6 +349,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     model = learner.model.to(device=device, memory_format=torch.channels_last)
     opt = bc.make_optimizer(recipe, model)
     schedule = betas(config)
+    mixing = config.baseline != "incremental"  # the baseline drives nothing: no beta applies to it
     start, best, best_state = 0, None, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["iteration"] <= ck["iteration"])
     budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
@@ -386,7 +389,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         progress(0, None, f"{tag}: validation")
         score = validation_score(learner, config)
         budget.stop()
-        row = {"iteration": i + 1, "beta": None if config.baseline == "incremental" else beta,  # the baseline mixes nothing
+        row = {"iteration": i + 1, "beta": beta if mixing else None,
                **{k: v for k, v in driven.items() if k != "track_seeds"},
                **fit, **score, "elapsed_s": round(budget.elapsed, 2)}
         is_best = better(row, best)
@@ -402,13 +405,12 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     driver = TorchDriver.from_file(learner.config(), best_state, device=config.device)
     rows = run_dir.metrics()
     done = [r for r in rows if r["iteration"] > 0]
-    keep_last(run_dir, learner, best["iteration"], len(done))
-    mixing = config.baseline != "incremental"  # the baseline drives nothing: no beta applies to it
+    last_driver = keep_last(run_dir, learner, best["iteration"], len(done))
     summary = {"init": str(init), "baseline": config.baseline, "iterations": len(done),
                "iteration_length": config.iteration_length, "schedule": config.schedule if mixing else None,
                "decay": config.decay if mixing else None,
                "betas": [round(b, 4) for b in schedule[:len(done)]] if mixing else None,
-               "best_iteration": best["iteration"], "last_driver": best["iteration"] != len(done),
+               "best_iteration": best["iteration"], "last_driver": last_driver,
                "best_val_interventions_per_lap": best["val_interventions_per_lap"],
                "states": sum(r["states"] for r in done), "train_s": round(budget.elapsed, 2),
                "collection_interventions": [r.get("interventions") for r in done]}
