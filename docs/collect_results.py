@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from drivelab.eval.report import pct
+from drivelab.learn.bc import selection_metrics
 from drivelab.study.stats import runs_text
 
 
@@ -91,8 +92,7 @@ def bc(root: Path) -> None:
     for name, rs in groups.items():
         laps = [summary(r, "seed002-laps") for r in rs]
         val = [summary(r, "circuit/val") for r in rs]
-        # the validation drives that chose the epoch (runs before the test-drive split kept them as offline)
-        chose = [r.get("selection_offline") or r["offline"] for r in rs]
+        chose = [selection_metrics(r) for r in rs]
         print(f"| {name} | {len(rs)} | {rs[0]['epochs']} | {mean_std([r['train_s'] / 60 for r in rs], '{:.1f}')} | "
               f"{mean_std([v['mae'] for v in chose], '{:.3f}')} | "
               f"{mean_std([v['balanced_mae'] for v in chose], '{:.3f}')} | "

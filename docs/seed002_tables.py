@@ -21,6 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from drivelab.learn.bc import selection_metrics
 from drivelab.study.stats import runs_text
 
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
@@ -85,8 +86,7 @@ def table(root: Path) -> str:
         if not rs:
             continue
         ev = [r["eval"]["seed002-laps"]["summary"] for r in rs]
-        # the validation drives that chose the epoch (runs before the test-drive split kept them as offline)
-        val = [r.get("selection_offline") or r["offline"] for r in rs]
+        val = [selection_metrics(r) for r in rs]
         laps = sum(e["interventions"] for e in ev)
         lines.append(
             f"| {TITLES[name]} | {len(rs)} | {ms([r['epochs'] for r in rs], '{:.0f}')} | "

@@ -306,6 +306,12 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                    f"{config.model.name} behavior cloning (seed {config.seed})")
 
 
+def selection_metrics(result: dict) -> dict:
+    """The offline metrics of the drives that chose the kept epoch, from a run's result.json
+    (runs written before the test drives were split off kept them as ``offline``)."""
+    return result.get("selection_offline") or result["offline"]
+
+
 def test_metrics(model, config: Config, pre: Preprocess, inputs: str, device) -> dict:
     """Offline steering metrics of ``model`` on ``config.test_data`` (centre camera, every row)."""
     data = read_datasets(config.test_data, skip_bad=config.skip_bad)
