@@ -19,7 +19,8 @@
 
 ``max_macs`` bounds a genome's multiply-accumulates per image (default 1 G): a costlier
 genome is over budget - never trained, it loses every tournament - so a search fits the
-machine it runs on (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
+machine it runs on (``redraw_over_budget`` draws the random genomes again until they fit, so a
+first generation is never mostly untrained) (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
 genomes cost 30 G). ``budget_minutes`` stops the search between two genomes' trainings:
 the genomes trained by then count, and a resume with a larger budget goes on from the
 fitness cache.
@@ -84,6 +85,9 @@ class Config(LearnerConfig):
     max_macs: float | None = setting(1e9, flag=True, gt=0, help="multiply-accumulates per image a genome may cost; a "
                                    "costlier one is over budget: never trained, it loses every tournament "
                                    "(1 G, what a CPU trains in minutes; null: no cap)")
+    redraw_over_budget: bool = setting(False, "draw a random genome again while it is over max_macs, so every genome "
+                                              "of the first generation and of random search trains (offspring over "
+                                              "it still lose every tournament)", flag=True)
     cache: str | None = setting(None, "the fitness cache (JSON lines); default RUN_DIR/cache.jsonl", resumable=True)
     backend: BackendName = setting("local", "where genomes train (one GPU per worker where there "
                                                                 "are GPUs)", flag=True, resumable=True)
@@ -112,6 +116,19 @@ def random_genome(config: Config, rng) -> list[str]:
     for _ in range(n):
         units.append(random_unit(rng, allowed - sum(u.startswith("P") for u in units)))
     return repair(units, config.input_shape, rng)
+
+
+def draw_genome(config: Config, rng) -> list[str]:
+    """A random genome for the first generation or random search; with ``redraw_over_budget``
+    one under ``max_macs`` (drawn again until it is). Without it this is one
+    :func:`random_genome`, so runs made before the option draw the same genomes."""
+    tries = 1000
+    for _ in range(tries):
+        units = random_genome(config, rng)
+        if not config.redraw_over_budget or config.max_macs is None or macs(units, config.input_shape) <= config.max_macs:
+            return units
+    raise ConfigError(f"agbc: no random genome of input {config.input_shape} was under max_macs {config.max_macs:.3g} "
+                      f"in {tries} draws; raise max_macs or lower max_units")
 
 
 def repair(units: list[str], input_shape, rng) -> list[str]:
@@ -348,10 +365,10 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         budget.lap()
         tag = f"generation {generation + 1}/{config.generations}"
         if population is None:
-            population, complete = evaluate([random_genome(config, rng) for _ in range(config.pop)], tag)
+            population, complete = evaluate([draw_genome(config, rng) for _ in range(config.pop)], tag)
         else:
             if config.search == "random":
-                offspring = [random_genome(config, rng) for _ in range(config.pop)]
+                offspring = [draw_genome(config, rng) for _ in range(config.pop)]
             else:
                 offspring = []
                 while len(offspring) < config.pop:
