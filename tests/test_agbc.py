@@ -205,17 +205,17 @@ def test_genomes_over_the_cost_budget_are_never_trained(drives, tmp_path):
     assert RunDir(tmp_path / "none").metrics()[0]["over_budget"] == TINY["pop"]
 
 
-def test_redraw_over_budget_trains_a_whole_first_generation(drives, tmp_path):
+def test_redraw_over_cap_trains_a_whole_first_generation(drives, tmp_path):
     cap = 12 * 36 * (9 * 3 * 64 + 9 * 64 * 64 + 3 * 64) + 64  # as above: most random genomes are over it
     plain = learn.make_config("agbc", data=[str(drives)], max_macs=cap, input_shape=[12, 36])
-    redraw = plain.model_copy(update={"redraw_over_budget": True})
+    redraw = plain.model_copy(update={"redraw_over_cap": True})
     rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
     assert [agbc.draw_genome(plain, rng_a) for _ in range(20)] == [agbc.random_genome(plain, rng_b) for _ in range(20)]
     drawn = [agbc.draw_genome(redraw, np.random.default_rng(k)) for k in range(50)]
     assert all(macs(g, (12, 36)) <= cap for g in drawn)
     assert sum(macs(agbc.random_genome(plain, np.random.default_rng(k)), (12, 36)) > cap for k in range(50)) > 10
     config = learn.make_config("agbc", data=[str(drives)], generations=1, seed=2, max_macs=cap,
-                               redraw_over_budget=True, **{**TINY, "pop": 6})
+                               redraw_over_cap=True, **{**TINY, "pop": 6})
     result = learn.run(config, tmp_path / "redrawn").result
     row = RunDir(tmp_path / "redrawn").metrics()[0]
     assert result["over_budget"] == row["over_budget"] == row["failed"] == 0  # every genome drawn was trained

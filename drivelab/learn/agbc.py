@@ -19,7 +19,7 @@
 
 ``max_macs`` bounds a genome's multiply-accumulates per image (default 1 G): a costlier
 genome is over budget - never trained, it loses every tournament - so a search fits the
-machine it runs on (``redraw_over_budget`` draws the random genomes again until they fit, so a
+machine it runs on (``redraw_over_cap`` draws the random genomes again until they fit, so a
 first generation is never mostly untrained) (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
 genomes cost 30 G). ``budget_minutes`` stops the search between two genomes' trainings:
 the genomes trained by then count, and a resume with a larger budget goes on from the
@@ -85,7 +85,7 @@ class Config(LearnerConfig):
     max_macs: float | None = setting(1e9, flag=True, gt=0, help="multiply-accumulates per image a genome may cost; a "
                                    "costlier one is over budget: never trained, it loses every tournament "
                                    "(1 G, what a CPU trains in minutes; null: no cap)")
-    redraw_over_budget: bool = setting(False, "draw a random genome again while it is over max_macs, so every genome "
+    redraw_over_cap: bool = setting(False, "draw a random genome again while it is over max_macs, so every genome "
                                               "of the first generation and of random search trains (offspring over "
                                               "it still lose every tournament)", flag=True)
     cache: str | None = setting(None, "the fitness cache (JSON lines); default RUN_DIR/cache.jsonl", resumable=True)
@@ -119,13 +119,13 @@ def random_genome(config: Config, rng) -> list[str]:
 
 
 def draw_genome(config: Config, rng) -> list[str]:
-    """A random genome for the first generation or random search; with ``redraw_over_budget``
+    """A random genome for the first generation or random search; with ``redraw_over_cap``
     one under ``max_macs`` (drawn again until it is). Without it this is one
     :func:`random_genome`, so runs made before the option draw the same genomes."""
     tries = 1000
     for _ in range(tries):
         units = random_genome(config, rng)
-        if not config.redraw_over_budget or config.max_macs is None or macs(units, config.input_shape) <= config.max_macs:
+        if not config.redraw_over_cap or config.max_macs is None or macs(units, config.input_shape) <= config.max_macs:
             return units
     raise ConfigError(f"agbc: no random genome of input {config.input_shape} was under max_macs {config.max_macs:.3g} "
                       f"in {tries} draws; raise max_macs or lower max_units")
