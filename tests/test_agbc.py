@@ -222,6 +222,7 @@ def test_redraw_over_cap_trains_a_whole_first_generation(drives, tmp_path):
     with pytest.raises(learn.ConfigError, match="no random genome .* under max_macs"):
         agbc.draw_genome(redraw.model_copy(update={"max_macs": 10}), np.random.default_rng(0))
 
+
 def test_pool_backend_gives_the_local_fitness(drives, tmp_path):
     from drivelab.parallel.tasks import map_tasks
 

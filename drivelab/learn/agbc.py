@@ -19,11 +19,11 @@
 
 ``max_macs`` bounds a genome's multiply-accumulates per image (default 1 G): a costlier
 genome is over budget - never trained, it loses every tournament - so a search fits the
-machine it runs on (``redraw_over_cap`` draws the random genomes again until they fit, so a
-first generation is never mostly untrained) (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
-genomes cost 30 G). ``budget_minutes`` stops the search between two genomes' trainings:
-the genomes trained by then count, and a resume with a larger budget goes on from the
-fitness cache.
+machine it runs on (the AGBC paper searched on GPUs with no bound; at 66x200 its widest
+genomes cost 30 G, and 68 % of random genomes are over 1 G). ``redraw_over_cap`` draws the
+random genomes again until they fit, so a first generation is never mostly untrained.
+``budget_minutes`` stops the search between two genomes' trainings: the genomes trained by
+then count, and a resume with a larger budget goes on from the fitness cache.
 
 ``search: random`` is the control (Li & Talwalkar 2019): every generation draws pop fresh
 random genomes from the same space, with the same budget, seeds and recipe.
@@ -86,8 +86,8 @@ class Config(LearnerConfig):
                                    "costlier one is over budget: never trained, it loses every tournament "
                                    "(1 G, what a CPU trains in minutes; null: no cap)")
     redraw_over_cap: bool = setting(False, "draw a random genome again while it is over max_macs, so every genome "
-                                              "of the first generation and of random search trains (offspring over "
-                                              "it still lose every tournament)", flag=True)
+                                           "of the first generation and of random search trains (offspring over "
+                                           "it still lose every tournament)", flag=True)
     cache: str | None = setting(None, "the fitness cache (JSON lines); default RUN_DIR/cache.jsonl", resumable=True)
     backend: BackendName = setting("local", "where genomes train (one GPU per worker where there "
                                                                 "are GPUs)", flag=True, resumable=True)
@@ -118,6 +118,11 @@ def random_genome(config: Config, rng) -> list[str]:
     return repair(units, config.input_shape, rng)
 
 
+def over_cap(units: list[str], config: Config) -> bool:
+    """Whether a genome costs more multiply-accumulates per image than ``max_macs``."""
+    return config.max_macs is not None and macs(units, config.input_shape) > config.max_macs
+
+
 def draw_genome(config: Config, rng) -> list[str]:
     """A random genome for the first generation or random search; with ``redraw_over_cap``
     one under ``max_macs`` (drawn again until it is). Without it this is one
@@ -125,7 +130,7 @@ def draw_genome(config: Config, rng) -> list[str]:
     tries = 1000
     for _ in range(tries):
         units = random_genome(config, rng)
-        if not config.redraw_over_cap or config.max_macs is None or macs(units, config.input_shape) <= config.max_macs:
+        if not config.redraw_over_cap or not over_cap(units, config):
             return units
     raise ConfigError(f"agbc: no random genome of input {config.input_shape} was under max_macs {config.max_macs:.3g} "
                       f"in {tries} draws; raise max_macs or lower max_units")
@@ -313,15 +318,12 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
                  "train_rows": subset.tolist(), "val_rows": val_rows.tolist(), "device": config.device}
     stats = {"hits": 0, "trained": 0, "over_budget": 0}
 
-    def over_budget(name: str) -> bool:
-        return config.max_macs is not None and macs(parse(name), config.input_shape) > config.max_macs
-
     def evaluate(genomes: list[list[str]], status: str) -> tuple[list[tuple[str, float]], bool]:
         """The genomes' fitness (-inf: over max_macs or failed), and whether all were
         scored: the minute budget may stop the trainings between two genomes, and then
         only the scored ones are returned."""
         names = ["-".join(g) for g in genomes]
-        over = {n for n in names if over_budget(n)}  # checked before the cache: the budget decides, not history
+        over = {n for n in names if over_cap(parse(n), config)}  # before the cache: the budget decides, not history
         feasible = [n for n in names if n not in over]
         stats["over_budget"] += len(names) - len(feasible)
         keys = {n: cache_key(n, rec, fingerprint) for n in feasible}
@@ -387,7 +389,7 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
         best_name, best = max(population, key=lambda kv: kv[1])
         entry = cache.get(cache_key(best_name, rec, fingerprint)) if np.isfinite(best) else None
         finite = [s for _, s in population if np.isfinite(s)]
-        over = sum(over_budget(n) for n, _ in population)
+        over = sum(over_cap(parse(n), config) for n, _ in population)
         row = {"generation": generation, "best_fitness": best if entry else None,
                "mean_fitness": float(np.mean(finite)) if finite else None,
                "best_mae": entry and entry["mae"], "best_accuracy": entry and entry["accuracy"],
