@@ -151,3 +151,32 @@ def test_committed_runs_name_their_folders_relative_to_the_repository():
         absolute += [f"{path.relative_to(ROOT)}: {k} {data[k]}" for k in ("out", "init")
                      if isinstance(data.get(k), str) and data[k].startswith("/")]
     assert not absolute, absolute[:5]
+
+
+def test_the_claims_table_recomputes_every_claim_of_a_study_from_its_runs(tmp_path):
+    import yaml
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump({
+        "name": "tiny", "seeds": [0, 1, 2], "suites": ["circuit/val"], "budget": {"steps": 2000},
+        "learners": [{"name": "a", "method": "rs", "preset": "rays"}, {"name": "b", "method": "es", "preset": "rays"},
+                     {"name": "c", "method": "ga", "preset": "rays"}],
+        "claims": [{"text": "a beats b and c", "key": "score", "better": ["a"], "worse": ["b", "c"]}]}))
+    for learner, scores in (("a", (5, 6, 7)), ("b", (1, 2, 3)), ("c", (9,))):
+        for seed, score in enumerate(scores):
+            d = tmp_path / "out" / "runs" / learner / f"seed={seed}"
+            d.mkdir(parents=True)
+            (d / "result.json").write_text(json.dumps({"score": score}))
+
+    def table(*args):
+        return subprocess.run([sys.executable, str(ROOT / "docs" / "claims_table.py"), *map(str, args)],
+                              capture_output=True, text=True)
+
+    p = table(f"{config}={tmp_path / 'out'}")
+    assert p.returncode == 0, p.stderr
+    rows = [line.split(" | ") for line in p.stdout.splitlines()[2:]]
+    assert len(rows) == 2 and "a beats b and c" in rows[0][1] and rows[1][1] == ""  # the claim named once
+    assert rows[0][3:] == ["3 vs 3", rows[0][4], "**supported** |"] and rows[0][4].startswith("4.00 [")
+    assert rows[1][3] == "3 vs 1" and rows[1][5] == "not resolved |"  # one run of c: no interval, no verdict
+    assert "no finished run" in table(f"{config}={tmp_path / 'none'}").stderr
+    assert "expected NAME=DIR" in table(str(tmp_path / "out")).stderr

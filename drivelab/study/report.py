@@ -191,12 +191,13 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
 
 def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[dict]:
     """Each claimed ordering, pair by pair: the difference of the arms' means over runs, its
-    95 % bootstrap interval (from 3 runs per arm) and the verdict."""
+    95 % bootstrap interval (from 3 runs per arm) and the verdict: ``rows`` as printed,
+    ``verdicts`` as computed (:func:`.stats.verdict`'s dict, with the pair's learners)."""
     by_name = {e.name: e for e in entries}
     titles = {lr.name: learner_title(lr) for lr in study.learners}
     out = []
     for c in study.claims:
-        rows = []
+        rows, verdicts = [], []
         for a in c.better:
             for b in c.worse:
                 xs = [lookup(r, c.key, c.suite) for r in by_name[a].results.values()] if a in by_name else []
@@ -206,8 +207,8 @@ def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[di
                 ci = "-" if v["low"] is None else f"[{fmt(v['low'], c.format)}, {fmt(v['high'], c.format)}]"
                 rows.append([f"{titles[a]} vs {titles[b]}", stats.runs_text(xs, c.format), stats.runs_text(ys, c.format), diff,
                              ci, v["verdict"]])
-                v.update(better=a, worse=b)
-        out.append({"text": c.text, "key": c.key, "suite": c.suite, "rows": rows,
+                verdicts.append({**v, "better": a, "worse": b})
+        out.append({"text": c.text, "key": c.key, "suite": c.suite, "rows": rows, "verdicts": verdicts,
                     "header": ["pair", "first", "second", "difference", "95 % CI", "verdict"]})
     return out
 
