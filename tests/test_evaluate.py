@@ -408,3 +408,51 @@ def test_a_track_picture_is_a_png_or_a_pdf(tmp_path):
     with pytest.raises(ValueError, match=r"t.svg: a track picture is written as .png or .pdf"):
         plot_track(bank, slot, tmp_path / "t.svg")
     assert not (tmp_path / "t.svg").exists()
+
+
+class _Cut(Exception):
+    """The end of a working session, as the evaluation sees it."""
+
+
+@pytest.mark.parametrize("kind", ["camera CNN with frame memory", "random"])
+def test_an_evaluation_cut_off_resumes_from_its_checkpoint_to_the_uninterrupted_numbers(tmp_path, kind):
+    """The drive in flight (the World, the driver's per-car state and its generator, the
+    metrics, trajectories and poses so far) is pickled; resumed, it ends where an
+    uninterrupted evaluation ends, and the checkpoint is gone."""
+    from drivelab.drivers import builtin_driver
+    from drivelab.eval.suites import Episode, Suite
+
+    def make():
+        if kind == "random":
+            return builtin_driver("random")
+        torch.manual_seed(0)
+        return TorchDriver({"name": "atari_cnn", "input_shape": [40, 40], "channels": 12}, obs_mode="camera",
+                           action_mode="discrete", camera_shape=(40, 40), memory=(4, 1))
+
+    suite = Suite("short", 1, "three drives", tuple(Episode("circuit", s, "intervene", n)
+                                                    for s, n in ((2001, 83), (2004, 60), (2002, 70))))
+    whole = evaluate(make(), suite, seed=3, keep_poses=True)
+    ck = tmp_path / "eval" / "in_flight.pkl"
+    done = [0]
+
+    def cut_at_50(k):
+        done[0] += k
+        if done[0] == 50:
+            raise _Cut
+
+    def cut():
+        done[0] = 0
+        with pytest.raises(_Cut):
+            evaluate(make(), suite, seed=3, keep_poses=True, checkpoint=ck, checkpoint_every_s=0, progress=cut_at_50)
+        assert ck.is_file()
+
+    cut()
+    seen = []
+    again = evaluate(make(), suite, seed=3, keep_poses=True, checkpoint=ck, progress=seen.append)
+    assert seen[0] == 49 and sum(seen) == max(r["steps"] for r in whole.episodes)  # on from the last save
+    assert again.to_json() == whole.to_json() and not ck.exists()
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(again.poses, whole.poses))
+    assert all(np.array_equal(a["xy_cte"], b["xy_cte"]) for a, b in zip(again.trajectories, whole.trajectories))
+    cut()  # another seed's evaluation is another drive: it ignores the checkpoint, then replaces it
+    other = evaluate(make(), suite, seed=4, keep_poses=True, checkpoint=ck)
+    assert other.to_json() == evaluate(make(), suite, seed=4, keep_poses=True).to_json() and not ck.exists()

@@ -4,11 +4,21 @@
 until each episode ends (terminated, its laps done, the road's end, or its step cap),
 and turns what happened into per-episode rows and a summary with the metrics of
 :mod:`drivelab.eval.metrics`. The same driver and suite always give the same numbers.
+
+A long evaluation (a large network on a suite of 25 laps runs for an hour on one core)
+can keep a checkpoint: every few minutes the whole drive in flight - the World, the
+driver with its per-car state, the metrics so far - is pickled, and an evaluation cut off
+and started again with the same checkpoint goes on from there to the numbers of an
+uninterrupted one.
 """
 
 from __future__ import annotations
 
+import hashlib
+import pickle
+import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -18,6 +28,7 @@ from ..drivers.base import driver_env_kwargs
 from ..envs.drive import DriveCore
 from ..envs.loop import Step, driver_actions, drive_until_done
 from ..envs.render import FrameRenderer
+from ..files import atomic_write
 from ..sim import world as W
 from . import metrics as M
 from .drive import frame_text
@@ -66,7 +77,8 @@ def end_reason(episode, steps: int, laps: int | None, finished: bool, crashed: b
 
 def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progress=None,
              keep_trajectories: bool = True, expert: EvaluationResult | None = None,
-             videos: dict | None = None, keep_poses: bool = False) -> EvaluationResult:
+             videos: dict | None = None, keep_poses: bool = False, checkpoint: str | Path | None = None,
+             checkpoint_every_s: float = 300.0) -> EvaluationResult:
     """Run every episode of `suite` with `driver`; `progress(k)` is called per step.
 
     With ``expert`` (an evaluation of the expert on the same suite) each episode also
@@ -75,6 +87,12 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
     frame, every k-th step's and the last (the frames of :func:`.drive.drive`). With
     ``keep_poses`` the result holds every episode's poses step by step, from which
     :func:`.report.draw_episode` draws the very drive evaluated without driving it again.
+
+    With ``checkpoint`` (a file) the drive in flight is saved there every
+    ``checkpoint_every_s`` seconds, and a checkpoint already there for this driver, suite,
+    seed and options is resumed from; the file is removed when the drive ends. (Not with
+    ``videos``, whose frames go to the caller as they are drawn, nor for a driver that
+    cannot be pickled: those drive from the start.)
     """
     eps = suite.episodes
     first = eps[0]
@@ -84,23 +102,34 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
             raise ValueError(f"suite {suite.name}: episodes differ in termination, cte_limit, speed, style "
                              "or realism")
     n = len(eps)
-    core = DriveCore(n, first.style, **suite_env_kwargs(suite), **driver_env_kwargs(driver))
-    core.reset_cars(np.arange(n), [seed + i for i in range(n)], episode_options(eps))
-    driver.reset(n)
+    saved = _Checkpoint(checkpoint, driver, suite, seed, keep_trajectories, keep_poses, checkpoint_every_s) \
+        if checkpoint is not None and not videos else None
+    state = saved.load() if saved is not None else None
+    if state is None:
+        core = DriveCore(n, first.style, **suite_env_kwargs(suite), **driver_env_kwargs(driver))
+        core.reset_cars(np.arange(n), [seed + i for i in range(n)], episode_options(eps))
+        driver.reset(n)
+        state = {"core": core, "driver": driver, "live": np.ones(n, dtype=bool), "steps": 0,
+                 "crashed": np.zeros(n, dtype=bool), "eq1_sum": np.zeros(n),
+                 # steps up to each episode's last completed lap (lap time excludes a partial lap)
+                 "lap_steps": np.zeros(n),
+                 "steps_log": [],  # per step: live, (x, y, |cte|), intervened
+                 "poses_log": []}  # per step (N, 8), the start's first
+    elif progress is not None:
+        progress(state["steps"])
+    core, driver = state["core"], state["driver"]  # a resumed drive's own, with the cars' state
+    crashed, eq1_sum, lap_steps = state["crashed"], state["eq1_sum"], state["lap_steps"]
+    steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = state["steps_log"]
+    poses_log: list[np.ndarray] = state["poses_log"]
     car, happened = core.world.car, core.world.event  # the state and this step's events, by name
     max_cte = np.array([e.max_cte for e in eps])
     max_steps = np.array([e.max_steps for e in eps])
     laps_goal = np.array([e.laps if e.laps is not None else np.inf for e in eps], dtype=np.float64)
-    crashed = np.zeros(n, dtype=bool)
-    eq1_sum = np.zeros(n)
-    lap_steps = np.zeros(n)  # steps up to each episode's last completed lap (lap time excludes a partial lap)
-    steps_log: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # per step: live, (x, y, |cte|), intervened
-    poses_log: list[np.ndarray] = []  # per step (N, 8), the start's first
 
     def pose() -> np.ndarray:
         return np.concatenate([core.world.state[list(POSE_ROWS)], core.world.events[W.E_INTERVENED][None]]).T
 
-    if keep_poses:
+    if keep_poses and not poses_log:
         poses_log.append(pose())
     drawn = {}  # episode index: (its renderer, on_frame, k)
     for i, (on_frame, every) in (videos or {}).items():
@@ -127,9 +156,14 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
                     on_frame(overlay(renderer.frame(), frame_text(info, car, i, int(car.steps[i]), every)))
         if progress is not None:
             progress(1)
+        state["steps"] += 1
+        if saved is not None and saved.due():
+            saved.save({**state, "live": s.live & ~s.ended})  # drive_until_done freezes the ended on resume
 
-    drive_until_done(core, driver_actions(driver, core), on_step=on_step,
+    drive_until_done(core, driver_actions(driver, core), on_step=on_step, live=state["live"],
                      until=lambda: (car.laps >= laps_goal) | (car.steps >= max_steps))
+    if saved is not None:
+        saved.remove()
     rows = []
     for i, e in enumerate(eps):
         steps = int(car.steps[i])
@@ -158,6 +192,49 @@ def evaluate(driver, suite: Suite, name: str | None = None, seed: int = 0, progr
         log = np.stack(poses_log)  # (T + 1, N, 8): an ended car's steps are NaN
         result.poses = [log[: 1 + int(car.steps[i]), i] for i in range(n)]
     return result
+
+
+class _Checkpoint:
+    """evaluate()'s drive in flight on disk, for this driver, suite, seed and options only."""
+
+    def __init__(self, path, driver, suite: Suite, seed: int, keep_trajectories: bool, keep_poses: bool,
+                 every_s: float = 300.0):
+        from ..drivers.saved import driver_fingerprint
+
+        self.path, self.every_s, self.last = Path(path), every_s, time.monotonic()
+        try:
+            fingerprint = driver_fingerprint(driver)
+        except TypeError:  # a driver kind with no file format (a seeded random driver): its pickle
+            try:
+                fingerprint = hashlib.sha256(pickle.dumps(driver)).hexdigest()
+            except (pickle.PicklingError, TypeError, AttributeError):
+                fingerprint = None
+        self.key = (fingerprint, suite.name, suite.version, seed, keep_trajectories, keep_poses)
+        self.enabled = fingerprint is not None
+
+    def load(self) -> dict | None:
+        if not self.enabled or not self.path.is_file():
+            return None
+        try:
+            data = pickle.loads(self.path.read_bytes())
+        except Exception:  # a file from another version or cut mid-write: drive from the start
+            return None
+        return data["state"] if isinstance(data, dict) and data.get("key") == self.key else None
+
+    def due(self) -> bool:
+        return self.enabled and time.monotonic() - self.last >= self.every_s
+
+    def save(self, state: dict) -> None:
+        try:
+            blob = pickle.dumps({"key": self.key, "state": state}, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):  # e.g. a driver holding a process
+            self.enabled = False
+            return
+        atomic_write(self.path, blob)
+        self.last = time.monotonic()
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
 
 
 def suite_env_kwargs(suite: Suite) -> dict:

@@ -327,8 +327,10 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
 
     A suite whose report is already there for this driver (same fingerprint, suite
     version and seed: a resumed run cut off after it) is not driven again; only
-    missing videos are made. Returns, per suite, the evaluation entry of result.json:
-    suite name and version, episode count, seeds and the summary.
+    missing videos are made. One cut off while it drove goes on from its checkpoint
+    (``eval/<suite>/in_flight.pkl``, see :func:`..eval.evaluate.evaluate`). Returns, per
+    suite, the evaluation entry of result.json: suite name and version, episode count,
+    seeds and the summary.
     """
     from ..drivers.saved import driver_fingerprint, save_driver
     from ..eval.evaluate import EvaluationResult, evaluate
@@ -355,8 +357,9 @@ def finish(run_dir: RunDir, driver, suites: list[str], seed: int = 0, videos: bo
                 if progress is not None:
                     progress(done[0], cap, f"evaluating on {name}")
 
+            # the pictures and videos draw the trajectories and poses; a run cut off mid-drive goes on from in_flight.pkl
             result = evaluate(driver, suite, name=str(run_dir.path.name), seed=seed, progress=step,
-                              keep_trajectories=pictures, keep_poses=videos)  # the pictures and videos draw them
+                              keep_trajectories=pictures, keep_poses=videos, checkpoint=folder / "in_flight.pkl")
             result.driver_fingerprint = fingerprint
             write_report(result, folder, driver=driver, videos=videos)
             data = result.to_json()
