@@ -383,6 +383,7 @@ def test_eval_out_refuses_another_drivers_report_and_replaces_its_own(tmp_path):
     again = json.loads(cli("eval", "expert", "--suite", "seed002-val", "--out", str(out), "--no-videos",
                            "--json").stdout)
     assert again["driver_fingerprint"] and not (out / "best_episode.mp4").exists()  # its own stale video went
+    assert not (out / "in_flight.pkl").exists()  # the drive's checkpoint goes when the drive is done
 
 
 def test_an_episode_says_why_it_ended():
