@@ -267,3 +267,37 @@ def test_human_driver_keys_and_recording(tmp_path, monkeypatch):
     # the hook shows each frame before the driver answers it: Esc comes with the 8th frame, whose step
     # writes nothing, so the 7 frames before it are kept
     assert summary["rows"] == 7 and len(read_udacity(tmp_path / "human")) == 7
+
+
+class _Cut(Exception):
+    """The end of a working session, as a run sees it."""
+
+
+def test_a_run_cut_off_within_an_epoch_resumes_from_that_step_to_the_uninterrupted_numbers(small_recording, tmp_path):
+    """With augmentation and dropout (both drawn per step), a run stopped after a step of
+    its second epoch goes on from the checkpoint taken there, not from the epoch's start."""
+    common = dict(data=[str(small_recording)], cameras=["center"], balance="none", batch_size=8, epochs=3,
+                  model={"name": "pilotnet", "dropout": 0.3}, val_fraction=0.5, cache_dir=str(tmp_path / "cache"),
+                  eval_suites=[], threads=1)
+    whole = learn.run(learn.make_config("bc", **common), tmp_path / "whole")
+    n = whole.result["n_train"]
+    assert n > 24  # several steps an epoch
+    cut_at = n + 16  # two steps into the second epoch
+
+    def stop(done, total, status):
+        if status.startswith("epoch") and done == cut_at:
+            raise _Cut
+
+    config = learn.make_config("bc", checkpoint_minutes=1e-9, **common)  # a checkpoint after every step
+    with pytest.raises(_Cut):
+        learn.run(config, tmp_path / "cut", progress=stop)
+    ck = RunDir(tmp_path / "cut").load_checkpoint()
+    assert ck["epoch"] == 1 and ck["within_epoch"]["seen"] == 8  # the step before the cut
+    seen = []
+    resumed = learn.run(config, tmp_path / "cut", resume=True,
+                        progress=lambda done, total, status: status.startswith("epoch") and seen.append(done))
+    assert seen[0] == n + 16  # on from the step after the checkpoint: no step of the second epoch taken again
+    strip = ("images_per_s", "elapsed_s")
+    assert [{k: v for k, v in r.items() if k not in strip} for r in RunDir(resumed.out).metrics()] == \
+        [{k: v for k, v in r.items() if k not in strip} for r in RunDir(whole.out).metrics()]
+    assert resumed.result["selection_offline"] == whole.result["selection_offline"]

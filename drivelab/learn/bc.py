@@ -13,7 +13,9 @@
     driver.pt <- the best epoch's weights with the preprocessing (and JPEG quality)
     eval/     <- the closed-loop evaluation on circuit/val
 
-Every epoch is a pure function of (seed, epoch): resume continues bit for bit.
+Every epoch is a pure function of (seed, epoch): resume continues bit for bit, from the last
+epoch or, within an epoch longer than ``checkpoint_minutes``, from the last step checkpointed
+(the model, Adam's moments, the loss summed so far and the dropout generator).
 
 DAgger and AGBC build on this module through its public pieces: :func:`split_by_drive`,
 :func:`make_optimizer`, :func:`loss_function`, :func:`train_epoch`, :func:`predict`
@@ -75,6 +77,8 @@ class Config(LearnerConfig):
     weight_decay: float = setting(5e-4, "L2 on every layer (the RC-car thesis)", flag=True, ge=0)
     loss: Literal["mae", "mse"] = setting("mae", "training loss", flag=True)
     epochs: int = setting(10, "the budget: epochs to train (a resumed run may raise it)", flag=True, resumable=True, ge=1)
+    checkpoint_minutes: float = setting(10.0, "a checkpoint within an epoch after this many minutes of training "
+                                              "(besides the one after every epoch)", resumable=True, gt=0)
     batch_size: int = setting(128, "images per step", flag=True, ge=1)
     val_fraction: float = Field(0.2, gt=0, lt=1)
     val_drives: list[int] | None = Field(None, description="drive ids of the selection split (default: val_fraction "
@@ -171,11 +175,13 @@ def loss_function(config: Config):
     return torch.nn.L1Loss() if config.loss == "mae" else torch.nn.MSELoss()
 
 
-def train_epoch(model, opt, loss_fn, ds, order, batch_size, device, on_batch=None) -> tuple[float, int]:
-    """One pass over ``ds`` in ``order``; returns (summed loss, samples seen)."""
+def train_epoch(model, opt, loss_fn, ds, order, batch_size, device, on_batch=None, total: float = 0.0,
+                seen: int = 0) -> tuple[float, int]:
+    """One pass over ``ds`` in ``order`` from its ``seen``-th sample on (a pass resumed
+    within the epoch carries its summed loss ``total``); returns (summed loss, samples
+    seen). ``on_batch(seen, total)`` after every step."""
     model.train()
-    total, seen = 0.0, 0
-    for xb, yb in _batches(ds, order, batch_size, device):
+    for xb, yb in _batches(ds, order[seen:], batch_size, device):
         loss = loss_fn(model(*xb), yb)
         opt.zero_grad()
         loss.backward()
@@ -183,7 +189,7 @@ def train_epoch(model, opt, loss_fn, ds, order, batch_size, device, on_batch=Non
         total += float(loss.detach()) * len(yb)
         seen += len(yb)
         if on_batch is not None:
-            on_batch(seen)
+            on_batch(seen, total)
     return total, seen
 
 
@@ -249,21 +255,44 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
     loss_fn = loss_function(config)
     start, best, best_state, stale = 0, float("inf"), None, 0
     budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
+    within = None  # a checkpoint taken within an epoch: where that epoch goes on from
     if ck is not None:
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         start, best, best_state, stale = ck["epoch"], ck["best"], ck["best_state"], ck["stale"]
+        within = ck.get("within_epoch")
     total_images = config.epochs * len(train_ds)
+    last_ck = time.perf_counter()
+
+    def checkpoint(epoch: int, **extra) -> None:
+        nonlocal last_ck
+        run_dir.save_checkpoint({"epoch": epoch, "model": _cpu(model.state_dict()), "optimizer": opt.state_dict(),
+                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": budget.now(),
+                                 **extra})
+        last_ck = time.perf_counter()
+
     for epoch in range(start, config.epochs):
         if stale >= config.patience or budget.spent():
             break
         budget.lap()
-        torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
-        total, seen = train_epoch(model, opt, loss_fn, train_ds, order, config.batch_size, device,
-                                  lambda seen: progress(epoch * len(train_ds) + seen, total_images,
-                                                        f"epoch {epoch + 1}/{config.epochs}"))
+        if within is not None:  # on from the step it was cut after, the dropout generator where it was
+            torch.set_rng_state(within["torch_rng"])
+            carried = (within["total"], within["seen"])
+            within = None
+        else:
+            torch.manual_seed(config.seed * 1000 + epoch)  # dropout masks: a function of (seed, epoch)
+            carried = (0.0, 0)
+
+        def on_batch(seen: int, total: float, epoch: int = epoch) -> None:
+            progress(epoch * len(train_ds) + seen, total_images, f"epoch {epoch + 1}/{config.epochs}")
+            # a large network's epoch on one core can take an hour: keep the steps of a cut-off one
+            if seen < len(train_ds) and time.perf_counter() - last_ck >= 60.0 * config.checkpoint_minutes:
+                checkpoint(epoch, within_epoch={"seen": seen, "total": total, "torch_rng": torch.get_rng_state()})
+
+        total, seen = train_epoch(model, opt, loss_fn, train_ds, order, config.batch_size, device, on_batch,
+                                  total=carried[0], seen=carried[1])
         pred, true = predict(model, val_ds, device)
         val_loss = float(loss_fn(torch.from_numpy(pred), torch.from_numpy(true)))
         train_s = budget.stop()
@@ -274,11 +303,10 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         else:
             stale += 1
         row = {"epoch": epoch + 1, "train_loss": total / max(seen, 1), "val_loss": val_loss,
-               "images_per_s": round(seen / max(train_s, 1e-9), 1), "elapsed_s": round(budget.elapsed, 2),
+               "images_per_s": round((seen - carried[1]) / max(train_s, 1e-9), 1), "elapsed_s": round(budget.elapsed, 2),
                **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
         run_dir.log(row)
-        run_dir.save_checkpoint({"epoch": epoch + 1, "model": _cpu(model.state_dict()), "optimizer": opt.state_dict(),
-                                 "best": best, "best_state": best_state, "stale": stale, "elapsed": budget.elapsed})
+        checkpoint(epoch + 1)
         log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
             f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
     if best_state is None:

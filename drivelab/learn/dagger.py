@@ -297,7 +297,7 @@ def fine_tune(model, opt, recipe: bc.Config, config: Config, run_dir: RunDir, in
         ds.set_epoch(iteration * config.epochs + epoch)
         order = np.random.default_rng([config.seed, 2, iteration, epoch]).permutation(len(ds))
         t, s = bc.train_epoch(model, opt, loss_fn, ds, order, recipe.batch_size, device,
-                              None if progress is None else lambda k, e=epoch: progress(e * len(ds) + k,
+                              None if progress is None else lambda k, _, e=epoch: progress(e * len(ds) + k,
                                                                                         config.epochs * len(ds)))
         total, seen = total + t, seen + s
     model.eval()
