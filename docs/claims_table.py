@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from drivelab.study import plan, read_study
-from drivelab.study.report import claim_tables, collect
+from drivelab.study.report import claim_tables, collect, md_table
 
 
 def rows(name: str, folder: Path) -> list[list[str]]:
@@ -46,10 +46,7 @@ def main(argv: list[str]) -> int:
         if not sep or not name or not folder:
             raise SystemExit(f"{arg!r}: expected NAME=DIR (a study and its --out folder)")
         table += rows(name, Path(folder))
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
-    for r in table:
-        print("| " + " | ".join(r) + " |")
+    print("\n".join(md_table(header, table)))
     return 0
 
 

@@ -380,10 +380,11 @@ def test_eval_out_refuses_another_drivers_report_and_replaces_its_own(tmp_path):
     other = cli("eval", "stanley", "--suite", "seed002-val", "--out", str(out), check=False)
     assert other.returncode == 2 and "holds the evaluation of expert on seed002-val" in other.stderr
     assert (out / "results.json").is_file()  # nothing of it was touched
+    (out / "in_flight.pkl").write_bytes(b"not a checkpoint")  # unreadable: ignored, driven from the start
     again = json.loads(cli("eval", "expert", "--suite", "seed002-val", "--out", str(out), "--no-videos",
                            "--json").stdout)
     assert again["driver_fingerprint"] and not (out / "best_episode.mp4").exists()  # its own stale video went
-    assert not (out / "in_flight.pkl").exists()  # the drive's checkpoint goes when the drive is done
+    assert not (out / "in_flight.pkl").exists()  # the folder's checkpoint was the drive's: gone when it is done
 
 
 def test_an_episode_says_why_it_ended():

@@ -445,3 +445,21 @@ def test_a_run_folder_from_before_the_selection_rule_reads_as_the_rule_it_ran_wi
     es = validate(learn.METHODS["es"].config, {**learn.make_config("es", preset="seed001").model_dump(
         exclude={"selection"}), "val_episodes": 2, "val_steps": 600}, "config.yaml")
     assert (es.selection.episodes, es.selection.steps, es.selection.reward) == (2, 600, "cte")
+
+
+def test_a_runs_evaluation_keeps_its_drive_in_flight_in_the_suites_folder(tmp_path, monkeypatch):
+    """finish() gives each suite's evaluation eval/<suite>/in_flight.pkl as its checkpoint
+    (an unreadable one there is ignored, then replaced and removed with the drive done)."""
+    import drivelab.eval.evaluate as evaluation
+    from drivelab.drivers.saved import load_driver
+    from drivelab.learn.base import finish
+
+    folder = tmp_path / "run" / "eval" / "road_val"
+    folder.mkdir(parents=True)
+    (folder / "in_flight.pkl").write_bytes(b"cut mid-write")
+    given = []
+    real = evaluation.evaluate
+    monkeypatch.setattr(evaluation, "evaluate", lambda *a, **k: given.append(k.get("checkpoint")) or real(*a, **k))
+    out = finish(RunDir(tmp_path / "run"), load_driver("expert"), ["road/val"], pictures=False)
+    assert given == [folder / "in_flight.pkl"] and not given[0].exists()
+    assert out["road/val"]["summary"]["crash_rate"] == 0.0  # the expert stayed on every road

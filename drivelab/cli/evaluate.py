@@ -51,8 +51,8 @@ def eval_cmd(driver: str = typer.Argument(..., help=DRIVER_HELP),
              seed: int = typer.Option(0, min=0, max=2**32 - 1, help="the run's random seed"),
              device: str = typer.Option("cpu", help="where a torch driver runs: cpu | cuda | auto"),
              obs_mode: Optional[str] = typer.Option(None, help=OBS_MODE_HELP),
-             out: Optional[Path] = typer.Option(None, help="write results.csv/json, table.md, track PNGs, videos (a drive cut off goes on "
-                                                   "from there when run again)"),
+             out: Optional[Path] = typer.Option(None, help="write results.csv/json, table.md, track PNGs, videos "
+                                                          "(a drive cut off goes on from there when run again)"),
              videos: bool = typer.Option(True, help="with --out: MP4s of the best and the worst episode"),
              json_out: bool = typer.Option(False, "--json", help="print one JSON object on stdout")):
     """Evaluate a driver on a track suite: MLHP, Eval, laps, interventions, autonomy."""

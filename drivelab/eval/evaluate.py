@@ -198,7 +198,7 @@ class _Checkpoint:
     """evaluate()'s drive in flight on disk, for this driver, suite, seed and options only."""
 
     def __init__(self, path, driver, suite: Suite, seed: int, keep_trajectories: bool, keep_poses: bool,
-                 every_s: float = 300.0):
+                 every_s: float):
         from ..drivers.saved import driver_fingerprint
 
         self.path, self.every_s, self.last = Path(path), every_s, time.monotonic()

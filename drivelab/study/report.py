@@ -331,7 +331,8 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
     return {"html": out / "report.html", "md": out / "report.md"}
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A markdown table's lines."""
     return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
@@ -344,7 +345,7 @@ def markdown(context: dict) -> str:
              f". drivelab {m['drivelab']}, Python {m['python']}, torch {m['torch']}, {m['cpus']} CPUs, "
              f"GPU: {m['gpu']}; {m['generated']}.", "", f"Selection: {context['selection']}.", ""]
     for t in context["paper_tables"]:
-        lines += [f"## {t['title']}", "", *_md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
+        lines += [f"## {t['title']}", "", *md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
     if context["claims"]:
         lines += ["## Claims", "", f"Each ordering a paper claims, pair by pair: the difference of the two learners' means "
                   f"over runs and its 95 % percentile-bootstrap interval ({stats.REPS:,} resamples, runs drawn within "
@@ -352,15 +353,15 @@ def markdown(context: dict) -> str:
                   f"way; with fewer than {stats.MIN_RUNS} runs a side, no interval and not resolved.", ""]
         for c in context["claims"]:
             where = f" on {c['suite']}" if c["suite"] else ""
-            lines += [f"**{c['text']}** (`{c['key']}`{where})", "", *_md_table(c["header"], c["rows"]), ""]
+            lines += [f"**{c['text']}** (`{c['key']}`{where})", "", *md_table(c["header"], c["rows"]), ""]
     for s in context["suites"]:
         t = s["tables"]
-        lines += [f"## {s['name']}", "", *_md_table(t["summary_header"], t["summary"]), ""]
+        lines += [f"## {s['name']}", "", *md_table(t["summary_header"], t["summary"]), ""]
         for key, iv in t["intervals"].items():
             lines += [f"IQM and mean of {iv['label']} over seeds x episodes, 95 % stratified-bootstrap intervals "
                       f"(learners with at least {stats.MIN_RUNS} runs):", ""]
             sp = iv["spec"]
-            lines += _md_table(["learner", "runs", "IQM", "95 % CI", "mean", "95 % CI"],
+            lines += md_table(["learner", "runs", "IQM", "95 % CI", "mean", "95 % CI"],
                                [[r[0], str(r[7]), fmt(r[1], sp), f"[{fmt(r[2], sp)}, {fmt(r[3], sp)}]",
                                  fmt(r[4], sp), f"[{fmt(r[5], sp)}, {fmt(r[6], sp)}]"] for r in iv["rows"]]
                                + [[title, str(len(v)), ", ".join(fmt(x, sp) for x in v), f"n = {len(v)}: no interval",
@@ -368,7 +369,7 @@ def markdown(context: dict) -> str:
         if t["poi"]:
             lines += ["Probability that the row's learner has the higher MLHP than the column's (95 % CI; learners "
                       f"with at least {stats.MIN_RUNS} runs):", "",
-                      *_md_table(t["poi_header"], t["poi"]), ""]
+                      *md_table(t["poi_header"], t["poi"]), ""]
         if s["plot_file"]:
             lines += [f"![intervals on {s['name']}]({s['plot_file']})", ""]
     if context["missing"]:
