@@ -4,7 +4,7 @@
 
 Each argument is a study and its folder, NAME=DIR as in ``drivelab study NAME --out DIR``:
 the study file's ``claims:`` recomputed from the runs in DIR exactly as the study's report
-computes them (the same bootstrap seed), one row per pair. A study without a finished run
+computes them, one row per pair. A study without a finished run
 is an error, so a clone without the outputs keeps the published table.
 """
 
@@ -26,7 +26,7 @@ def rows(name: str, folder: Path) -> list[list[str]]:
     if not entries:
         raise SystemExit(f"{folder}: no finished run of study {name} here")
     out = []
-    for claim in claim_tables(study, entries, seed=0):
+    for claim in claim_tables(study, entries):
         for k, (row, v) in enumerate(zip(claim["rows"], claim["verdicts"])):
             pair, diff, ci = row[0], row[3], row[4]
             decided = v["verdict"] in ("supported", "contradicted")

@@ -78,10 +78,24 @@ def test_verdicts_need_three_runs_a_side_and_an_interval_clear_of_zero():
     assert stats.verdict([1, 2, 3], [5, 6, 7], higher_is_better=False)["verdict"] == "supported"  # e.g. MAE
     assert stats.verdict([1, 5, 9], [4, 5, 6])["verdict"] == "not resolved at n = 3 vs 3"
     x, y = [0.9, 0.7, 0.8, 0.95], [0.6, 0.65, 0.7]
-    v = stats.verdict(x, y, seed=3)
-    rng = np.random.default_rng(3)  # the interval, computed directly
-    boot = (np.asarray(x)[rng.integers(0, 4, size=(2000, 4))].mean(1) - np.asarray(y)[rng.integers(0, 3, size=(2000, 3))].mean(1))
-    assert (v["diff"], v["low"], v["high"]) == pytest.approx((np.mean(x) - np.mean(y), *np.quantile(boot, [0.025, 0.975])))
+    v = stats.verdict(x, y)
+    from scipy import stats as sps  # the interval, computed by scipy's Welch test
+
+    ci = sps.ttest_ind(x, y, equal_var=False).confidence_interval(0.95)
+    assert (v["diff"], v["low"], v["high"]) == pytest.approx((np.mean(x) - np.mean(y), ci.low, ci.high))
+    assert stats.verdict([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], higher_is_better=False)["verdict"] == "supported"  # no spread
+    assert stats.verdict([1.0, 1.0, 1.0], [1.0, 1.0, 1.0])["verdict"] == "not resolved at n = 3 vs 3"
+
+
+@pytest.mark.parametrize("n", [(3, 3), (5, 3)])
+def test_a_claims_95_percent_interval_covers_the_true_difference_95_percent_of_the_time(n):
+    """With no effect, a verdict other than "not resolved" is a false one. Over 3,000 simulated
+    comparisons of normal runs (spreads 1 and 2) the percentile bootstrap the verdicts used
+    before gave 22 % (3 vs 3) and 21 % (5 vs 3) of them; Welch's interval gives 4.4 % and 6.4 %."""
+    rng = np.random.default_rng(0)
+    verdicts = [stats.verdict(rng.normal(0, 1, n[0]), rng.normal(0, 2, n[1]))["verdict"] for _ in range(3000)]
+    false = sum(v in ("supported", "contradicted") for v in verdicts) / len(verdicts)
+    assert 0.02 <= false <= 0.075
 
 
 def _entries(runs: dict[str, int], suite: str = "seed001") -> list:

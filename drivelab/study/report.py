@@ -189,9 +189,9 @@ def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
     return out
 
 
-def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[dict]:
+def claim_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
     """Each claimed ordering, pair by pair: the difference of the arms' means over runs, its
-    95 % bootstrap interval (from 3 runs per arm) and the verdict: ``rows`` as printed,
+    95 % Welch interval (from 3 runs per arm) and the verdict: ``rows`` as printed,
     ``verdicts`` as computed (:func:`.stats.verdict`'s dict, with the pair's learners)."""
     by_name = {e.name: e for e in entries}
     titles = {lr.name: learner_title(lr) for lr in study.learners}
@@ -202,7 +202,7 @@ def claim_tables(study: StudyConfig, entries: list[Entry], seed: int) -> list[di
             for b in c.worse:
                 xs = [lookup(r, c.key, c.suite) for r in by_name[a].results.values()] if a in by_name else []
                 ys = [lookup(r, c.key, c.suite) for r in by_name[b].results.values()] if b in by_name else []
-                v = stats.verdict(xs, ys, c.higher_is_better, seed=seed)
+                v = stats.verdict(xs, ys, c.higher_is_better)
                 diff = fmt(v["diff"], c.format)
                 ci = "-" if v["low"] is None else f"[{fmt(v['low'], c.format)}, {fmt(v['high'], c.format)}]"
                 rows.append([f"{titles[a]} vs {titles[b]}", stats.runs_text(xs, c.format), stats.runs_text(ys, c.format), diff,
@@ -322,7 +322,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
                          "budget": budget_text(e.results[first]), "seeds": sorted(e.results)})
     context = {"study": study, "suites": suites, "learners": learners, "machine": machine(),
                "selection": selection_statement(study, entries),
-               "paper_tables": paper_tables(study, entries), "claims": claim_tables(study, entries, seed),
+               "paper_tables": paper_tables(study, entries), "claims": claim_tables(study, entries),
                "missing": unfinished(jobs)}
     env = Environment(loader=PackageLoader("drivelab.study", "templates"), autoescape=select_autoescape(["html"]))
     html = env.get_template("report.html").render(**context)
@@ -348,8 +348,8 @@ def markdown(context: dict) -> str:
         lines += [f"## {t['title']}", "", *md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
     if context["claims"]:
         lines += ["## Claims", "", f"Each ordering a paper claims, pair by pair: the difference of the two learners' means "
-                  f"over runs and its 95 % percentile-bootstrap interval ({stats.REPS:,} resamples, runs drawn within "
-                  f"each learner). Supported: the interval excludes 0 in the claimed direction; contradicted: the other "
+                  f"over runs and its 95 % Welch t interval (unequal variances; a bootstrap over 3 runs covers "
+                  f"too little). Supported: the interval excludes 0 in the claimed direction; contradicted: the other "
                   f"way; with fewer than {stats.MIN_RUNS} runs a side, no interval and not resolved.", ""]
         for c in context["claims"]:
             where = f" on {c['suite']}" if c["suite"] else ""

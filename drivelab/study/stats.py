@@ -16,8 +16,15 @@ What few runs can say (``MIN_RUNS``): from fewer than 3 training seeds no interv
 probability of improvement is computed - a bootstrap over one run has zero width, and one
 over two runs knows two values. Those cells show the runs' values and their count. From 3
 runs on: the mean +- the sample std (ddof 1), IQM and mean with 95 % percentile-bootstrap
-intervals, and, for an ordering a paper claims, the interval of the difference between the
-two arms' means (runs resampled within each arm) and its verdict (``verdict``).
+intervals, and, for an ordering a paper claims, Welch's t interval of the difference between
+the two arms' means over runs and its verdict (``verdict``).
+
+Why Welch and not a bootstrap for the verdicts: a percentile bootstrap of a mean over 3 runs
+sees only 3 values and uses normal quantiles, so its "95 %" interval of a difference covers
+the true one in about 79 % of 3-vs-3 comparisons (normal runs, 1,000 simulations; 90 % at 5
+vs 5, 93 % at 10 vs 10), and a claim with no effect would be called supported or contradicted
+one time in five. Welch's interval (the t quantile at the Welch-Satterthwaite degrees of
+freedom) covers 96 % at 3 vs 3 (``tests/test_study.py`` checks it by simulation).
 
 Everything takes a seed: the same scores and seed give the same intervals.
 """
@@ -96,21 +103,27 @@ def runs_text(values, spec: str, count: bool = True) -> str:
     return f"{spec.format(float(np.mean(xs)))} +- {spec.format(float(np.std(xs, ddof=1)))}"
 
 
-def difference_interval(x, y, reps: int = REPS, seed: int = 0, level: float = 0.95) -> tuple[float, float, float]:
-    """mean(x) - mean(y) over runs, with a percentile-bootstrap interval: each arm's runs
-    drawn with replacement, independently."""
+def difference_interval(x, y, level: float = 0.95) -> tuple[float, float, float]:
+    """mean(x) - mean(y) over runs, with Welch's t interval (unequal variances; degrees of
+    freedom by Welch-Satterthwaite). Runs that all score the same on both arms give a
+    zero-width interval at the difference."""
+    from scipy import stats as sps
+
     x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
-    rng = np.random.default_rng(seed)
-    boot = (x[rng.integers(0, len(x), size=(reps, len(x)))].mean(axis=1)
-            - y[rng.integers(0, len(y), size=(reps, len(y)))].mean(axis=1))
-    a = (1.0 - level) / 2
-    return float(x.mean() - y.mean()), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
+    d = float(x.mean() - y.mean())
+    vx, vy = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
+    se = float(np.sqrt(vx + vy))
+    if se == 0.0:
+        return d, d, d
+    df = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
+    q = float(sps.t.ppf(0.5 + level / 2, df))
+    return d, d - q * se, d + q * se
 
 
-def verdict(x, y, higher_is_better: bool = True, reps: int = REPS, seed: int = 0) -> dict:
+def verdict(x, y, higher_is_better: bool = True) -> dict:
     """Does the claim "arm x is better than arm y" hold on these per-run values?
 
-    ``supported``: the 95 % interval of mean(x) - mean(y) excludes 0 in the claimed
+    ``supported``: the 95 % Welch interval of mean(x) - mean(y) excludes 0 in the claimed
     direction; ``contradicted``: it excludes 0 the other way; ``not resolved at n = ...``
     otherwise, and always (with no interval) when an arm has fewer than MIN_RUNS runs."""
     x = [float(v) for v in x if v is not None]
@@ -121,7 +134,7 @@ def verdict(x, y, higher_is_better: bool = True, reps: int = REPS, seed: int = 0
     out["diff"] = float(np.mean(x) - np.mean(y))
     if min(len(x), len(y)) < MIN_RUNS:
         return {**out, "verdict": f"not resolved at n = {len(x)} vs {len(y)}"}
-    d, lo, hi = difference_interval(x, y, reps, seed)
+    d, lo, hi = difference_interval(x, y)
     sign = 1.0 if higher_is_better else -1.0
     lo_s, hi_s = sorted((sign * lo, sign * hi))
     word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(x)} vs {len(y)}"

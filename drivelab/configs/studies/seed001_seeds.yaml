@@ -7,8 +7,8 @@
 # neuroevolution methods and every 20,000 steps for Double DQN. The report gives each of
 # the paper's claimed orderings a verdict from the seeds.
 # ES uses virtual batch normalization on 32 reference frames, as the VBN pilot decided
-# (configs/studies/vbn_pilot.yaml: it raised ES's Avg Eval, supported at 3 seeds a side, and
-# left the GA's not resolved, so the GA keeps the network without it; CMA-ES and random search
+# (configs/studies/vbn_pilot.yaml: every ES run with it learned to drive through bends, none
+# without, and the GA gained nothing, so the GA keeps the network without it; CMA-ES and random search
 # were not piloted and keep it too). The pilot's ES-with-VBN and GA runs have these learners'
 # settings exactly, so they are this study's seeds 0-2 of es_eq1 and ga_eq1.
 name: seed001_seeds

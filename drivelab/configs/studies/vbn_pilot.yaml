@@ -5,8 +5,10 @@
 # on a reference batch of 32 frames (the network then picks its modal action on about 31 %
 # of the same frames; 64 and 128 frames give 31 and 30 % at 2x and 4x the cost). The
 # verdicts decide whether the seeded study uses VBN.
-# Result (docs/results.md): VBN raised ES's Avg Eval (supported at 3 seeds a side) and left the
-# GA's not resolved, so seed001_seeds trains ES with VBN and the GA without: es_eq1_vbn and
+# Result (docs/results.md): every ES run with VBN learned to drive through bends, none without
+# (Avg Eval 277.7 against 64.5; not resolved at 3 seeds a side by Welch's interval, called
+# supported by the bootstrap the verdicts used when the pilot decided), and the GA gained
+# nothing (not resolved), so seed001_seeds trains ES with VBN and the GA without: es_eq1_vbn and
 # ga_eq1 here are that study's es_eq1 and ga_eq1, setting for setting, so their runs serve both.
 name: vbn_pilot
 description: Virtual batch normalization for ES and GA on the neuroevolution study's CNN, 3 seeds with and without.
