@@ -44,13 +44,28 @@ def test_iqm_trims_a_quarter_from_each_end():
     assert stats.iqm([[0, 100], [1, 2], [3, -50]]) == pytest.approx(np.mean([1, 2]))  # all scores, flattened
 
 
-def test_bootstrap_intervals_are_seeded_and_bracket_the_estimate():
+def test_a_learners_interval_is_the_t_interval_of_its_runs_statistics():
     scores = np.random.default_rng(0).normal(size=(3, 20))
-    a, b = stats.interval(scores, seed=4), stats.interval(scores, seed=4)
-    assert a == b and a[1] <= a[0] <= a[2]
-    assert stats.interval(scores, seed=5) != a
-    constant = np.full((2, 5), 0.7)
-    assert stats.interval(constant) == pytest.approx((0.7, 0.7, 0.7))
+    from scipy import stats as sps
+
+    per_run = [stats.iqm(r) for r in scores]
+    ci = sps.ttest_1samp(per_run, 0.0).confidence_interval(0.95)
+    assert stats.run_interval(scores) == pytest.approx((np.mean(per_run), ci.low, ci.high))
+    assert stats.run_interval(np.full((3, 5), 0.7), statistic=np.mean) == pytest.approx((0.7, 0.7, 0.7))
+
+
+def test_a_learners_95_percent_interval_covers_its_mean_95_percent_of_the_time_when_runs_differ():
+    """Every run drives every episode, so a run's luck is shared by its episodes. 1,000 learners
+    of 3 runs x 20 episodes, run effect and episode noise both N(0, 1): the interval over runs
+    covers the true mean about 95 % of the time (rliable's stratified bootstrap, which the
+    reports used before, about 32 %)."""
+    rng = np.random.default_rng(0)
+    covered = 0
+    for _ in range(1000):
+        s = rng.normal(0, 1, (3, 1)) + rng.normal(0, 1, (3, 20))
+        _, lo, hi = stats.run_interval(s, statistic=np.mean)
+        covered += lo <= 0.0 <= hi
+    assert 0.93 <= covered / 1000 <= 0.97
 
 
 def test_probability_of_improvement_counts_pairs_per_task():
@@ -58,8 +73,6 @@ def test_probability_of_improvement_counts_pairs_per_task():
     # task 0: 2 > 1 (1), 2 < 3 (0) -> 0.5; task 1: 1 = 1 (0.5), 1 > 0 (1) -> 0.75
     assert stats.probability_of_improvement(x, y) == pytest.approx(0.625)
     assert stats.probability_of_improvement(y + 10, y) == 1.0
-    p, lo, hi = stats.poi_interval(x, y, reps=300, seed=1)
-    assert lo <= p <= hi
     with pytest.raises(ValueError, match="same tasks"):
         stats.probability_of_improvement(x, np.ones((1, 3)))
 
@@ -118,20 +131,19 @@ def _entries(runs: dict[str, int], suite: str = "seed001") -> list:
 def test_no_interval_from_fewer_than_three_runs_and_three_runs_give_the_direct_one():
     from drivelab.study.report import suite_tables
 
-    tables = suite_tables(_entries({"one": 1, "two": 2, "three": 3, "four": 4}), "seed001", seed=7)
+    tables = suite_tables(_entries({"one": 1, "two": 2, "three": 3, "four": 4}), "seed001")
     mlhp = tables["intervals"]["mlhp"]
     assert [r[0] for r in mlhp["rows"]] == ["three", "four"]
     assert [(t, len(v)) for t, v in mlhp["few"]] == [("one", 1), ("two", 2)]
     assert tables["poi_header"] == ["", "three", "four"] and len(tables["poi"]) == 2
     summary = {r[0]: r for r in tables["summary"]}
     assert summary["one"][2] == "n = 1" and "+-" not in summary["one"][3] and "+-" in summary["three"][3]
-    # the three-run cell's IQM interval, computed directly: runs drawn within each episode
+    # the three-run cell's IQM interval, computed directly: each run's IQM, a t interval over the 3
     scores = next(e for e in _entries({"one": 1, "two": 2, "three": 3}) if e.name == "three").scores("seed001", "mlhp")
-    rng = np.random.default_rng(7)
-    picks = rng.integers(0, 3, size=(2000, 3, 20))
-    boot = [stats.iqm(scores[picks[k], np.arange(20)]) for k in range(2000)]
+    per_run = [stats.iqm(r) for r in scores]
+    half = 4.302653 * np.std(per_run, ddof=1) / np.sqrt(3)  # t(0.975, 2 degrees of freedom)
     row = mlhp["rows"][0]
-    assert row[1:4] == pytest.approx((stats.iqm(scores), *np.quantile(boot, [0.025, 0.975])))
+    assert row[1:4] == pytest.approx((np.mean(per_run), np.mean(per_run) - half, np.mean(per_run) + half))
 
 
 # -- the plan --------------------------------------------------------------------------

@@ -3,8 +3,8 @@ in ``report_files/``) and ``report.md`` with the same tables.
 
 Per suite: every learner's runs (mean +- std over seeds from 3 runs, the values and
 "n = 1" / "n = 2" below that), and for learners with at least 3 runs the IQM and mean of
-per-episode scores with 95 % stratified-bootstrap intervals, an interval plot per metric
-and the probability that one learner beats another. Then the paper's claimed orderings
+per-episode scores (each run's, averaged over runs) with 95 % t intervals over runs, an
+interval plot per metric and the probability that one learner beats another. Then the paper's claimed orderings
 with their verdicts (``claims:`` in the study file), each learner's learning curve (its
 first seed), the tracks with the driven trajectories and the videos of the best and worst
 episode, and the machine, versions, budgets and seeds the numbers came from.
@@ -102,8 +102,9 @@ def fmt(value, spec: str) -> str:
     return "-" if value is None or (isinstance(value, float) and np.isnan(value)) else spec.format(value)
 
 
-def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
-    """The rows of one suite's tables: summaries, IQM intervals and probabilities of improvement."""
+def suite_tables(entries: list[Entry], suite: str) -> dict:
+    """The rows of one suite's tables: summaries, IQM and mean intervals over runs and
+    probabilities of improvement."""
     summary_rows = []
     for e in entries:
         sums = [r["eval"][suite]["summary"] for r in e.results.values() if suite in r.get("eval", {})]
@@ -127,8 +128,8 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
             if len(s) < stats.MIN_RUNS:  # no interval from 1 or 2 runs: their IQMs and the count
                 few.append((e.title, [stats.iqm(r) for r in s]))
                 continue
-            point, lo, hi = stats.interval(s, seed=seed, reps=stats.REPS)
-            mean, mlo, mhi = stats.interval(s, statistic=np.mean, seed=seed, reps=stats.REPS)
+            point, lo, hi = stats.run_interval(s, statistic=stats.iqm)
+            mean, mlo, mhi = stats.run_interval(s, statistic=np.mean)
             rows.append((e.title, point, lo, hi, mean, mlo, mhi, len(s)))
         if rows or few:
             intervals[key] = {"label": label, "higher": higher, "spec": spec, "rows": rows, "few": few}
@@ -138,8 +139,7 @@ def suite_tables(entries: list[Entry], suite: str, seed: int) -> dict:
     for tx, x in mlhp:
         row = [tx]
         for ty, y in mlhp:
-            row.append("" if tx == ty else "{:.2f} [{:.2f}, {:.2f}]".format(
-                *stats.poi_interval(x, y, reps=stats.REPS, seed=seed)))
+            row.append("" if tx == ty else "{:.2f}".format(stats.probability_of_improvement(x, y)))
         poi.append(row)
     return {"summary_header": ["learner", "budget", "runs", *[label for _, label, _ in SUMMARY], "train s"],
             "summary": summary_rows, "intervals": intervals, "poi_header": [""] + [t for t, _ in mlhp], "poi": poi}
@@ -232,7 +232,7 @@ def interval_plot(tables: dict, suite: str, path: Path) -> Path | None:
         ax.set_yticks(y, names if ax is axes[0][0] else [""] * len(names), fontsize=8)
         ax.set_xlabel(m["label"] + ("" if m["higher"] else " (lower is better)"), fontsize=9)
         ax.grid(axis="x", alpha=0.3)
-    fig.suptitle(f"{suite}: IQM over seeds x episodes, 95% stratified-bootstrap intervals", fontsize=10)
+    fig.suptitle(f"{suite}: IQM of each run's episodes, mean over runs, 95% t intervals", fontsize=10)
     return _save(plt, fig, path)
 
 
@@ -282,7 +282,7 @@ def unfinished(jobs: list[Job]) -> list[str]:
     return out
 
 
-def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int = 0) -> dict[str, Path]:
+def write_report(study: StudyConfig, jobs: list[Job], out: str | Path) -> dict[str, Path]:
     """report.html and report.md in ``out`` from the finished runs of ``jobs``."""
     from jinja2 import Environment, PackageLoader, select_autoescape
 
@@ -296,7 +296,7 @@ def write_report(study: StudyConfig, jobs: list[Job], out: str | Path, seed: int
         raise ValueError(f"{out}: no finished runs to report on yet")
     suites = []
     for suite in study.suites:
-        tables = suite_tables(entries, suite, seed)
+        tables = suite_tables(entries, suite)
         plot = interval_plot(tables, suite, files / f"intervals_{suite_dir(suite)}.png")
         suites.append({"name": suite, "tables": tables, "plot": _inline(plot) if plot else None,
                        "plot_file": plot.relative_to(out).as_posix() if plot else None})
@@ -358,8 +358,8 @@ def markdown(context: dict) -> str:
         t = s["tables"]
         lines += [f"## {s['name']}", "", *md_table(t["summary_header"], t["summary"]), ""]
         for key, iv in t["intervals"].items():
-            lines += [f"IQM and mean of {iv['label']} over seeds x episodes, 95 % stratified-bootstrap intervals "
-                      f"(learners with at least {stats.MIN_RUNS} runs):", ""]
+            lines += [f"IQM and mean of {iv['label']}: each run's over the suite's episodes, averaged over runs, with "
+                      f"95 % t intervals over runs (learners with at least {stats.MIN_RUNS} runs):", ""]
             sp = iv["spec"]
             lines += md_table(["learner", "runs", "IQM", "95 % CI", "mean", "95 % CI"],
                                [[r[0], str(r[7]), fmt(r[1], sp), f"[{fmt(r[2], sp)}, {fmt(r[3], sp)}]",
@@ -367,7 +367,8 @@ def markdown(context: dict) -> str:
                                + [[title, str(len(v)), ", ".join(fmt(x, sp) for x in v), f"n = {len(v)}: no interval",
                                    "", ""] for title, v in iv["few"]]) + [""]
         if t["poi"]:
-            lines += ["Probability that the row's learner has the higher MLHP than the column's (95 % CI; learners "
+            lines += ["Probability that the row's learner has the higher MLHP than the column's, episode by episode "
+                      "over every pair of their runs (a point estimate; the claims' intervals are the test; learners "
                       f"with at least {stats.MIN_RUNS} runs):", "",
                       *md_table(t["poi_header"], t["poi"]), ""]
         if s["plot_file"]:

@@ -1,32 +1,33 @@
-"""Statistics fit for few runs (Agarwal et al. 2021, "Deep RL at the edge of the
-statistical precipice"; rliable's definitions, written out in numpy).
+"""Statistics fit for few runs: every interval treats the training run as the unit.
 
 Scores are a matrix ``(runs, tasks)``: one row per training seed, one column per
 evaluation episode of a suite (each episode is its own track and start, so a "task").
+Every run drives every episode, so a run that learned well scores well on all of them: the
+episodes of one run are not independent draws, and only the runs are.
 
-- interquartile mean (IQM): the mean of the middle 50 % of all scores (a quarter,
-  rounded down, trimmed from each end, as ``scipy.stats.trim_mean``);
-- stratified bootstrap: each resample draws runs with replacement within every task,
-  independently, and recomputes the statistic; the 95 % interval is the 2.5 and 97.5
-  percentiles over resamples (rliable: ``StratifiedBootstrap``, percentile method);
+- interquartile mean (IQM): the mean of the middle 50 % of scores (a quarter, rounded down,
+  trimmed from each end, as ``scipy.stats.trim_mean``; Agarwal et al. 2021, "Deep RL at the
+  edge of the statistical precipice");
+- a learner's interval (``run_interval``): the statistic (IQM or mean) of each run's
+  episodes, then the mean over runs and its t interval (n - 1 degrees of freedom);
 - probability of improvement P(X > Y): per task, the fraction of (run of X, run of Y)
-  pairs where X scores higher (ties count a half), averaged over tasks.
+  pairs where X scores higher (ties count a half), averaged over tasks - a point estimate;
+- a claimed ordering (``verdict``): Welch's t interval of the difference between the two
+  arms' means over runs, and its verdict.
 
 What few runs can say (``MIN_RUNS``): from fewer than 3 training seeds no interval and no
-probability of improvement is computed - a bootstrap over one run has zero width, and one
-over two runs knows two values. Those cells show the runs' values and their count. From 3
-runs on: the mean +- the sample std (ddof 1), IQM and mean with 95 % percentile-bootstrap
-intervals, and, for an ordering a paper claims, Welch's t interval of the difference between
-the two arms' means over runs and its verdict (``verdict``).
+probability of improvement is computed. Those cells show the runs' values and their count.
+From 3 runs on: the mean +- the sample std (ddof 1) and the t intervals above.
 
-Why Welch and not a bootstrap for the verdicts: a percentile bootstrap of a mean over 3 runs
-sees only 3 values and uses normal quantiles, so its "95 %" interval of a difference covers
-the true one in about 79 % of 3-vs-3 comparisons (normal runs, 1,000 simulations; 90 % at 5
-vs 5, 93 % at 10 vs 10), and a claim with no effect would be called supported or contradicted
-one time in five. Welch's interval (the t quantile at the Welch-Satterthwaite degrees of
-freedom) covers 96 % at 3 vs 3 (``tests/test_study.py`` checks it by simulation).
-
-Everything takes a seed: the same scores and seed give the same intervals.
+Why t intervals and no bootstrap: rliable's stratified bootstrap draws runs independently
+for each task, which is right where each task is trained separately (Atari games) but here
+averages the seed-to-seed differences away: on 3 runs x 20 episodes whose runs differ as
+much as their episodes its "95 %" interval of the mean covered the true mean in 32 % of 400
+simulations (41 % at 5 runs; the t interval over runs 95 and 96 %). A percentile bootstrap
+of whole runs sees only 3 values and uses normal quantiles: its interval of a difference
+covers the true one in about 79 % of 3-vs-3 comparisons (90 % at 5 vs 5), so a claim with no
+effect would be called supported or contradicted one time in five. The t intervals cover
+about 95 % in both (checked by simulation in the tests).
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ from __future__ import annotations
 import numpy as np
 
 MIN_RUNS = 3  # training seeds per arm below which no interval is computed
-REPS = 2000  # bootstrap resamples (at least)
 
 
 def iqm(scores) -> float:
@@ -47,23 +47,19 @@ def iqm(scores) -> float:
     return float(x[cut:len(x) - cut].mean())
 
 
-def stratified_bootstrap(scores, statistic, reps: int = 2000, seed: int = 0) -> np.ndarray:
-    """``statistic`` on ``reps`` resamples: runs drawn with replacement within each task."""
-    s = np.asarray(scores, dtype=np.float64)
-    if s.ndim == 1:
-        s = s[:, None]
-    runs, tasks = s.shape
-    rng = np.random.default_rng(seed)
-    picks = rng.integers(0, runs, size=(reps, runs, tasks))
-    resampled = np.take_along_axis(np.broadcast_to(s, (reps, runs, tasks)), picks, axis=1)
-    return np.array([statistic(r) for r in resampled])
+def _t(level: float, df: float) -> float:
+    from scipy import stats as sps
+
+    return float(sps.t.ppf(0.5 + level / 2, df))
 
 
-def interval(scores, statistic=iqm, reps: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float, float]:
-    """(point estimate, low, high): the statistic and its stratified-bootstrap percentile interval."""
-    boot = stratified_bootstrap(scores, statistic, reps, seed)
-    a = (1.0 - level) / 2
-    return float(statistic(np.asarray(scores, dtype=np.float64))), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
+def run_interval(scores, statistic=iqm, level: float = 0.95) -> tuple[float, float, float]:
+    """(estimate, low, high) for a ``(runs, tasks)`` matrix: ``statistic`` of each run's
+    scores, then their mean over runs and its t interval (n - 1 degrees of freedom)."""
+    per_run = np.array([statistic(row) for row in np.atleast_2d(np.asarray(scores, np.float64))])
+    m = float(per_run.mean())
+    half = _t(level, len(per_run) - 1) * float(per_run.std(ddof=1)) / np.sqrt(len(per_run))
+    return m, m - half, m + half
 
 
 def probability_of_improvement(x, y) -> float:
@@ -74,21 +70,6 @@ def probability_of_improvement(x, y) -> float:
     gt = (x[:, None, :] > y[None, :, :]).astype(np.float64)
     eq = (x[:, None, :] == y[None, :, :]).astype(np.float64)
     return float((gt + 0.5 * eq).mean(axis=(0, 1)).mean())
-
-
-def poi_interval(x, y, reps: int = 2000, seed: int = 0, level: float = 0.95) -> tuple[float, float, float]:
-    """P(X > Y) with a stratified-bootstrap interval (both methods' runs resampled per task)."""
-    x, y = np.atleast_2d(np.asarray(x, np.float64)), np.atleast_2d(np.asarray(y, np.float64))
-    rng = np.random.default_rng(seed)
-    tasks = x.shape[1]
-    cols = np.arange(tasks)
-    boot = np.empty(reps)
-    for k in range(reps):
-        xs = x[rng.integers(0, len(x), size=(len(x), tasks)), cols]
-        ys = y[rng.integers(0, len(y), size=(len(y), tasks)), cols]
-        boot[k] = probability_of_improvement(xs, ys)
-    a = (1.0 - level) / 2
-    return probability_of_improvement(x, y), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
 
 
 def runs_text(values, spec: str, count: bool = True) -> str:
@@ -107,8 +88,6 @@ def difference_interval(x, y, level: float = 0.95) -> tuple[float, float, float]
     """mean(x) - mean(y) over runs, with Welch's t interval (unequal variances; degrees of
     freedom by Welch-Satterthwaite). Runs that all score the same on both arms give a
     zero-width interval at the difference."""
-    from scipy import stats as sps
-
     x, y = np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel()
     d = float(x.mean() - y.mean())
     vx, vy = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
@@ -116,7 +95,7 @@ def difference_interval(x, y, level: float = 0.95) -> tuple[float, float, float]
     if se == 0.0:
         return d, d, d
     df = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
-    q = float(sps.t.ppf(0.5 + level / 2, df))
+    q = _t(level, df)
     return d, d - q * se, d + q * se
 
 
