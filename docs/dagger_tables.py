@@ -23,7 +23,9 @@ Table 4 at another (kept in ``cell.json``), as a smaller grid where the best cel
 lengths take too long. Each DAgger cell states the iteration it kept and that iteration's
 beta. With 3 or more seeds a cell is the mean +- std over seeds, and each DAgger cell gets a
 verdict on the RC-car thesis's claim (fewer interventions than the baseline at the same
-iteration count), as does the pooled grid (drivelab.study.stats.verdict).
+iteration count; Welch's interval, drivelab.study.stats.verdict), as does the pooled grid
+(each seed's mean difference over the grid's cells, a t interval over the seeds:
+drivelab.study.stats.paired_verdict - the cells of one seed share its start model and runs).
 
 Table 3 is printed twice from the same runs: with the iteration each run kept on
 ``seed002-val`` (the protocol of drivelab's studies), and with the policy after the N-th
@@ -48,7 +50,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from drivelab.study.stats import runs_text, verdict
+import numpy as np
+
+from drivelab.study.stats import paired_verdict, runs_text, verdict
 
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
 ITERATIONS = [4, 8, 12]
@@ -255,21 +259,25 @@ def grid_text(title: str, at, missing: list, kept_notes: bool = True) -> list[st
     out += ["", "| DAgger below the baseline | " + " | ".join(map(str, ITERATIONS)) + " |",
             "|---|" + "---|" * len(ITERATIONS)]
     ignore: list = []
-    pooled_x, pooled_y = [], []
+    per_seed: list[list[float | None]] = [[] for _ in SEEDS]  # DAgger - baseline, cell by cell
     for c in DECAYS:
         words = []
         for n in ITERATIONS:
             x, y = values(at(f"decay={c}", n), "interventions_per_lap", ignore), \
                 values(at("baseline", n), "interventions_per_lap", ignore)
-            pooled_x += x
-            pooled_y += y
+            for k, (a, b) in enumerate(zip(x, y)):
+                per_seed[k].append(None if a is None or b is None else a - b)
             words.append(verdict(x, y, higher_is_better=False)["verdict"])
         out.append(f"| decay {c} | " + " | ".join(words) + " |")
-    pooled = verdict(pooled_x, pooled_y, higher_is_better=False)
-    out += ["", f"Pooled over the grid (every DAgger cell against the baseline at its iteration count): "
-                f"{pooled['verdict']}" + ("" if pooled["low"] is None else
-                                           f", difference {pooled['diff']:+.2f} [{pooled['low']:+.2f}, "
-                                           f"{pooled['high']:+.2f}] interventions per lap")]
+    # the seeds are the independent units: the cells of one seed share its weak start model and the
+    # baseline's runs, and N = 4, 8, 12 are prefixes of one run, so a seed is its mean difference over
+    # the grid (a seed with a cell missing is left out)
+    diffs = [float(np.mean(d)) if d and None not in d else None for d in per_seed]
+    pooled = paired_verdict(diffs, [0.0] * len(diffs), higher_is_better=False)
+    out += ["", f"Pooled over the grid (each seed's mean of every DAgger cell minus the baseline at its "
+                f"iteration count, a t interval over the seeds): {pooled['verdict']}" +
+            ("" if pooled["low"] is None else f", difference {pooled['diff']:+.2f} [{pooled['low']:+.2f}, "
+                                              f"{pooled['high']:+.2f}] interventions per lap")]
     return out
 
 

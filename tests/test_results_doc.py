@@ -129,8 +129,8 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     assert "| incremental baseline | 1.10 +- 0.10 |" in seeded.stdout and "3 seeds (0, 1, 2)" in seeded.stdout
     assert "| decay -0.05 | supported |" in seeded.stdout
     kept, thesis = seeded.stdout.split("Table 3, the RC-car thesis's protocol")
-    assert "Pooled over the grid (every DAgger cell against the baseline at its iteration count): supported, " \
-           "difference -0.80" in kept
+    assert "Pooled over the grid (each seed's mean of every DAgger cell minus the baseline at its iteration count, " \
+           "a t interval over the seeds): supported, difference -0.80" in kept
     # the same runs by the thesis's protocol: the policy after the N-th iteration (the baseline's is its kept one)
     assert "| incremental baseline | 1.10 +- 0.10 |" in thesis and "| DAgger, decay -0.02 | 1.60 +- 0.10 |" in thesis
     assert "| decay -0.05 | contradicted |" in thesis and "difference +0.50" in thesis

@@ -100,6 +100,15 @@ def test_verdicts_need_three_runs_a_side_and_an_interval_clear_of_zero():
     assert stats.verdict([1.0, 1.0, 1.0], [1.0, 1.0, 1.0])["verdict"] == "not resolved at n = 3 vs 3"
 
 
+def test_a_paired_verdict_tests_the_differences_within_pairs():
+    x, y = [1.0, 2.0, 3.0], [1.1, 2.2, 3.15]  # each pair from one seed: x lower by 0.1-0.2 in every pair
+    assert stats.verdict(x, y, higher_is_better=False)["verdict"] == "not resolved at n = 3 vs 3"  # seeds' spread
+    v = stats.paired_verdict(x, y, higher_is_better=False)
+    assert v["verdict"] == "supported" and v["diff"] == pytest.approx(-0.15)
+    assert v["low"] == pytest.approx(-0.15 - 4.302653 * np.std([-0.1, -0.2, -0.15], ddof=1) / np.sqrt(3))
+    assert stats.paired_verdict([1.0, None, 3.0], y)["verdict"] == "not resolved at n = 2 pairs"  # incomplete pair left out
+
+
 @pytest.mark.parametrize("n", [(3, 3), (5, 3)])
 def test_a_claims_95_percent_interval_covers_the_true_difference_95_percent_of_the_time(n):
     """With no effect, a verdict other than "not resolved" is a false one. Over 3,000 simulated

@@ -53,13 +53,18 @@ def _t(level: float, df: float) -> float:
     return float(sps.t.ppf(0.5 + level / 2, df))
 
 
+def mean_interval(values, level: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of independent values and its t interval (n - 1 degrees of freedom)."""
+    v = np.asarray(values, np.float64).ravel()
+    m = float(v.mean())
+    half = _t(level, len(v) - 1) * float(v.std(ddof=1)) / np.sqrt(len(v))
+    return m, m - half, m + half
+
+
 def run_interval(scores, statistic=iqm, level: float = 0.95) -> tuple[float, float, float]:
     """(estimate, low, high) for a ``(runs, tasks)`` matrix: ``statistic`` of each run's
-    scores, then their mean over runs and its t interval (n - 1 degrees of freedom)."""
-    per_run = np.array([statistic(row) for row in np.atleast_2d(np.asarray(scores, np.float64))])
-    m = float(per_run.mean())
-    half = _t(level, len(per_run) - 1) * float(per_run.std(ddof=1)) / np.sqrt(len(per_run))
-    return m, m - half, m + half
+    scores, then their mean over runs and its t interval."""
+    return mean_interval([statistic(row) for row in np.atleast_2d(np.asarray(scores, np.float64))], level)
 
 
 def probability_of_improvement(x, y) -> float:
@@ -117,4 +122,20 @@ def verdict(x, y, higher_is_better: bool = True) -> dict:
     sign = 1.0 if higher_is_better else -1.0
     lo_s, hi_s = sorted((sign * lo, sign * hi))
     word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(x)} vs {len(y)}"
+    return {**out, "low": lo, "high": hi, "verdict": word}
+
+
+def paired_verdict(x, y, higher_is_better: bool = True) -> dict:
+    """``verdict`` for arms measured in pairs (``x[k]`` and ``y[k]`` from the same seed, e.g. the
+    same initial model): the t interval of the mean of the differences over the complete pairs
+    (a pair with a missing value is left out), and ``n`` the number of pairs."""
+    pairs = [(float(a), float(b)) for a, b in zip(x, y) if a is not None and b is not None]
+    d = np.array([a - b for a, b in pairs])
+    out = {"n": [len(d), len(d)], "diff": float(d.mean()) if len(d) else None, "low": None, "high": None}
+    if len(d) < MIN_RUNS:
+        return {**out, "verdict": f"not resolved at n = {len(d)} pairs"}
+    _, lo, hi = mean_interval(d)
+    sign = 1.0 if higher_is_better else -1.0
+    lo_s, hi_s = sorted((sign * lo, sign * hi))
+    word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(d)} pairs"
     return {**out, "low": lo, "high": hi, "verdict": word}
