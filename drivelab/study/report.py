@@ -4,10 +4,11 @@ in ``report_files/``) and ``report.md`` with the same tables.
 Per suite: every learner's runs (mean +- std over seeds from 3 runs, the values and
 "n = 1" / "n = 2" below that), and for learners with at least 3 runs the IQM and mean of
 per-episode scores (each run's, averaged over runs) with 95 % t intervals over runs, an
-interval plot per metric and the probability that one learner beats another. Then the paper's claimed orderings
-with their verdicts (``claims:`` in the study file), each learner's learning curve (its
-first seed), the tracks with the driven trajectories and the videos of the best and worst
-episode, and the machine, versions, budgets and seeds the numbers came from.
+interval plot per metric and the probability that one learner beats another. Then the
+paper's claimed orderings with their verdicts (``claims:`` in the study file), each
+learner's learning curve (its first seed), the tracks with the driven trajectories and the
+videos of the best and worst episode, and the machine, versions, budgets and seeds the
+numbers came from.
 """
 
 from __future__ import annotations
