@@ -271,7 +271,7 @@ def grid_text(title: str, at, missing: list, kept_notes: bool = True) -> list[st
         out.append(f"| decay {c} | " + " | ".join(words) + " |")
     # the seeds are the independent units: the cells of one seed share its weak start model and the
     # baseline's runs, and N = 4, 8, 12 are prefixes of one run, so a seed is its mean difference over
-    # the grid (a seed with a cell missing is left out)
+    # the grid (a seed with a cell missing is left out), tested against 0
     diffs = [float(np.mean(d)) if d and None not in d else None for d in per_seed]
     pooled = paired_verdict(diffs, [0.0] * len(diffs), higher_is_better=False)
     out += ["", f"Pooled over the grid (each seed's mean of every DAgger cell minus the baseline at its "

@@ -118,24 +118,24 @@ def verdict(x, y, higher_is_better: bool = True) -> dict:
     out["diff"] = float(np.mean(x) - np.mean(y))
     if min(len(x), len(y)) < MIN_RUNS:
         return {**out, "verdict": f"not resolved at n = {len(x)} vs {len(y)}"}
-    d, lo, hi = difference_interval(x, y)
-    sign = 1.0 if higher_is_better else -1.0
-    lo_s, hi_s = sorted((sign * lo, sign * hi))
-    word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(x)} vs {len(y)}"
-    return {**out, "low": lo, "high": hi, "verdict": word}
+    _, lo, hi = difference_interval(x, y)
+    return {**out, "low": lo, "high": hi, "verdict": _word(lo, hi, higher_is_better, f"n = {len(x)} vs {len(y)}")}
 
 
 def paired_verdict(x, y, higher_is_better: bool = True) -> dict:
     """``verdict`` for arms measured in pairs (``x[k]`` and ``y[k]`` from the same seed, e.g. the
     same initial model): the t interval of the mean of the differences over the complete pairs
     (a pair with a missing value is left out), and ``n`` the number of pairs."""
-    pairs = [(float(a), float(b)) for a, b in zip(x, y) if a is not None and b is not None]
-    d = np.array([a - b for a, b in pairs])
+    d = np.array([float(a) - float(b) for a, b in zip(x, y) if a is not None and b is not None])
     out = {"n": [len(d), len(d)], "diff": float(d.mean()) if len(d) else None, "low": None, "high": None}
     if len(d) < MIN_RUNS:
         return {**out, "verdict": f"not resolved at n = {len(d)} pairs"}
     _, lo, hi = mean_interval(d)
+    return {**out, "low": lo, "high": hi, "verdict": _word(lo, hi, higher_is_better, f"n = {len(d)} pairs")}
+
+
+def _word(low: float, high: float, higher_is_better: bool, n: str) -> str:
+    """The verdict of an interval of "x - y" on the claim "x is better"."""
     sign = 1.0 if higher_is_better else -1.0
-    lo_s, hi_s = sorted((sign * lo, sign * hi))
-    word = "supported" if lo_s > 0 else "contradicted" if hi_s < 0 else f"not resolved at n = {len(d)} pairs"
-    return {**out, "low": lo, "high": hi, "verdict": word}
+    lo, hi = sorted((sign * low, sign * high))
+    return "supported" if lo > 0 else "contradicted" if hi < 0 else f"not resolved at {n}"

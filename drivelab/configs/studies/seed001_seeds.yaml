@@ -8,8 +8,8 @@
 # the paper's claimed orderings a verdict from the seeds.
 # ES uses virtual batch normalization on 32 reference frames, as the VBN pilot decided
 # (configs/studies/vbn_pilot.yaml: every ES run with it learned to drive through bends, none
-# without, and the GA scored lower with it, so the GA keeps the network without it; CMA-ES and random search
-# were not piloted and keep it too). The pilot's ES-with-VBN and GA runs have these learners'
+# without, and the GA scored lower with it, so the GA keeps the network without it; CMA-ES
+# and random search were not piloted and keep it too). The pilot's ES-with-VBN and GA runs have these learners'
 # settings exactly, so they are this study's seeds 0-2 of es_eq1 and ga_eq1.
 name: seed001_seeds
 description: The neuroevolution study's Tables 1 and 2 over seeds, one selection rule for every learner.

@@ -8,8 +8,9 @@
 # Result (docs/results.md): every ES run with VBN learned to drive through bends, none without
 # (Avg Eval 277.7 against 64.5; not resolved at 3 seeds a side by Welch's interval, called
 # supported by the bootstrap the verdicts used when the pilot decided), and the GA scored
-# lower with it (180.4 against 259.5, not resolved), so seed001_seeds trains ES with VBN and the GA without: es_eq1_vbn and
-# ga_eq1 here are that study's es_eq1 and ga_eq1, setting for setting, so their runs serve both.
+# lower with it (180.4 against 259.5, not resolved), so seed001_seeds trains ES with VBN and
+# the GA without: es_eq1_vbn and ga_eq1 here are that study's es_eq1 and ga_eq1, setting for
+# setting, so their runs serve both.
 name: vbn_pilot
 description: Virtual batch normalization for ES and GA on the neuroevolution study's CNN, 3 seeds with and without.
 seeds: [0, 1, 2]
