@@ -301,3 +301,29 @@ def test_a_run_cut_off_within_an_epoch_resumes_from_that_step_to_the_uninterrupt
     assert [{k: v for k, v in r.items() if k not in strip} for r in RunDir(resumed.out).metrics()] == \
         [{k: v for k, v in r.items() if k not in strip} for r in RunDir(whole.out).metrics()]
     assert resumed.result["selection_offline"] == whole.result["selection_offline"]
+
+
+def test_a_run_cut_off_after_training_resumes_without_predicting_its_drives_again(small_recording, tmp_path,
+                                                                                  monkeypatch):
+    """The kept epoch's offline metrics are measured once: a run cut off in its evaluation
+    (no result.json yet) takes them from its checkpoint when it goes on."""
+    import drivelab.learn.bc as bc
+
+    test = tmp_path / "test_drive"
+    record(PurePursuit("continuous"), test, style="circuit", tracks=[2003], camera_shape=(80, 160), max_steps=25)
+    common = dict(data=[str(small_recording)], cameras=["center"], epochs=2, patience=50, val_fraction=0.5,
+                  test_data=[str(test)], cache_dir=str(tmp_path / "cache"), eval_suites=[], threads=1)
+    config = learn.make_config("bc", **common)
+    whole = learn.run(config, tmp_path / "run")
+    offline = (tmp_path / "run" / "offline.json").read_text()
+    (tmp_path / "run" / "result.json").unlink()
+    (tmp_path / "run" / "offline.json").unlink()
+    calls = []
+    real = bc.predict
+    monkeypatch.setattr(bc, "predict", lambda *a, **k: calls.append(1) or real(*a, **k))
+    resumed = learn.run(config, tmp_path / "run", resume=True)
+    assert calls == [] and (tmp_path / "run" / "offline.json").read_text() == offline
+    assert (resumed.result["offline"], resumed.result["selection_offline"]) == \
+        (whole.result["offline"], whole.result["selection_offline"])
+    more = learn.run(learn.make_config("bc", **{**common, "epochs": 3}), tmp_path / "run", resume=True)
+    assert calls and more.result["epochs"] == 3  # an epoch more: measured again on the (maybe new) kept epoch

@@ -271,9 +271,14 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                                  **extra})
         last_ck = time.perf_counter()
 
+    # the kept epoch's offline metrics, where a run cut off in its evaluation measured them (a
+    # large network's validation and test drives take many minutes on one core)
+    measured = ck.get("offline_measured") if ck is not None else None
+    epochs_done = start
     for epoch in range(start, config.epochs):
         if stale >= config.patience or budget.spent():
             break
+        measured = None  # an epoch more: the kept one may change
         budget.lap()
         train_ds.set_epoch(epoch)
         order = np.random.default_rng([config.seed, 2, epoch]).permutation(len(train_ds))
@@ -307,14 +312,20 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
                **{f"val_{k}": v for k, v in steering_metrics(pred[:, 0], true[:, 0]).items()}}
         run_dir.log(row)
         checkpoint(epoch + 1)
+        epochs_done = epoch + 1
         log(f"epoch {epoch + 1}: train {row['train_loss']:.4f}  val {val_loss:.4f}  "
             f"val MAE {row['val_mae']:.4f}  {row['images_per_s']:.0f} images/s" + ("  (best)" if better else ""))
     if best_state is None:
         raise RunDirError(f"{run_dir.path}: no epoch finished")
     model.load_state_dict(best_state)
-    pred, true = predict(model, val_ds, device)
-    selection_offline = steering_metrics(pred[:, 0], true[:, 0])  # the data that chose the epoch
-    offline = test_metrics(model, config, pre, inputs, device) if config.test_data else None
+    if measured is not None and measured["test_data"] == list(config.test_data):
+        selection_offline, offline = measured["selection"], measured["test"]
+    else:
+        pred, true = predict(model, val_ds, device)
+        selection_offline = steering_metrics(pred[:, 0], true[:, 0])  # the data that chose the epoch
+        offline = test_metrics(model, config, pre, inputs, device) if config.test_data else None
+        checkpoint(epochs_done, offline_measured={"selection": selection_offline, "test": offline,
+                                                 "test_data": list(config.test_data)})
     atomic_write(run_dir.path / "offline.json", json.dumps({"test": offline, "selection": selection_offline},
                                                            indent=2) + "\n")
     throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
