@@ -333,13 +333,14 @@ STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn"
 CAMERA_STEPS_PER_S = {"es": 600, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 25}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
-# images/s driving 25 cars (forward only) per image/s training: 2.0 (DenseNet-BC), 2.4 (ResNet-20)
-INFERENCE_PER_TRAINING = 2
-# training rate relative to PilotNet at 66x200, as measured in the seed000 study: ResNet-20 26.5
-# images/s, DenseNet-BC 4.3, AGBC's searched 0.32 G-MAC genome 61 (its search's genomes, two at
-# a time, about 28 s each)
-MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.85, "resnet": 0.06, "densenet_bc": 0.0095,
+# training rate relative to PilotNet at 66x200, as the seed000 study measured it over 3 seeds at one
+# core a run (PilotNet 202-228 images/s, VGG 41-47, ResNet-20 6.8-9.1, DenseNet-BC 1.75; AGBC's
+# kept genomes 4.8-23, its search's genomes about 28 s each two at a time)
+MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.20, "resnet": 0.035, "densenet_bc": 0.0081,
                "resnet50_frozen": 0.1, "agbc": 0.135}
+# car-steps/s driving 25 cars (forward only) per image/s training, measured there: VGG 1.7 and
+# ResNet-20 3.5 (their validation and test predictions included), DenseNet-BC about 2 (the drive alone)
+INFERENCE_PER_TRAINING = {"vgg": 1.7, "resnet": 3.5, "densenet_bc": 2.0}
 STEPS_PER_LAP = 1_900  # a circuit lap at 8 m/s and 20 Hz
 START_S, VIDEOS_S = 5.0, 15.0  # a run's start-up; the first seed's videos per suite
 
@@ -349,10 +350,10 @@ def estimate_recording(rec: Recording) -> float:
     return rec.laps * STEPS_PER_LAP / (2_000 / pixels)  # 2,000 steps/s at 80x160 with JPEG writes
 
 
-def _rows(config, study: StudyConfig, out: Path | None) -> int:
+def _rows(recordings: list[str], study: StudyConfig, out: Path | None) -> int:
     """Rows of the recordings a learner reads: planned ones from their laps, others counted."""
     rows = 0
-    for d in getattr(config, "data", None) or []:
+    for d in recordings:
         name = next((n for n in study.recordings if out is not None and Path(d) == recording_dir(out, n)), None)
         if name is not None:
             rows += study.recordings[name].laps * STEPS_PER_LAP // study.recordings[name].every
@@ -378,7 +379,7 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
         camera = True
     elif method == "neat":
         camera = False
-    rows = _rows(config, study, out)
+    rows = _rows(getattr(config, "data", None) or [], study, out)
     if getattr(config, "budget_steps", None):
         rate = (CAMERA_STEPS_PER_S if camera else STEPS_PER_S).get(method, 5_000)
         train = config.budget_steps / rate
@@ -405,9 +406,11 @@ def estimate_run(config, study: StudyConfig, out: Path | None = None) -> float:
     if config.budget_minutes:
         train = min(train, 60 * config.budget_minutes)
     rate = EVAL_CAR_STEPS_PER_S["camera" if camera else "rays"]
-    if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders: its forward
-        model = "agbc" if method == "agbc" else config.model.name  # pass is about half a training step
-        rate = min(rate, INFERENCE_PER_TRAINING * _images_per_s(model, config.input_shape))
+    if method in ("bc", "agbc"):  # a heavy network drives slower than the camera renders
+        model = "agbc" if method == "agbc" else config.model.name
+        rate = min(rate, INFERENCE_PER_TRAINING.get(model, 2.0) * _images_per_s(model, config.input_shape))
+    if method == "bc":  # the kept epoch's offline metrics: its validation and test rows, predicted once
+        train += (rows * config.val_fraction + _rows(config.test_data, study, out)) / rate
     evals = sum(sum(min(e.max_steps, e.laps * STEPS_PER_LAP) if e.laps else e.max_steps  # a lap ends its episode
                     for e in get_suite(s).episodes) for s in config.eval_suites) / rate
     videos = VIDEOS_S * len(config.eval_suites) if getattr(config, "eval_videos", False) else 0.0
