@@ -166,7 +166,7 @@ def test_the_claims_table_recomputes_every_claim_of_a_study_from_its_runs(tmp_pa
         for seed, score in enumerate(scores):
             d = tmp_path / "out" / "runs" / learner / f"seed={seed}"
             d.mkdir(parents=True)
-            (d / "result.json").write_text(json.dumps({"score": score}))
+            (d / "result.json").write_text(json.dumps({"score": score, "train_s": 1800.0}))
 
     def table(*args):
         return subprocess.run([sys.executable, str(ROOT / "docs" / "claims_table.py"), *map(str, args)],
@@ -176,7 +176,7 @@ def test_the_claims_table_recomputes_every_claim_of_a_study_from_its_runs(tmp_pa
     assert p.returncode == 0, p.stderr
     rows = [line.split(" | ") for line in p.stdout.splitlines()[2:]]
     assert len(rows) == 2 and "a beats b and c" in rows[0][1] and rows[1][1] == ""  # the claim named once
-    assert rows[0][3:] == ["3 vs 3", rows[0][4], "**supported** |"] and rows[0][4].startswith("4.00 [")
-    assert rows[1][3] == "3 vs 1" and rows[1][5] == "not resolved |"  # one run of c: no interval, no verdict
+    assert rows[0][3:] == ["3 vs 3", "3.0", rows[0][5], "**supported** |"] and rows[0][5].startswith("4.00 [")
+    assert rows[1][3:5] == ["3 vs 1", "2.0"] and rows[1][6] == "not resolved |"  # one run of c: no interval, no verdict
     assert "no finished run" in table(f"{config}={tmp_path / 'none'}").stderr
     assert "expected NAME=DIR" in table(str(tmp_path / "out")).stderr
