@@ -324,8 +324,9 @@ def train(config: Config, run_dir, resume: bool, progress, log) -> Trained:
         pred, true = predict(model, val_ds, device)
         selection_offline = steering_metrics(pred[:, 0], true[:, 0])  # the data that chose the epoch
         offline = test_metrics(model, config, pre, inputs, device) if config.test_data else None
-        checkpoint(epochs_done, offline_measured={"selection": selection_offline, "test": offline,
-                                                 "test_data": list(config.test_data)})
+        cut = {} if within is None else {"within_epoch": within}  # a budget spent within an epoch: kept
+        checkpoint(epochs_done, **cut, offline_measured={"selection": selection_offline, "test": offline,
+                                                         "test_data": list(config.test_data)})
     atomic_write(run_dir.path / "offline.json", json.dumps({"test": offline, "selection": selection_offline},
                                                            indent=2) + "\n")
     throttle = config.throttle or ("model" if config.targets == "steering_throttle" else "controller")
