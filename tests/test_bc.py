@@ -204,6 +204,31 @@ def test_tiny_pilotnet_overfits_a_tiny_dataset_and_resumes(small_recording, tmp_
     assert resumed.result["offline"] == result.result["offline"]
 
 
+def test_the_batch_norm_diagnosis_measures_what_the_run_measured(small_recording, tmp_path):
+    """docs/bn_statistics.py on a run with batch norm: with the run's own statistics, on every
+    row of the test drive, it gives the run's test MAE; recomputing them changes the figure."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    test = tmp_path / "test_drive"
+    record(PurePursuit("continuous"), test, style="circuit", tracks=[2003], camera_shape=(80, 160), max_steps=25)
+    result = learn.run(learn.make_config("bc", data=[str(small_recording)], cameras=["center"], epochs=2, patience=50,
+                                         model={"name": "vgg", "width": 0.125}, val_fraction=0.5, test_data=[str(test)],
+                                         cache_dir=str(tmp_path / "cache"), eval_suites=[], threads=1), tmp_path / "run")
+    script = Path(__file__).resolve().parent.parent / "docs" / "bn_statistics.py"
+    p = subprocess.run([sys.executable, str(script), str(tmp_path / "run"), "--rows=25", "--train-rows=40"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert "25 test rows" in lines[0] and "40 training rows" in lines[0] and len(lines) == 4
+    last, kept = ([float(x) for x in line.strip("| ").split(" | ")[1:]] for line in lines[2:])
+    assert kept[0] == pytest.approx(result.result["offline"]["mae"], abs=1e-3)  # rounded to 3 decimals
+    assert kept[2] != kept[0] and all(v > 0 for v in last + kept)
+    bad = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True)
+    assert bad.returncode != 0 and "no checkpoints/last.pkl" in bad.stderr
+
+
 def test_bad_data_leaves_nothing_and_the_run_can_start_again(small_recording, tmp_path):
     out = tmp_path / "bc"
     with pytest.raises(ValueError, match="neither a Udacity dataset"):
