@@ -333,9 +333,10 @@ STEPS_PER_S = {"es": 50_000, "ga": 50_000, "rs": 25_000, "cmaes": 40_000, "ddqn"
 CAMERA_STEPS_PER_S = {"es": 600, "ga": 600, "rs": 450, "cmaes": 90, "ddqn": 25}
 EVAL_CAR_STEPS_PER_S = {"rays": 40_000, "camera": 600}
 BC_IMAGES_PER_S = 450
-# training rate relative to PilotNet at 66x200, as the seed000 study measured it over 3 seeds at one
-# core a run (PilotNet 202-228 images/s, VGG 41-47, ResNet-20 6.8-9.1, DenseNet-BC 1.75; AGBC's
-# kept genomes 4.8-23, its search's genomes about 28 s each two at a time)
+# training rate relative to PilotNet at 66x200 (BC_IMAGES_PER_S, on 2 cores), as the seed000 study
+# measured it over 3 seeds at one core a run: PilotNet 202-228 images/s, VGG 41-47, ResNet-20
+# 6.8-9.1, DenseNet-BC 1.75; the searches' kept genomes 4.8-40, their genomes about 28 s each
+# two at a time
 MODEL_SPEED = {"pilotnet": 1.0, "cnn_mlp": 1.0, "vgg": 0.20, "resnet": 0.035, "densenet_bc": 0.0081,
                "resnet50_frozen": 0.1, "agbc": 0.135}
 # car-steps/s driving 25 cars (forward only) per image/s training, measured there: VGG 1.7 and
