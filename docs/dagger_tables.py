@@ -12,7 +12,11 @@ The first folder holds the initial models and recordings: the seed002 study's ou
 lap of human-like driving) starts Tables 3-4, the PilotNet trained on the 10-lap static
 recording Table 5; seed S of every run starts from seed S's models (``--seeds``, default 0),
 and its outputs go to ``seed=S/`` of the second folder. Tables 3-4's baseline adds frames of
-the static recording (``human10``, in order); Table 5's incremental arm adds frames its static
+a static recording drive by drive, each drive in time order (the RC-car thesis's "sequential
+datasets"): one long enough for the grid's longest stage, 12 iterations of 1,600 rows (Table 4
+at N = 12), which ``human10`` (9,627 rows) is not: ``static/human21``, 21 laps of the same
+human-like demonstrator, recorded once with ``human10``'s settings and seed (its first 10 laps
+on ``human10``'s tracks). Table 5's incremental arm adds frames its static
 model has not seen: 10 new human-like laps on the static recording's tracks
 (``table5/human10_unseen``, another seed), so both arms of Table 5 fine-tune on new data.
 
@@ -52,6 +56,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drivelab.data import read_udacity
+from drivelab.data.images import decode
 from drivelab.study.stats import paired_verdict, runs_text, verdict
 
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
@@ -106,7 +112,7 @@ def table3(seed002: Path, root: Path) -> None:
     for s in SEEDS:
         t3 = root / f"seed={s}" / "table3"
         weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
-        staged(t3 / "baseline", [*weak, "--baseline", "incremental", "--data", str(recording(seed002, "human10"))],
+        staged(t3 / "baseline", [*weak, "--baseline", "incremental", "--data", str(static_laps(seed002, root))],
                ITERATIONS, last=True)
         for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
             for c in DECAYS:
@@ -159,9 +165,41 @@ def table4(seed002: Path, root: Path) -> None:
         for m in LENGTHS:
             base, dagger = table4_dirs(root, s, m, c)
             length = ["--iteration-length", str(m)]
-            staged(base, [*weak, "--baseline", "incremental", "--data", str(recording(seed002, "human10")), *length],
+            staged(base, [*weak, "--baseline", "incremental", "--data", str(static_laps(seed002, root)), *length],
                    [n])
             staged(dagger, [*weak, "--decay", str(c), *length], [n])
+
+
+STATIC_ROWS = 12 * 1600  # the full grid's longest baseline stage: Table 4 at N = 12, m = 1,600
+
+
+def rows_of(folder: Path) -> int:
+    with open(folder / "driving_log.csv", "rb") as f:
+        return sum(1 for _ in f) - 1  # the header
+
+
+def static_laps(seed002: Path, root: Path) -> Path:
+    """The static recording Tables 3-4's baseline draws from: ``human10`` where it has rows for
+    the longest stage, else as many laps of its demonstrator and settings as that needs, recorded
+    once (into a partial folder renamed when complete: the grid's seeds may run side by side)."""
+    human10 = recording(seed002, "human10")
+    need = max(STATIC_ROWS, max(ITERATIONS) * max(LENGTHS))
+    meta = json.loads((human10 / "drivelab.json").read_text())
+    if rows_of(human10) >= need:
+        return human10
+    laps = -(-need * len(meta["track_seeds"]) // rows_of(human10)) + 1  # a lap's rows vary: one spare
+    out = root / "static" / f"human{laps}"
+    if not (out / "driving_log.csv").exists():
+        partial = out.with_name(out.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        height, width = decode(read_udacity(human10).paths["center"][0]).shape[:2]
+        sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
+            meta["style"], "--every", str(meta["every"]), "--laps", str(laps), "--seed", str(meta["seed"]),
+            "--height", str(height), "--width", str(width), "--out", str(partial)])
+        if rows_of(partial) < need:
+            raise SystemExit(f"{partial}: {rows_of(partial)} rows, fewer than the {need} the baseline needs")
+        partial.rename(out)
+    return out
 
 
 def unseen_laps(seed002: Path, root: Path) -> Path:

@@ -144,6 +144,27 @@ def test_incremental_baseline_draws_static_frames_in_order_and_says_when_they_ru
         learn.run(too_long, tmp_path / "short")
 
 
+def test_the_baseline_takes_the_static_recording_drive_by_drive(init_run, tmp_path):
+    """A recording of two cars side by side interleaves their rows; the baseline's first
+    iteration is the first drive's first m rows in time order, as a sequential recording's
+    would be ("recorded": the file's first m rows, both drives' first seconds)."""
+    rec = str(init_run / "rec")
+    log = read_udacity(rec)
+    assert set(log.episode[:4]) == {0, 1}  # interleaved in the file
+    taken = {}
+    for order in ("drive", "recorded"):
+        config = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=rec,
+                                   static_order=order, include_init_data=False, **{**TINY, "iteration_length": 25})
+        _, dirs, rows = dagger.aggregate(config, [], RunDir(tmp_path / order), 1)
+        assert dirs == [rec] and len(rows) == 50
+        taken[order] = rows
+    drive = taken["drive"]
+    first = log.episode[drive[0]]
+    assert (log.episode[drive] == first).all() and (np.diff(log.frame[drive]) == 1).all()
+    assert log.frame[drive[0]] == log.frame[log.episode == first].min()
+    assert list(taken["recorded"]) == list(range(50))
+
+
 def test_the_last_iterations_policy_is_kept_beside_the_best_where_they_differ(init_run, tmp_path):
     from drivelab.drivers.saved import load_driver
 

@@ -180,3 +180,39 @@ def test_the_claims_table_recomputes_every_claim_of_a_study_from_its_runs(tmp_pa
     assert rows[1][3:5] == ["3 vs 1", "2.0"] and rows[1][6] == "not resolved |"  # one run of c: no interval, no verdict
     assert "no finished run" in table(f"{config}={tmp_path / 'none'}").stderr
     assert "expected NAME=DIR" in table(str(tmp_path / "out")).stderr
+
+
+def test_the_dagger_grid_baseline_gets_a_static_recording_long_enough_for_its_longest_stage(tmp_path, monkeypatch):
+    """Table 4's baseline at N = 12 and m = 1,600 needs 19,200 static rows; where the study's
+    recording has fewer, the grid records as many laps of its demonstrator as that needs,
+    once, with the recording's own settings and seed."""
+    import importlib.util
+
+    from drivelab.data import read_udacity
+    from drivelab.data.images import decode
+    from drivelab.data.record import record
+    from drivelab.drivers import PurePursuit
+    from drivelab.drivers.experts import HumanLike
+
+    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    seed002 = tmp_path / "seed002"
+    record(HumanLike(PurePursuit("continuous"), seed=0), seed002 / "data" / "human10", style="circuit", laps=1,
+           every=2, max_steps=40, realism="rc", camera_shape=(40, 80))  # 20 rows: a stand-in for the study's 10 laps
+    monkeypatch.setattr(tables, "ITERATIONS", [2])
+    monkeypatch.setattr(tables, "LENGTHS", [10])
+    monkeypatch.setattr(tables, "STATIC_ROWS", 20)
+    assert tables.static_laps(seed002, tmp_path / "grid") == seed002 / "data" / "human10"  # 20 rows: enough
+    monkeypatch.setattr(tables, "STATIC_ROWS", 30)
+    long = tables.static_laps(seed002, tmp_path / "grid")
+    assert long == tmp_path / "grid" / "static" / "human3"  # ceil(30 / 20 rows a lap) + 1 spare
+    assert not (tmp_path / "grid" / "static" / "human3.partial").exists()
+    meta = json.loads((long / "drivelab.json").read_text())
+    short = json.loads((seed002 / "data" / "human10" / "drivelab.json").read_text())
+    assert (meta["realism"], meta["every"], meta["seed"], meta["demonstrator"]) == \
+        (short["realism"], short["every"], short["seed"], short["demonstrator"])
+    assert meta["track_seeds"][:1] == short["track_seeds"] and len(read_udacity(long)) >= 30
+    assert decode(read_udacity(long).paths["center"][0]).shape == (40, 80, 3)  # the recording's frame size
+    mtime = (long / "driving_log.csv").stat().st_mtime
+    assert tables.static_laps(seed002, tmp_path / "grid") == long and (long / "driving_log.csv").stat().st_mtime == mtime

@@ -18,7 +18,8 @@
         thesis's own protocol drives the policy after the N-th iteration, unselected)
 
 baseline="incremental" is the RC-car thesis's control: no driving; D_i is the next m rows of a
-static recording (--data DIR, in order), so both see equally many frames.
+static recording (--data DIR), drive by drive in time order, so both see equally many frames of
+sequential driving.
 
 The expert reads the privileged state (a human reads the window); the learner sees what
 the env shows it (under ``realism="rc"``: late, noisy frames). States are stored every
@@ -82,6 +83,10 @@ class Config(LearnerConfig):
     baseline: Literal["none", "incremental"] = setting("none", "incremental: the RC-car thesis's baseline, frames "
                                                                "from --data", flag=True)
     data: str | None = setting(None, "incremental baseline: the static recording its frames come from", flag=True)
+    static_order: Literal["drive", "recorded"] = setting(
+        "drive", "incremental baseline: take the static rows drive by drive, each in time order (the RC-car "
+        "thesis's sequential datasets), or in the file's row order (interleaved across the drives a recording made "
+        "side by side: every drive's first seconds first; the runs made before this setting)", flag=True)
     retrain: Literal["finetune", "scratch"] = setting("finetune", "after each iteration", flag=True)
     epochs: int = setting(1, "epochs on the aggregate after each iteration (a fine-tune: one pass)", flag=True,
                           resumable=True, ge=1)
@@ -238,8 +243,9 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
 
 # -- the aggregate and the fine-tuning -------------------------------------------------
 def aggregate(config: Config, init_data: list[str], run_dir: RunDir, upto: int):
-    """(log, rows, datasets): D after iteration ``upto`` - the initial recordings, then
-    each iteration's (DAgger) or the static recording's first (upto + 1) * m rows (baseline)."""
+    """(logs, dirs, rows): D after iteration ``upto`` - the initial recordings, then each
+    iteration's (DAgger) or the static recording's first (upto + 1) * m rows, drive by drive
+    (the baseline; ``static_order``)."""
     dirs = list(init_data) if config.include_init_data else []
     if config.baseline == "incremental":
         dirs.append(config.data)
@@ -248,14 +254,17 @@ def aggregate(config: Config, init_data: list[str], run_dir: RunDir, upto: int):
     logs = [read_dataset(d) for d in dirs]
     rows, offset = [], 0
     for j, (d, log) in enumerate(zip(dirs, logs)):
-        k = len(log)
+        own = np.arange(len(log))
         if config.baseline == "incremental" and j == len(dirs) - 1:  # the static recording comes last
             need = (upto + 1) * config.iteration_length
-            if need > k:
+            if need > len(log):
                 raise ValueError(f"{config.data}: the incremental baseline needs {need} rows "
-                                 f"({upto + 1} iterations of {config.iteration_length}) and the recording has {k}")
-            k = need
-        rows.append(np.arange(offset, offset + k))
+                                 f"({upto + 1} iterations of {config.iteration_length}) and the recording has "
+                                 f"{len(log)}")
+            if config.static_order == "drive":  # a recording of several cars at once interleaves their rows
+                own = np.lexsort((log.frame, log.episode))
+            own = own[:need]
+        rows.append(offset + own)
         offset += len(log)
     return logs, dirs, np.concatenate(rows)
 
