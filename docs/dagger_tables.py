@@ -12,13 +12,13 @@ The first folder holds the initial models and recordings: the seed002 study's ou
 lap of human-like driving) starts Tables 3-4, the PilotNet trained on the 10-lap static
 recording Table 5; seed S of every run starts from seed S's models (``--seeds``, default 0),
 and its outputs go to ``seed=S/`` of the second folder. Tables 3-4's baseline adds frames of
-a static recording drive by drive, each drive in time order (the RC-car thesis's "sequential
-datasets"): one long enough for the grid's longest stage, 12 iterations of 1,600 rows (Table 4
-at N = 12), which ``human10`` (9,627 rows) is not: ``static/human21``, 21 laps of the same
-human-like demonstrator, recorded once with ``human10``'s settings and seed (its first 10 laps
-on ``human10``'s tracks). Table 5's incremental arm adds frames its static
-model has not seen: 10 new human-like laps on the static recording's tracks
-(``table5/human10_unseen``, another seed), so both arms of Table 5 fine-tune on new data.
+the static recording drive by drive, each drive in time order (the RC-car thesis's "sequential
+datasets"): ``human10``, then for the stages it is too short for (Table 4 at N = 12 needs
+12 x 1,600 rows, ``human10`` has 9,627) ``static/human10_more``, more laps of its demonstrator
+with its settings on training tracks (another seed), recorded once. Table 5's incremental arm
+adds frames its static model has not seen: 10 new human-like laps on the static recording's tracks
+(``table5/human10_unseen``, another seed; ``table5/human10_unseen_more`` where they fall short
+of N = 12 x 800 rows), so both arms of Table 5 fine-tune on new data.
 
 Tables 4 and 5 use Table 3's best DAgger cell (the RC-car thesis: "the best found iteration
 count and decay constant"), chosen on ``seed002-val`` (each run's kept iteration's
@@ -112,7 +112,7 @@ def table3(seed002: Path, root: Path) -> None:
     for s in SEEDS:
         t3 = root / f"seed={s}" / "table3"
         weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
-        staged(t3 / "baseline", [*weak, "--baseline", "incremental", "--data", str(static_laps(seed002, root))],
+        staged(t3 / "baseline", [*weak, "--baseline", "incremental", *data_flags(static_laps(seed002, root))],
                ITERATIONS, last=True)
         for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
             for c in DECAYS:
@@ -165,7 +165,7 @@ def table4(seed002: Path, root: Path) -> None:
         for m in LENGTHS:
             base, dagger = table4_dirs(root, s, m, c)
             length = ["--iteration-length", str(m)]
-            staged(base, [*weak, "--baseline", "incremental", "--data", str(static_laps(seed002, root)), *length],
+            staged(base, [*weak, "--baseline", "incremental", *data_flags(static_laps(seed002, root)), *length],
                    [n])
             staged(dagger, [*weak, "--decay", str(c), *length], [n])
 
@@ -178,40 +178,57 @@ def rows_of(folder: Path) -> int:
         return sum(1 for _ in f) - 1  # the header
 
 
-def static_laps(seed002: Path, root: Path) -> Path:
-    """The static recording Tables 3-4's baseline draws from: ``human10`` where it has rows for
-    the longest stage, else as many laps of its demonstrator and settings as that needs, recorded
-    once (into a partial folder renamed when complete: the grid's seeds may run side by side)."""
-    human10 = recording(seed002, "human10")
-    need = max(STATIC_ROWS, max(ITERATIONS) * max(LENGTHS))
-    meta = json.loads((human10 / "drivelab.json").read_text())
-    if rows_of(human10) >= need:
-        return human10
-    laps = -(-need * len(meta["track_seeds"]) // rows_of(human10)) + 1  # a lap's rows vary: one spare
-    out = root / "static" / f"human{laps}"
+def laps_for(rows: int, like: Path) -> int:
+    """Laps of ``like``'s kind that hold ``rows`` rows (a lap's rows vary with its track: one spare)."""
+    laps = len(json.loads((like / "drivelab.json").read_text())["track_seeds"])
+    return -(-rows * laps // rows_of(like)) + 1
+
+
+def record_like(like: Path, out: Path, laps: int, seed: int, tracks: list[int] | None = None) -> Path:
+    """``laps`` laps of ``like``'s demonstrator with its settings and frame size, on ``tracks``
+    (else on training tracks drawn by ``seed``), recorded once: into a partial folder renamed
+    when complete, as the grid's seeds may run side by side."""
     if not (out / "driving_log.csv").exists():
+        meta = json.loads((like / "drivelab.json").read_text())
+        height, width = decode(read_udacity(like).paths["center"][0]).shape[:2]
         partial = out.with_name(out.name + ".partial")
         shutil.rmtree(partial, ignore_errors=True)
-        height, width = decode(read_udacity(human10).paths["center"][0]).shape[:2]
         sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
-            meta["style"], "--every", str(meta["every"]), "--laps", str(laps), "--seed", str(meta["seed"]),
-            "--height", str(height), "--width", str(width), "--out", str(partial)])
-        if rows_of(partial) < need:
-            raise SystemExit(f"{partial}: {rows_of(partial)} rows, fewer than the {need} the baseline needs")
+            meta["style"], "--every", str(meta["every"]), "--laps", str(laps), "--seed", str(seed),
+            *(["--tracks", ",".join(map(str, tracks))] if tracks else []), "--height", str(height), "--width",
+            str(width), "--out", str(partial)])
         partial.rename(out)
     return out
 
 
-def unseen_laps(seed002: Path, root: Path) -> Path:
-    """10 new human-like laps on the tracks of the static model's recording (another seed)."""
-    out = root / "table5" / "human10_unseen"
-    if not (out / "driving_log.csv").exists():
-        meta = json.loads((recording(seed002, "human10") / "drivelab.json").read_text())
-        sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
-            meta["style"], "--every", str(meta["every"]), "--laps", str(len(meta["track_seeds"])),
-            "--tracks", ",".join(map(str, meta["track_seeds"])), "--seed", str(meta["seed"] + 100),
-            "--out", str(out)])
+def static_laps(seed002: Path, root: Path) -> list[Path]:
+    """The static recordings Tables 3-4's baseline draws from, in order: ``human10``, then - as it
+    is shorter than the longest stage - enough more laps of its demonstrator on training tracks
+    (another seed), so a stage within ``human10``'s rows sees only ``human10``."""
+    human10 = recording(seed002, "human10")
+    short = max(STATIC_ROWS, max(ITERATIONS) * max(LENGTHS)) - rows_of(human10)
+    if short <= 0:
+        return [human10]
+    seed = json.loads((human10 / "drivelab.json").read_text())["seed"] + 300
+    return [human10, record_like(human10, root / "static" / "human10_more", laps_for(short, human10), seed)]
+
+
+def unseen_laps(seed002: Path, root: Path) -> list[Path]:
+    """10 new human-like laps on the tracks of the static model's recording (another seed), and
+    more on them (a third seed) where those fall short of Table 5's longest stage (N = 12 x 800)."""
+    human10 = recording(seed002, "human10")
+    meta = json.loads((human10 / "drivelab.json").read_text())
+    out = [record_like(human10, root / "table5" / "human10_unseen", len(meta["track_seeds"]), meta["seed"] + 100,
+                       meta["track_seeds"])]
+    short = max(ITERATIONS) * 800 - rows_of(out[0])
+    if short > 0:
+        out.append(record_like(human10, root / "table5" / "human10_unseen_more", laps_for(short, human10),
+                               meta["seed"] + 200, meta["track_seeds"]))
     return out
+
+
+def data_flags(recordings: list[Path]) -> list[str]:
+    return [x for r in recordings for x in ("--data", str(r))]
 
 
 def table5(seed002: Path, root: Path) -> None:
@@ -224,7 +241,7 @@ def table5(seed002: Path, root: Path) -> None:
                 "--no-videos", "--json"])
         full = ["--init", str(static), "--seed", str(s)]
         staged(t5 / "incremental",
-               [*full, "--baseline", "incremental", "--data", str(unseen_laps(seed002, root))], [n], "seed002-endurance")
+               [*full, "--baseline", "incremental", *data_flags(unseen_laps(seed002, root))], [n], "seed002-endurance")
         staged(t5 / f"decay={c}", [*full, "--decay", str(c)], [n], "seed002-endurance")
 
 

@@ -163,6 +163,15 @@ def test_the_baseline_takes_the_static_recording_drive_by_drive(init_run, tmp_pa
     assert (log.episode[drive] == first).all() and (np.diff(log.frame[drive]) == 1).all()
     assert log.frame[drive[0]] == log.frame[log.episode == first].min()
     assert list(taken["recorded"]) == list(range(50))
+    # several static recordings are taken one after another, each drive by drive
+    config = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=[rec, rec],
+                               include_init_data=False, **{**TINY, "iteration_length": 25})
+    logs, dirs, rows = dagger.aggregate(config, [], RunDir(tmp_path / "two"), 4)  # 125 rows: 5 of the second
+    n = len(logs[0])
+    assert dirs == [rec, rec] and n == 120 and len(rows) == 125
+    assert sorted(rows[:n]) == list(range(n)) and (log.episode[rows[n:] - n] == first).all()
+    with pytest.raises(ValueError, match=r"the incremental baseline needs 250 rows .* recordings have 240"):
+        dagger.aggregate(config, [], RunDir(tmp_path / "two"), 9)
 
 
 def test_the_last_iterations_policy_is_kept_beside_the_best_where_they_differ(init_run, tmp_path):

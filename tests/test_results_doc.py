@@ -182,10 +182,10 @@ def test_the_claims_table_recomputes_every_claim_of_a_study_from_its_runs(tmp_pa
     assert "expected NAME=DIR" in table(str(tmp_path / "out")).stderr
 
 
-def test_the_dagger_grid_baseline_gets_a_static_recording_long_enough_for_its_longest_stage(tmp_path, monkeypatch):
-    """Table 4's baseline at N = 12 and m = 1,600 needs 19,200 static rows; where the study's
-    recording has fewer, the grid records as many laps of its demonstrator as that needs,
-    once, with the recording's own settings and seed."""
+def test_the_dagger_grid_records_static_laps_enough_for_its_longest_stages(tmp_path, monkeypatch):
+    """Table 4's baseline at N = 12 and m = 1,600 needs 19,200 static rows and the study's 10-lap
+    recording has 9,627: the grid follows it with more laps of its demonstrator, recorded once
+    with its settings; Table 5's unseen laps get more on the same tracks where they fall short."""
     import importlib.util
 
     from drivelab.data import read_udacity
@@ -197,22 +197,29 @@ def test_the_dagger_grid_baseline_gets_a_static_recording_long_enough_for_its_lo
     spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
     tables = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tables)
-    seed002 = tmp_path / "seed002"
-    record(HumanLike(PurePursuit("continuous"), seed=0), seed002 / "data" / "human10", style="circuit", laps=1,
-           every=2, max_steps=40, realism="rc", camera_shape=(40, 80))  # 20 rows: a stand-in for the study's 10 laps
+    seed002, grid = tmp_path / "seed002", tmp_path / "grid"
+    human = seed002 / "data" / "human10"  # a one-lap stand-in for the study's 10 laps
+    record(HumanLike(PurePursuit("continuous"), seed=0), human, style="circuit", laps=1, every=2, realism="rc",
+           camera_shape=(40, 80))
+    rows = tables.rows_of(human)
+    assert rows == len(read_udacity(human)) > 500
     monkeypatch.setattr(tables, "ITERATIONS", [2])
     monkeypatch.setattr(tables, "LENGTHS", [10])
-    monkeypatch.setattr(tables, "STATIC_ROWS", 20)
-    assert tables.static_laps(seed002, tmp_path / "grid") == seed002 / "data" / "human10"  # 20 rows: enough
-    monkeypatch.setattr(tables, "STATIC_ROWS", 30)
-    long = tables.static_laps(seed002, tmp_path / "grid")
-    assert long == tmp_path / "grid" / "static" / "human3"  # ceil(30 / 20 rows a lap) + 1 spare
-    assert not (tmp_path / "grid" / "static" / "human3.partial").exists()
-    meta = json.loads((long / "drivelab.json").read_text())
-    short = json.loads((seed002 / "data" / "human10" / "drivelab.json").read_text())
-    assert (meta["realism"], meta["every"], meta["seed"], meta["demonstrator"]) == \
-        (short["realism"], short["every"], short["seed"], short["demonstrator"])
-    assert meta["track_seeds"][:1] == short["track_seeds"] and len(read_udacity(long)) >= 30
-    assert decode(read_udacity(long).paths["center"][0]).shape == (40, 80, 3)  # the recording's frame size
-    mtime = (long / "driving_log.csv").stat().st_mtime
-    assert tables.static_laps(seed002, tmp_path / "grid") == long and (long / "driving_log.csv").stat().st_mtime == mtime
+    monkeypatch.setattr(tables, "STATIC_ROWS", rows)
+    assert tables.static_laps(seed002, grid) == [human]  # long enough: nothing recorded
+    monkeypatch.setattr(tables, "STATIC_ROWS", rows + 500)
+    first, more = tables.static_laps(seed002, grid)
+    assert first == human and more == grid / "static" / "human10_more" and tables.rows_of(more) >= 500
+    assert not more.with_name("human10_more.partial").exists()
+    short, long = (json.loads((d / "drivelab.json").read_text()) for d in (human, more))
+    same = ("style", "every", "realism", "driver")
+    assert [short[k] for k in same] == [long[k] for k in same] and long["seed"] == short["seed"] + 300
+    assert decode(read_udacity(more).paths["center"][0]).shape == (40, 80, 3)  # the recording's frame size
+    mtime = (more / "driving_log.csv").stat().st_mtime
+    assert tables.static_laps(seed002, grid)[1] == more and (more / "driving_log.csv").stat().st_mtime == mtime
+    unseen = tables.unseen_laps(seed002, grid)  # one lap falls short of N = 2 x 800 rows: more on its track
+    assert [u.name for u in unseen] == ["human10_unseen", "human10_unseen_more"]
+    assert sum(tables.rows_of(u) for u in unseen) >= 1600
+    for u, seed in zip(unseen, (100, 200)):
+        meta = json.loads((u / "drivelab.json").read_text())
+        assert set(meta["track_seeds"]) == set(short["track_seeds"]) and meta["seed"] == short["seed"] + seed

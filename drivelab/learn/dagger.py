@@ -18,8 +18,8 @@
         thesis's own protocol drives the policy after the N-th iteration, unselected)
 
 baseline="incremental" is the RC-car thesis's control: no driving; D_i is the next m rows of a
-static recording (--data DIR), drive by drive in time order, so both see equally many frames of
-sequential driving.
+static recording (--data DIR, repeated for several taken one after another), drive by drive in
+time order, so both see equally many frames of sequential driving.
 
 The expert reads the privileged state (a human reads the window); the learner sees what
 the env shows it (under ``realism="rc"``: late, noisy frames). States are stored every
@@ -37,7 +37,7 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..data import read_dataset
 from ..data.balance import flatten, upsample
@@ -82,7 +82,8 @@ class Config(LearnerConfig):
     share: float = Field(0.5, ge=0, le=1, description="shared control: the learner's weight")
     baseline: Literal["none", "incremental"] = setting("none", "incremental: the RC-car thesis's baseline, frames "
                                                                "from --data", flag=True)
-    data: str | None = setting(None, "incremental baseline: the static recording its frames come from", flag=True)
+    data: list[str] | None = setting(None, "incremental baseline: the static recordings its frames come from, in "
+                                           "order; repeat for several", flag=True, repeat=True)
     static_order: Literal["drive", "recorded"] = setting(
         "drive", "incremental baseline: take the static rows drive by drive, each in time order (the RC-car "
         "thesis's sequential datasets), or in the file's row order (interleaved across the drives a recording made "
@@ -100,6 +101,11 @@ class Config(LearnerConfig):
                                               "False: keep the last, no validation drives")
     eval_suites: SuiteNames = ["seed002-laps"]
 
+
+    @field_validator("data", mode="before")
+    @classmethod
+    def _one_or_several(cls, value):
+        return [value] if isinstance(value, str) else value  # a run's config.yaml from before a list
 
     @model_validator(mode="after")
     def _check(self):
@@ -244,28 +250,27 @@ def collect(config: Config, learner: TorchDriver, iteration: int, beta: float, o
 # -- the aggregate and the fine-tuning -------------------------------------------------
 def aggregate(config: Config, init_data: list[str], run_dir: RunDir, upto: int):
     """(logs, dirs, rows): D after iteration ``upto`` - the initial recordings, then each
-    iteration's (DAgger) or the static recording's first (upto + 1) * m rows, drive by drive
-    (the baseline; ``static_order``)."""
+    iteration's (DAgger) or the static recordings' first (upto + 1) * m rows, one recording
+    after another, each drive by drive (the baseline; ``static_order``)."""
     dirs = list(init_data) if config.include_init_data else []
-    if config.baseline == "incremental":
-        dirs.append(config.data)
-    else:
-        dirs += [str(iteration_dir(run_dir, i)) for i in range(upto + 1)]
+    static = list(config.data) if config.baseline == "incremental" else []
+    dirs += static or [str(iteration_dir(run_dir, i)) for i in range(upto + 1)]
     logs = [read_dataset(d) for d in dirs]
     rows, offset = [], 0
-    for j, (d, log) in enumerate(zip(dirs, logs)):
+    for j, log in enumerate(logs):
         own = np.arange(len(log))
-        if config.baseline == "incremental" and j == len(dirs) - 1:  # the static recording comes last
-            need = (upto + 1) * config.iteration_length
-            if need > len(log):
-                raise ValueError(f"{config.data}: the incremental baseline needs {need} rows "
-                                 f"({upto + 1} iterations of {config.iteration_length}) and the recording has "
-                                 f"{len(log)}")
-            if config.static_order == "drive":  # a recording of several cars at once interleaves their rows
-                own = np.lexsort((log.frame, log.episode))
-            own = own[:need]
+        if j >= len(dirs) - len(static) and config.static_order == "drive":
+            own = np.lexsort((log.frame, log.episode))  # a recording of several cars at once interleaves them
         rows.append(offset + own)
         offset += len(log)
+    if static:  # the static recordings come last: their first (upto + 1) * m rows
+        need = (upto + 1) * config.iteration_length
+        kept, have = rows[:len(rows) - len(static)], np.concatenate(rows[len(rows) - len(static):])
+        if need > len(have):
+            raise ValueError(f"{', '.join(static)}: the incremental baseline needs {need} rows ({upto + 1} "
+                             f"iterations of {config.iteration_length}) and the recording"
+                             f"{' has' if len(static) == 1 else 's have'} {len(have)}")
+        rows = kept + [have[:need]]
     return logs, dirs, np.concatenate(rows)
 
 

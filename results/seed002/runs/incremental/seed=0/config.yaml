@@ -20,7 +20,9 @@ gate_cte: 1.0
 control: model_drives
 share: 0.5
 baseline: incremental
-data: results/seed002/data/human10
+data:
+- results/seed002/data/human10
+static_order: recorded
 retrain: finetune
 epochs: 1
 include_init_data: true
