@@ -87,7 +87,7 @@ class Config(LearnerConfig):
     static_order: Literal["drive", "recorded"] = setting(
         "drive", "incremental baseline: take the static rows drive by drive, each in time order (the RC-car "
         "thesis's sequential datasets), or in the file's row order (interleaved across the drives a recording made "
-        "side by side: every drive's first seconds first; the runs made before this setting)", flag=True)
+        "side by side: every drive's first seconds first; what runs before this setting used)", flag=True)
     retrain: Literal["finetune", "scratch"] = setting("finetune", "after each iteration", flag=True)
     epochs: int = setting(1, "epochs on the aggregate after each iteration (a fine-tune: one pass)", flag=True,
                           resumable=True, ge=1)
@@ -100,7 +100,6 @@ class Config(LearnerConfig):
     keep_best: bool = Field(True, description="score every iteration on val_suite and keep the best policy; "
                                               "False: keep the last, no validation drives")
     eval_suites: SuiteNames = ["seed002-laps"]
-
 
     @field_validator("data", mode="before")
     @classmethod
