@@ -142,6 +142,11 @@ def test_incremental_baseline_draws_static_frames_in_order_and_says_when_they_ru
                                  iterations=1, **{**TINY, "iteration_length": 500})
     with pytest.raises(ValueError, match=r"rec: the incremental baseline needs 500 rows"):
         learn.run(too_long, tmp_path / "short")
+    short_later = learn.make_config("dagger", init=str(init_run / "bc"), baseline="incremental", data=rec,
+                                    iterations=5, **{**TINY, "iteration_length": 30})  # 150 rows of 120
+    with pytest.raises(ValueError, match=r"needs 150 rows \(5 iterations of 30\)"):
+        learn.run(short_later, tmp_path / "short_later")
+    assert not (tmp_path / "short_later").exists()  # refused before the first iteration, nothing written
 
 
 def test_the_baseline_takes_the_static_recording_drive_by_drive(init_run, tmp_path):

@@ -363,6 +363,8 @@ def train(config: Config, run_dir: RunDir, resume: bool, progress, log) -> Train
     opt = bc.make_optimizer(recipe, model)
     schedule = betas(config)
     mixing = config.baseline != "incremental"  # the baseline drives nothing: no beta applies to it
+    if not mixing:  # its static recordings hold the last iteration's rows: said before any work
+        aggregate(config, recipe.data, run_dir, config.iterations - 1)
     start, best, best_state = 0, None, None
     ck = begin(run_dir, config, resume, covers=lambda row, ck: row["iteration"] <= ck["iteration"])
     budget = Budget(config.budget_minutes, 0.0 if ck is None else ck["elapsed"])
