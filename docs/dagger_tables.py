@@ -174,8 +174,7 @@ STATIC_ROWS = 12 * 1600  # the full grid's longest baseline stage: Table 4 at N 
 
 
 def rows_of(folder: Path) -> int:
-    with open(folder / "driving_log.csv", "rb") as f:
-        return sum(1 for _ in f) - 1  # the header
+    return len(read_udacity(folder))  # the rows the baseline reads
 
 
 def laps_for(rows: int, like: Path) -> int:

@@ -355,3 +355,21 @@ def test_a_neat_runs_estimate_counts_its_training_tracks_and_held_out_drives():
     # generation's best also drives the 20 seed003 tracks (up to 3,000 steps each)
     assert four - one == pytest.approx(10 * 50 * 3 * 1_500 / 40_000)
     assert thirty - four == pytest.approx(20 * (50 * 4 * 1_500 + 20 * 3_000) / 40_000)
+
+
+def test_a_bc_runs_estimate_counts_its_network_and_its_predicted_rows(tmp_path):
+    from drivelab import learn
+    from drivelab.study.plan import INFERENCE_PER_TRAINING, START_S, StudyConfig, _images_per_s, estimate_run
+
+    plan = StudyConfig(name="b", suites=["circuit/val"], learners=[{"name": "bc", "method": "bc"}])
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    (rec / "driving_log.csv").write_text("header\n" + "row\n" * 1000)  # counted by its lines: 1,001
+    common = dict(data=[str(rec)], cameras=["center"], epochs=1, eval_suites=[], eval_videos=False)
+    plain = estimate_run(learn.make_config("bc", **common), plan)
+    tested = estimate_run(learn.make_config("bc", **common, test_data=[str(rec)]), plan)
+    # the kept epoch's test rows are predicted once, at the network's driving rate
+    rate = min(600, INFERENCE_PER_TRAINING.get("pilotnet", 2.0) * _images_per_s("pilotnet", (66, 200)))
+    assert tested - plain == pytest.approx(1001 / rate)
+    vgg = estimate_run(learn.make_config("bc", **common, model="vgg"), plan)
+    assert vgg - START_S > 4 * (plain - START_S)  # VGG trains at a fifth of PilotNet's rate (the seed000 runs)
