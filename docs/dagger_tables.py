@@ -5,6 +5,7 @@
     python docs/dagger_tables.py results/seed002 results/dagger --table --tables=4    # only Table 4
     python docs/dagger_tables.py results/seed002 results/dagger --tables=3 --iterations=4,8   # a smaller grid
     python docs/dagger_tables.py results/seed002 results/dagger --tables=4 --cell=4,-0.02     # Table 4 at a chosen cell
+    python docs/dagger_tables.py results/seed002 results/dagger --tables=3 --runs=baseline    # one of Table 3's runs
 
 The first folder holds the initial models and recordings: the seed002 study's output
 (``runs/weak/seed=S``, ``runs/pilotnet/seed=S``, ``data/human10``) or the layout of
@@ -112,13 +113,16 @@ def table3(seed002: Path, root: Path) -> None:
     for s in SEEDS:
         t3 = root / f"seed={s}" / "table3"
         weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
-        staged(t3 / "baseline", [*weak, "--baseline", "incremental", *data_flags(static_laps(seed002, root))],
-               ITERATIONS, last=True)
+        if "baseline" in RUNS:
+            staged(t3 / "baseline", [*weak, "--baseline", "incremental", *data_flags(static_laps(seed002, root))],
+                   ITERATIONS, last=True)
         for k in range(1, len(ITERATIONS) + 1):  # every decay at N = 4 before any at 8: a cut-off grid is a whole row
-            for c in DECAYS:
+            for c in [c for c in DECAYS if str(c) in RUNS]:
                 staged(t3 / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k], last=True)
 
 
+RUNS = ["baseline", *map(str, DECAYS)]  # --runs=baseline,-0.02: Table 3's runs to run (one at a time: each
+# goes through every N before the next starts, so a grid spread over sessions loses at most one run)
 CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
 
 
@@ -377,6 +381,10 @@ if __name__ == "__main__":
     ITERATIONS[:] = [int(x) for x in option("iterations", "4,8,12").split(",")]
     SEEDS[:] = [int(x) for x in option("seeds", "0").split(",")]
     CELL[:] = option("cell", "").split(",") if option("cell", "") else []
+    RUNS[:] = option("runs", ",".join(RUNS)).split(",")
+    if unknown := set(RUNS) - {"baseline", *map(str, DECAYS)}:
+        sys.exit(f"--runs: {', '.join(sorted(unknown))} is not a Table 3 run; they are baseline, "
+                 + ", ".join(map(str, DECAYS)))
     if "--table" not in sys.argv:
         root.mkdir(parents=True, exist_ok=True)
         for part in parts:

@@ -223,3 +223,24 @@ def test_the_dagger_grid_records_static_laps_enough_for_its_longest_stages(tmp_p
     for u, seed in zip(unseen, (100, 200)):
         meta = json.loads((u / "drivelab.json").read_text())
         assert set(meta["track_seeds"]) == set(short["track_seeds"]) and meta["seed"] == short["seed"] + seed
+
+
+def test_the_dagger_grid_runs_only_the_table3_runs_named(tmp_path, monkeypatch):
+    """--runs=baseline,-0.05 runs those runs through every N and no other; a name that is not
+    a run is refused with the runs it has."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    calls = []
+    monkeypatch.setattr(tables, "staged", lambda out, flags, stages, last=False: calls.append((out.name, stages)))
+    monkeypatch.setattr(tables, "static_laps", lambda seed002, root: [])
+    monkeypatch.setattr(tables, "RUNS", ["baseline", "-0.05"])
+    tables.table3(tmp_path / "seed002", tmp_path / "grid")
+    assert calls == [("baseline", [4, 8, 12]), ("decay=-0.05", [4]), ("decay=-0.05", [4, 8]),
+                     ("decay=-0.05", [4, 8, 12])]
+    bad = subprocess.run([sys.executable, str(ROOT / "docs" / "dagger_tables.py"), tmp_path / "seed002",
+                          tmp_path / "grid", "--tables=3", "--runs=baseline,-0.5"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "-0.5 is not a Table 3 run" in bad.stderr and "-0.08" in bad.stderr
+    assert not (tmp_path / "grid").exists()  # refused before anything ran
