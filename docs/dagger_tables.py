@@ -23,7 +23,9 @@ of N = 12 x 800 rows), so both arms of Table 5 fine-tune on new data.
 
 Tables 4 and 5 use Table 3's best DAgger cell (the RC-car thesis: "the best found iteration
 count and decay constant"), chosen on ``seed002-val`` (each run's kept iteration's
-validation score, the mean over seeds), never on a suite the tables report; ``--cell`` runs
+validation score, the mean over every seed's complete Table 3), never on a suite the tables
+report, and kept in ``best_cell.json`` by their first run, so their seeds can run apart
+(``--seeds=S``, one per core) at one cell; ``--cell`` runs
 Table 4 at another (kept in ``cell.json``), as a smaller grid where the best cell's iteration
 lengths take too long. Each DAgger cell states the iteration it kept and that iteration's
 beta. With 3 or more seeds a cell is the mean +- std over seeds, and each DAgger cell gets a
@@ -126,7 +128,7 @@ RUNS = ["baseline", *map(str, DECAYS)]  # --runs=baseline,-0.02: Table 3's runs 
 CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
 
 
-def table4_cell(root: Path) -> tuple[int, float]:
+def table4_cell(root: Path, run: bool = False) -> tuple[int, float]:
     """``--cell``'s (kept in cell.json, so later prints use it), else Table 3's best."""
     chosen = root / "cell.json"
     if CELL:
@@ -135,21 +137,40 @@ def table4_cell(root: Path) -> tuple[int, float]:
     if chosen.exists():
         n, c = json.loads(chosen.read_text())
         return int(n), float(c)
-    return best_cell(root)
+    return best_cell(root, run)[0]
 
 
-def best_cell(root: Path) -> tuple[int, float]:
-    """The DAgger cell of Table 3 with the fewest interventions per lap on seed002-val (the
-    kept iteration's validation, the mean over the seeds that have it; fewer iterations
-    first on a tie)."""
-    cells = {}
-    for n in ITERATIONS:
-        for c in DECAYS:
-            vals = [v for s in SEEDS if (v := val_ipl(root / f"seed={s}" / "table3" / f"decay={c}" / f"N={n}.json"))
-                    is not None]
-            if vals:
-                cells[(n, c)] = sum(vals) / len(vals)
-    return min(cells, key=lambda k: (cells[k], k[0])) if cells else (12, -0.02)
+def best_cell(root: Path, run: bool = False) -> tuple[tuple[int, float], list[int]]:
+    """The DAgger cell of Table 3 with the fewest interventions per lap on seed002-val (each run's
+    kept iteration's validation, the mean over every seed under ``root`` whose Table 3 is
+    complete; fewer iterations first on a tie), and those seeds. The first run of Table 4 or 5
+    keeps it in best_cell.json with its seeds, so every seed of those tables uses one cell -
+    run together or one seed per core - and a seed added later does not move it; it refuses
+    while a seed's Table 3 is unfinished. Without one, a print shows the cell so far."""
+    frozen = root / "best_cell.json"
+    if frozen.exists():
+        kept = json.loads(frozen.read_text())
+        return (int(kept["cell"][0]), float(kept["cell"][1])), kept["seeds"]
+    runs = {s: {(n, c): val_ipl(root / f"seed={s}" / "table3" / f"decay={c}" / f"N={n}.json")
+                for n in ITERATIONS for c in DECAYS}
+            for s in sorted(int(d.name[5:]) for d in root.glob("seed=*") if (d / "table3").is_dir())}
+    complete = [s for s, vals in runs.items() if None not in vals.values()]
+    unfinished = [s for s in runs if s not in complete]
+    if run and (unfinished or not complete):
+        which = (f"Table 3 of seed {unfinished[0]} under {root} is not complete yet" if unfinished
+                 else f"no seed's Table 3 under {root} is complete yet")
+        sys.exit(f"Tables 4 and 5 run at Table 3's best cell on seed002-val over every seed's grid: {which} "
+                 "(or give Table 4 a --cell=N,c)")
+    means = {k: float(np.mean([runs[s][k] for s in complete])) for k in runs[complete[0]]} if complete else {}
+    if not means:
+        return (ITERATIONS[-1], DECAYS[0]), []
+    choice = min(means, key=lambda k: (means[k], k[0]))
+    if run:
+        frozen.write_text(json.dumps({
+            "cell": list(choice), "seeds": complete, "chosen_on": "seed002-val",
+            "val_interventions_per_lap": {f"N={n} decay={c}": round(v, 4) for (n, c), v in means.items()}},
+            indent=1) + "\n")
+    return choice, complete
 
 
 def val_ipl(path: Path) -> float | None:
@@ -163,7 +184,7 @@ def table4_dirs(root: Path, seed: int, m: int, c: float) -> tuple[Path, Path]:
 
 
 def table4(seed002: Path, root: Path) -> None:
-    n, c = table4_cell(root)
+    n, c = table4_cell(root, run=True)
     for s in SEEDS:
         weak = ["--init", str(model(seed002, "weak", s)), "--seed", str(s)]
         for m in LENGTHS:
@@ -235,7 +256,7 @@ def data_flags(recordings: list[Path]) -> list[str]:
 
 
 def table5(seed002: Path, root: Path) -> None:
-    n, c = best_cell(root)
+    (n, c), _ = best_cell(root, run=True)
     for s in SEEDS:
         t5 = root / f"seed={s}" / "table5"
         static = model(seed002, "pilotnet", s)
@@ -351,9 +372,12 @@ def table4_text(root: Path, missing: list) -> list[str]:
 
 
 def table5_text(root: Path, missing: list) -> list[str]:
-    n, c = best_cell(root)
+    (n, c), chosen_on = best_cell(root)
+    over = f"seed {chosen_on[0]}" if len(chosen_on) == 1 else f"the mean over seeds {', '.join(map(str, chosen_on))}"
+    how = (f"Table 3's cell with the fewest interventions per lap on seed002-val, {over}" if chosen_on
+           else "no Table 3 grid is complete yet")
     out = [f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
-           f"N = {n}, decay {c} (Table 3's cell with the fewest interventions per lap on seed002-val), {seeds_note()}",
+           f"N = {n}, decay {c} ({how}), {seeds_note()}",
            "", "| model | interventions / 5 min | MLHP |", "|---|---:|---:|"]
     for name, rel in (("statically trained (PilotNet, 10 laps)", Path("static") / "results.json"),
                       ("incrementally tuned (10 new laps)", Path("incremental") / f"N={n}.json"),

@@ -15,7 +15,8 @@ from drivelab.learn import RunDir
 from tests.conftest import cli
 
 VOLATILE = {"out", "wall_s", "train_s", "elapsed_s", "steps_per_s", "images_per_s", "decode_s", "cache_built",
-            "source"}  # the commit the code was at: two runs may straddle one
+            "source",  # the commit the code was at: two runs may straddle one
+            "torch_threads"}  # with threads unset, the idle cores when it began
 
 
 def strip(value):

@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "docs" / "build_results.py"
 
@@ -89,7 +91,7 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     only4 = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table", "--tables=4")
     assert "Table 4" in only4.stdout and "Table 3" not in only4.stdout and "Table 5" not in only4.stdout
     again = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger", "--table")  # cell.json kept it
-    assert "(N = 4, decay -0.02)" in again.stdout and "Table 5" in again.stdout and "N = 12, decay -0.02" in again.stdout
+    assert "(N = 4, decay -0.02)" in again.stdout and "no Table 3 grid is complete yet" in again.stdout
     for m in (400, 800, 1600):  # every cell of Table 4 present: printed and exit 0
         for arm in ("baseline", "decay=-0.02"):
             d = tmp_path / "dagger" / "seed=0" / ("table3" if m == 800 else f"table4/length={m}") / arm
@@ -101,15 +103,17 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
 
     # Tables 4 and 5 take Table 3's cell by its validation, never by the suite the tables report
     t3 = tmp_path / "dagger3" / "seed=0" / "table3"
-    for c, val, laps in ((-0.02, 0.4, 0.1), (-0.05, 0.2, 0.9)):  # -0.05 validates better, reports worse
+    for c, val, laps in ((-0.02, 0.4, 0.1), (-0.05, 0.2, 0.9), (-0.08, 0.5, 0.3)):  # -0.05 validates best, reports worst
         (t3 / f"decay={c}").mkdir(parents=True)
         (t3 / f"decay={c}" / "N=4.json").write_text(json.dumps({
             "best_val_interventions_per_lap": val, "best_iteration": 3, "betas": [0.98, 0.96, 0.94, 0.92],
             "eval": {"seed002-laps": {"summary": {"interventions_per_lap": laps, "interventions": 2}}}}))
     chosen = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger3", "--table", "--tables=3,5",
                     "--iterations=4")
-    assert "N = 4, decay -0.05 (Table 3's cell with the fewest interventions per lap on seed002-val)" in chosen.stdout
+    assert "N = 4, decay -0.05 (Table 3's cell with the fewest interventions per lap on seed002-val, seed 0)" \
+        in chosen.stdout
     assert "0.90 (2), kept 3 (beta 0.94)" in chosen.stdout  # the kept iteration and its beta
+    assert not (tmp_path / "dagger3" / "best_cell.json").exists()  # a print chooses nothing for good
 
     # three seeds: each cell is mean +- std, and DAgger's claim gets a verdict per cell and pooled
     for seed in (0, 1, 2):
@@ -244,3 +248,37 @@ def test_the_dagger_grid_runs_only_the_table3_runs_named(tmp_path, monkeypatch):
                           tmp_path / "grid", "--tables=3", "--runs=baseline,-0.5"], capture_output=True, text=True)
     assert bad.returncode != 0 and "-0.5 is not a Table 3 run" in bad.stderr and "-0.08" in bad.stderr
     assert not (tmp_path / "grid").exists()  # refused before anything ran
+
+
+def test_tables_4_and_5_run_at_one_cell_chosen_on_every_seeds_grid(tmp_path, monkeypatch):
+    """The cell is the mean validation over every seed whose Table 3 is complete, refused while a
+    seed's grid is unfinished, and kept with its seeds by the first run: a seed run later (one
+    per core) or added later does not move it."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    monkeypatch.setattr(tables, "ITERATIONS", [4])
+    grid = tmp_path / "grid"
+
+    def table3(seed, vals):
+        for c, val in zip(tables.DECAYS, vals):
+            d = grid / f"seed={seed}" / "table3" / f"decay={c}"
+            d.mkdir(parents=True, exist_ok=True)
+            (d / "N=4.json").write_text(json.dumps({"best_val_interventions_per_lap": val}))
+
+    table3(0, [0.2, 0.6, 0.9])  # seed 0 alone would choose -0.02
+    table3(1, [1.0, 0.4, 0.9])  # over both: -0.05 (0.5 against 0.6), printed as the cell so far
+    table3(2, [0.1])  # unfinished
+    with pytest.raises(SystemExit, match="Table 3 of seed 2 .* is not complete yet"):
+        tables.best_cell(grid, run=True)
+    assert tables.best_cell(grid) == ((4, -0.05), [0, 1]) and not (grid / "best_cell.json").exists()
+    table3(2, [0.1, 2.0, 2.0])  # every grid: -0.02 (0.43 against 1.0)
+    assert tables.best_cell(grid, run=True) == ((4, -0.02), [0, 1, 2])
+    kept = json.loads((grid / "best_cell.json").read_text())
+    assert kept["seeds"] == [0, 1, 2] and kept["val_interventions_per_lap"]["N=4 decay=-0.05"] == 1.0
+    table3(3, [3.0, 0.0, 0.0])  # a seed added later: the kept cell stands
+    assert tables.best_cell(grid, run=True) == tables.best_cell(grid) == ((4, -0.02), [0, 1, 2])
+    with pytest.raises(SystemExit, match="no seed's Table 3"):
+        tables.best_cell(tmp_path / "empty", run=True)

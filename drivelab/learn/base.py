@@ -278,6 +278,9 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     t0 = time.perf_counter()
     try:
         with threads_fixed(config.threads):
+            import torch
+
+            threads = torch.get_num_threads()  # torch's sums differ in the last bits between counts: said with the result
             trained = method.train(config, run_dir, resume=resume, progress=progress, log=log)
     except BaseException:
         if not resume:
@@ -296,7 +299,8 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     result = {"out": str(run_dir.path), "method": config.method, "preset": config.preset_name(),
               "reward": getattr(config, "reward", None), "seed": config.seed,
               **trained.summary, "wall_s": round(time.perf_counter() - t0, 2),  # this process; train_s spans resumes
-              "drivelab_version": drivelab.__version__, "source": source_commit(), "selection": config.selection_rule(),
+              "torch_threads": threads, "drivelab_version": drivelab.__version__, "source": source_commit(),
+              "selection": config.selection_rule(),
               "tracks": run_sets(config), "eval": evaluations}
     atomic_write(run_dir.path / "result.json", json.dumps(result, indent=1) + "\n")
     return RunResult(run_dir.path, result, trained.driver, config)
