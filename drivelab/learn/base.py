@@ -252,7 +252,9 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     evaluation suites and the compute settings). ``progress(done, total, status)`` and
     ``log(message)`` report as it goes.
     """
-    from ..parallel.backends import threads_fixed  # torch: imported once a run starts, not with the CLI
+    import torch  # imported once a run starts, not with the CLI
+
+    from ..parallel.backends import threads_fixed
     from . import METHODS
 
     if config.method not in METHODS:
@@ -278,8 +280,6 @@ def run(config: LearnerConfig, out, resume: bool = False, progress: Progress | N
     t0 = time.perf_counter()
     try:
         with threads_fixed(config.threads):
-            import torch
-
             threads = torch.get_num_threads()  # torch's sums differ in the last bits between counts: said with the result
             trained = method.train(config, run_dir, resume=resume, progress=progress, log=log)
     except BaseException:
