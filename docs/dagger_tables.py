@@ -123,8 +123,8 @@ def table3(seed002: Path, root: Path) -> None:
                 staged(t3 / f"decay={c}", [*weak, "--decay", str(c)], ITERATIONS[:k], last=True)
 
 
-RUNS = ["baseline", *map(str, DECAYS)]  # --runs=baseline,-0.02: Table 3's runs to run (one at a time: each
-# goes through every N before the next starts, so a grid spread over sessions loses at most one run)
+RUNS = ["baseline", *map(str, DECAYS)]  # --runs=baseline,-0.02: Table 3's runs to run; one run per invocation
+# goes through every N before the next starts, so a grid spread over sessions loses at most the run in flight
 CELL: list = []  # --cell=N,c: Table 4 at this cell instead of Table 3's best (a smaller grid)
 
 
@@ -161,9 +161,9 @@ def best_cell(root: Path, run: bool = False) -> tuple[tuple[int, float], list[in
                  else f"no seed's Table 3 under {root} is complete yet")
         sys.exit(f"Tables 4 and 5 run at Table 3's best cell on seed002-val over every seed's grid: {which} "
                  "(or give Table 4 a --cell=N,c)")
-    means = {k: float(np.mean([runs[s][k] for s in complete])) for k in runs[complete[0]]} if complete else {}
-    if not means:
+    if not complete:
         return (ITERATIONS[-1], DECAYS[0]), []
+    means = {k: float(np.mean([runs[s][k] for s in complete])) for k in runs[complete[0]]}
     choice = min(means, key=lambda k: (means[k], k[0]))
     if run:
         frozen.write_text(json.dumps({

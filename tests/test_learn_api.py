@@ -16,7 +16,7 @@ from tests.conftest import cli
 
 VOLATILE = {"out", "wall_s", "train_s", "elapsed_s", "steps_per_s", "images_per_s", "decode_s", "cache_built",
             "source",  # the commit the code was at: two runs may straddle one
-            "torch_threads"}  # with threads unset, the idle cores when it began
+            "torch_threads"}  # with threads unset, whatever count the process had
 
 
 def strip(value):
@@ -282,8 +282,9 @@ def test_the_threads_setting_holds_while_training_and_is_given_back(tmp_path, mo
     before = torch.get_num_threads()
     config = learn.make_config("es", preset="rays", budget_steps=400, pop=4, episode_steps=50, selection={"steps": 50, "episodes": 1},
                                eval_suites=["road/test"], eval_pictures=False, threads=1)
-    learn.run(config, tmp_path / "run")
+    result = learn.run(config, tmp_path / "run").result
     assert seen == [(1, 1), (1, 1)]  # the training, then the evaluation
+    assert result["torch_threads"] == 1  # and the result says which count it trained on
     assert torch.get_num_threads() == before and sim.fixed_num_threads() is None
 
 

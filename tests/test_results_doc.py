@@ -11,6 +11,16 @@ ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "docs" / "build_results.py"
 
 
+def dagger_tables():
+    """docs/dagger_tables.py as a module (it is a script, not part of the package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def build(path: Path, *flags: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(BUILD), "--file", str(path), *flags], capture_output=True, text=True)
 
@@ -190,17 +200,13 @@ def test_the_dagger_grid_records_static_laps_enough_for_its_longest_stages(tmp_p
     """Table 4's baseline at N = 12 and m = 1,600 needs 19,200 static rows and the study's 10-lap
     recording has 9,627: the grid follows it with more laps of its demonstrator, recorded once
     with its settings; Table 5's unseen laps get more on the same tracks where they fall short."""
-    import importlib.util
-
     from drivelab.data import read_udacity
     from drivelab.data.images import decode
     from drivelab.data.record import record
     from drivelab.drivers import PurePursuit
     from drivelab.drivers.experts import HumanLike
 
-    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
-    tables = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tables)
+    tables = dagger_tables()
     seed002, grid = tmp_path / "seed002", tmp_path / "grid"
     human = seed002 / "data" / "human10"  # a one-lap stand-in for the study's 10 laps
     record(HumanLike(PurePursuit("continuous"), seed=0), human, style="circuit", laps=1, every=2, realism="rc",
@@ -232,11 +238,7 @@ def test_the_dagger_grid_records_static_laps_enough_for_its_longest_stages(tmp_p
 def test_the_dagger_grid_runs_only_the_table3_runs_named(tmp_path, monkeypatch):
     """--runs=baseline,-0.05 runs those runs through every N and no other; a name that is not
     a run is refused with the runs it has."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
-    tables = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tables)
+    tables = dagger_tables()
     calls = []
     monkeypatch.setattr(tables, "staged", lambda out, flags, stages, last=False: calls.append((out.name, stages)))
     monkeypatch.setattr(tables, "static_laps", lambda seed002, root: [])
@@ -254,11 +256,7 @@ def test_tables_4_and_5_run_at_one_cell_chosen_on_every_seeds_grid(tmp_path, mon
     """The cell is the mean validation over every seed whose Table 3 is complete, refused while a
     seed's grid is unfinished, and kept with its seeds by the first run: a seed run later (one
     per core) or added later does not move it."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("dagger_tables", ROOT / "docs" / "dagger_tables.py")
-    tables = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tables)
+    tables = dagger_tables()
     monkeypatch.setattr(tables, "ITERATIONS", [4])
     grid = tmp_path / "grid"
 
