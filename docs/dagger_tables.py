@@ -278,10 +278,15 @@ def summary(path: Path, suite: str = "seed002-laps") -> dict | None:
 
 
 def kept(path: Path) -> str:
-    """"kept i (beta b)" for a DAgger result that names its kept iteration, else ""."""
+    """The iteration a run kept on seed002-val: "kept i (beta b)" for DAgger, "kept i" for the
+    baseline, "kept 0 (the start model)" where no iteration beat it; "" for a static model."""
     data = json.loads(path.read_text())
     i, betas = data.get("best_iteration"), data.get("betas")
-    return f"kept {i} (beta {betas[i - 1]:.2f})" if i and betas else ""
+    if i is None:
+        return ""
+    if i == 0:
+        return "kept 0 (the start model)"
+    return f"kept {i} (beta {betas[i - 1]:.2f})" if betas else f"kept {i}"
 
 
 def values(paths: list[Path], key: str, missing: list, suite: str = "seed002-laps") -> list[float | None]:

@@ -118,8 +118,13 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
         (t3 / f"decay={c}" / "N=4.json").write_text(json.dumps({
             "best_val_interventions_per_lap": val, "best_iteration": 3, "betas": [0.98, 0.96, 0.94, 0.92],
             "eval": {"seed002-laps": {"summary": {"interventions_per_lap": laps, "interventions": 2}}}}))
+    (t3 / "baseline").mkdir()  # no iteration beat the start model on seed002-val: it is what was kept
+    (t3 / "baseline" / "N=4.json").write_text(json.dumps({
+        "best_val_interventions_per_lap": 0.0, "best_iteration": 0, "betas": None,
+        "eval": {"seed002-laps": {"summary": {"interventions_per_lap": 1.2, "interventions": 30}}}}))
     chosen = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger3", "--table", "--tables=3,5",
                     "--iterations=4")
+    assert "| incremental baseline | 1.20 (30), kept 0 (the start model) |" in chosen.stdout
     assert "N = 4, decay -0.05 (Table 3's cell with the fewest interventions per lap on seed002-val, seed 0)" \
         in chosen.stdout
     assert "0.90 (2), kept 3 (beta 0.94)" in chosen.stdout  # the kept iteration and its beta
