@@ -52,6 +52,7 @@ when its output exists.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -61,6 +62,7 @@ import numpy as np
 
 from drivelab.data import read_udacity
 from drivelab.data.images import decode
+from drivelab.files import atomic_write
 from drivelab.study.stats import paired_verdict, runs_text, verdict
 
 DRIVELAB = [sys.executable, "-m", "drivelab.cli"]
@@ -166,7 +168,7 @@ def best_cell(root: Path, run: bool = False) -> tuple[tuple[int, float], list[in
     means = {k: float(np.mean([runs[s][k] for s in complete])) for k in runs[complete[0]]}
     choice = min(means, key=lambda k: (means[k], k[0]))
     if run:
-        frozen.write_text(json.dumps({
+        atomic_write(frozen, json.dumps({  # Tables 4 and 5 may start side by side
             "cell": list(choice), "seeds": complete, "chosen_on": "seed002-val",
             "val_interventions_per_lap": {f"N={n} decay={c}": round(v, 4) for (n, c), v in means.items()}},
             indent=1) + "\n")
@@ -210,18 +212,21 @@ def laps_for(rows: int, like: Path) -> int:
 
 def record_like(like: Path, out: Path, laps: int, seed: int, tracks: list[int] | None = None) -> Path:
     """``laps`` laps of ``like``'s demonstrator with its settings and frame size, on ``tracks``
-    (else on training tracks drawn by ``seed``), recorded once: into a partial folder renamed
-    when complete, as the grid's seeds may run side by side."""
+    (else on training tracks drawn by ``seed``), recorded once: into this process's partial
+    folder renamed when complete, as the grid's seeds may run side by side (the simulator being
+    exact, a recording that lost the race is the same and is dropped)."""
     if not (out / "driving_log.csv").exists():
         meta = json.loads((like / "drivelab.json").read_text())
         height, width = decode(read_udacity(like).paths["center"][0]).shape[:2]
-        partial = out.with_name(out.name + ".partial")
-        shutil.rmtree(partial, ignore_errors=True)
+        partial = out.with_name(f"{out.name}.partial-{os.getpid()}")
         sh([*DRIVELAB, "record", "expert", "--demonstrator", "human-like", "--realism", meta["realism"], "--style",
             meta["style"], "--every", str(meta["every"]), "--laps", str(laps), "--seed", str(seed),
             *(["--tracks", ",".join(map(str, tracks))] if tracks else []), "--height", str(height), "--width",
             str(width), "--out", str(partial)])
-        partial.rename(out)
+        try:
+            partial.rename(out)
+        except OSError:  # another process's recording came first
+            shutil.rmtree(partial)
     return out
 
 

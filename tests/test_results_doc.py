@@ -1,6 +1,7 @@
 """docs/build_results.py: generated tables rebuilt from their commands, the rest kept."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -225,13 +226,23 @@ def test_the_dagger_grid_records_static_laps_enough_for_its_longest_stages(tmp_p
     monkeypatch.setattr(tables, "STATIC_ROWS", rows + 500)
     first, more = tables.static_laps(seed002, grid)
     assert first == human and more == grid / "static" / "human10_more" and tables.rows_of(more) >= 500
-    assert not more.with_name("human10_more.partial").exists()
+    assert not list(more.parent.glob("human10_more.partial*"))
     short, long = (json.loads((d / "drivelab.json").read_text()) for d in (human, more))
     same = ("style", "every", "realism", "driver")
     assert [short[k] for k in same] == [long[k] for k in same] and long["seed"] == short["seed"] + 300
     assert decode(read_udacity(more).paths["center"][0]).shape == (40, 80, 3)  # the recording's frame size
     mtime = (more / "driving_log.csv").stat().st_mtime
     assert tables.static_laps(seed002, grid)[1] == more and (more / "driving_log.csv").stat().st_mtime == mtime
+    race = grid / "static" / "raced"  # two seeds side by side: the one that finishes second drops its copy
+    record_first = tables.sh
+
+    def other_process_first(args):
+        record_first(args)
+        shutil.copytree(Path(args[args.index("--out") + 1]), race)
+    monkeypatch.setattr(tables, "sh", other_process_first)
+    assert tables.record_like(human, race, 1, 7) == race and (race / "driving_log.csv").exists()
+    assert not list(race.parent.glob("raced.partial*"))
+    monkeypatch.setattr(tables, "sh", record_first)
     unseen = tables.unseen_laps(seed002, grid)  # one lap falls short of N = 2 x 800 rows: more on its track
     assert [u.name for u in unseen] == ["human10_unseen", "human10_unseen_more"]
     assert sum(tables.rows_of(u) for u in unseen) >= 1600
