@@ -364,20 +364,28 @@ def grid_text(title: str, at, missing: list, kept_notes: bool = True) -> list[st
     diffs = [float(np.mean(d)) if d and None not in d else None for d in per_seed]
     pooled = paired_verdict(diffs, [0.0] * len(diffs), higher_is_better=False)
     out += ["", f"Pooled over the grid (each seed's mean of every DAgger cell minus the baseline at its "
-                f"iteration count, a t interval over the seeds): {pooled['verdict']}" +
-            ("" if pooled["low"] is None else f", difference {pooled['diff']:+.2f} [{pooled['low']:+.2f}, "
-                                              f"{pooled['high']:+.2f}] interventions per lap")]
+                f"iteration count, a t interval over the seeds): {verdict_text(pooled, 'interventions per lap')}"]
     return out
+
+
+def verdict_text(v: dict, unit: str) -> str:
+    """A verdict and, where it has one, the interval of the difference it rests on."""
+    if v["low"] is None:
+        return v["verdict"]
+    return f"{v['verdict']}, difference {v['diff']:+.2f} [{v['low']:+.2f}, {v['high']:+.2f}] {unit}"
 
 
 def table4_text(root: Path, missing: list) -> list[str]:
     n, c = table4_cell(root)
     out = [f"Table 4: interventions per lap by iteration length (N = {n}, decay {c}), {seeds_note()}", "",
-           "| iteration length | incremental baseline | DAgger |", "|---:|---:|---:|"]
+           "| iteration length | incremental baseline | DAgger | DAgger below the baseline |", "|---:|---:|---:|---|"]
     for m in LENGTHS:
         base = [table4_dirs(root, s, m, c)[0] / f"N={n}.json" for s in SEEDS]
         dagger = [table4_dirs(root, s, m, c)[1] / f"N={n}.json" for s in SEEDS]
-        out.append(f"| {m} | {cell(base, missing)} | {cell(dagger, missing)} |")
+        claim = verdict(values(dagger, "interventions_per_lap", []), values(base, "interventions_per_lap", []),
+                        higher_is_better=False)
+        out.append(f"| {m} | {cell(base, missing)} | {cell(dagger, missing)} | "
+                   f"{verdict_text(claim, 'per lap')} |")
     return out
 
 
@@ -389,12 +397,20 @@ def table5_text(root: Path, missing: list) -> list[str]:
     out = [f"Table 5: interventions per 5 minutes on seed002-endurance (2 x 20 simulated minutes), "
            f"N = {n}, decay {c} ({how}), {seeds_note()}",
            "", "| model | interventions / 5 min | MLHP |", "|---|---:|---:|"]
+    arms = {}
     for name, rel in (("statically trained (PilotNet, 10 laps)", Path("static") / "results.json"),
                       ("incrementally tuned (10 new laps)", Path("incremental") / f"N={n}.json"),
                       ("DAgger fine-tuned", Path(f"decay={c}") / f"N={n}.json")):
         paths = [root / f"seed={s}" / "table5" / rel for s in SEEDS]
+        arms[name] = values(paths, "interventions_per_5min", [], "seed002-endurance")
         out.append(f"| {name} | {cell(paths, missing, 'interventions_per_5min', 'seed002-endurance')} | "
                    f"{cell(paths, [], 'mlhp_mean', 'seed002-endurance', '{:.3f}', notes=False)} |")
+    static, incremental, dagger = arms.values()
+    out.append("")
+    for name, other in (("statically trained", static), ("incrementally tuned", incremental)):
+        claim = verdict(dagger, other, higher_is_better=False)
+        out.append(f"DAgger fine-tuned below the {name} model (Welch's interval): "
+                   f"{verdict_text(claim, 'interventions per 5 minutes')}")
     return out
 
 

@@ -154,6 +154,21 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
     # the same runs by the thesis's protocol: the policy after the N-th iteration (the baseline's is its kept one)
     assert "| incremental baseline | 1.10 +- 0.10 |" in thesis and "| DAgger, decay -0.02 | 1.60 +- 0.10 |" in thesis
     assert "| decay -0.05 | contradicted |" in thesis and "difference +0.50" in thesis
+    for seed in (0, 1, 2):  # Table 5 at 3 seeds: DAgger against each other arm, with its interval
+        t5 = tmp_path / "dagger9" / f"seed={seed}" / "table5"
+        for rel, rate in (("static/results.json", 6.0), ("incremental/N=4.json", 3.0 + seed),
+                          ("decay=-0.02/N=4.json", 1.0 + seed / 10)):
+            (t5 / rel).parent.mkdir(parents=True, exist_ok=True)
+            summary = {"summary": {"interventions_per_5min": rate + seed / 10, "interventions": 9, "mlhp_mean": 0.8}}
+            (t5 / rel).write_text(json.dumps(summary if rel.startswith("static") else
+                                             {"eval": {"seed002-endurance": summary}}))
+    five = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=5",
+                  "--iterations=4", "--seeds=0,1,2")
+    assert five.returncode == 0, five.stderr
+    assert "N = 4, decay -0.02 (Table 3's cell with the fewest interventions per lap on seed002-val, the mean " \
+           "over seeds 0, 1, 2)" in five.stdout
+    assert "below the statically trained model (Welch's interval): supported, difference -4.90 [" in five.stdout
+    assert "below the incrementally tuned model (Welch's interval): supported, difference -2.90 [" in five.stdout
     (tmp_path / "dagger9" / "seed=2" / "table3" / "decay=-0.08" / "last_N=4" / "results.json").unlink()
     cut = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
                  "--iterations=4", "--seeds=0,1,2")
