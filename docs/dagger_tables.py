@@ -266,8 +266,8 @@ def table5(seed002: Path, root: Path) -> None:
         t5 = root / f"seed={s}" / "table5"
         static = model(seed002, "pilotnet", s)
         if not (t5 / "static" / "results.json").exists():
-            sh([*DRIVELAB, "eval", str(static), "--suite", "seed002-endurance", "--out", str(t5 / "static"),
-                "--no-videos", "--json"])
+            sh([*DRIVELAB, "eval", str(static), "--suite", "seed002-endurance", "--seed", str(s),  # as its tuned arms
+                "--out", str(t5 / "static"), "--no-videos", "--json"])
         full = ["--init", str(static), "--seed", str(s)]
         staged(t5 / "incremental",
                [*full, "--baseline", "incremental", *data_flags(unseen_laps(seed002, root))], [n], "seed002-endurance")

@@ -311,3 +311,21 @@ def test_tables_4_and_5_run_at_one_cell_chosen_on_every_seeds_grid(tmp_path, mon
     assert tables.best_cell(grid, run=True) == tables.best_cell(grid) == ((4, -0.02), [0, 1, 2])
     with pytest.raises(SystemExit, match="no seed's Table 3"):
         tables.best_cell(tmp_path / "empty", run=True)
+
+
+def test_table5_evaluates_the_static_model_with_the_seed_its_tuned_arms_use(tmp_path, monkeypatch):
+    """The endurance drive's noise follows the evaluation's seed: seed S's static model drives it
+    with seed S, as the runs fine-tuned from it do, so a start model kept unchanged scores the same."""
+    tables = dagger_tables()
+    calls, staged = [], []
+    monkeypatch.setattr(tables, "sh", calls.append)
+    monkeypatch.setattr(tables, "staged", lambda out, flags, stages, suites="seed002-laps", last=False:
+                        staged.append((out.name, flags[flags.index("--seed") + 1], suites)))
+    monkeypatch.setattr(tables, "unseen_laps", lambda seed002, root: [])
+    monkeypatch.setattr(tables, "best_cell", lambda root, run=False: ((4, -0.02), [0, 1, 2]))
+    monkeypatch.setattr(tables, "SEEDS", [1, 2])
+    tables.table5(tmp_path / "seed002", tmp_path / "grid")
+    evals = [c[c.index("--seed") + 1] for c in calls if "eval" in c]
+    assert evals == ["1", "2"]
+    assert staged == [("incremental", "1", "seed002-endurance"), ("decay=-0.02", "1", "seed002-endurance"),
+                      ("incremental", "2", "seed002-endurance"), ("decay=-0.02", "2", "seed002-endurance")]
