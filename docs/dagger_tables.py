@@ -145,10 +145,10 @@ def table4_cell(root: Path, run: bool = False) -> tuple[int, float]:
 def best_cell(root: Path, run: bool = False) -> tuple[tuple[int, float], list[int]]:
     """The DAgger cell of Table 3 with the fewest interventions per lap on seed002-val (each run's
     kept iteration's validation, the mean over every seed under ``root`` whose Table 3 is
-    complete; on a tie fewer iterations first, then the decay listed first), and those seeds. The first run of Table 4 or 5
-    keeps it in best_cell.json with its seeds, so every seed of those tables uses one cell -
-    run together or one seed per core - and a seed added later does not move it; it refuses
-    while a seed's Table 3 is unfinished. Without one, a print shows the cell so far."""
+    complete; on a tie fewer iterations first, then the decay listed first), and those seeds.
+    The first run of Table 4 or 5 keeps it in best_cell.json with its seeds, so every seed of
+    those tables uses one cell - run together or one seed per core - and a seed added later
+    does not move it; it refuses while a seed's Table 3 is unfinished. Without one, a print shows the cell so far."""
     frozen = root / "best_cell.json"
     if frozen.exists():
         kept = json.loads(frozen.read_text())
