@@ -1,0 +1,35 @@
+method: dagger
+seed: 2
+budget_minutes: null
+device: auto
+threads: null
+eval_suites:
+- seed002-laps
+eval_videos: false
+eval_pictures: true
+init: results/dagger/start/runs/weak/seed=2
+iterations: 4
+iteration_length: 1600
+schedule: exponential
+decay: -0.05
+rampdown: null
+beta: 0.5
+expert: human-like
+takeover: none
+gate_cte: 1.0
+control: model_drives
+share: 0.5
+baseline: incremental
+data:
+- results/dagger/start/data/human10
+- results/dagger/static/human10_more
+static_order: drive
+retrain: finetune
+epochs: 1
+include_init_data: true
+cars: 1
+tracks: circuit/train
+realism: rc
+every: 2
+val_suite: seed002-val
+keep_best: true
