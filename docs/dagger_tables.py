@@ -356,7 +356,7 @@ def grid_text(title: str, at, missing: list, kept_notes: bool = True) -> list[st
                 values(at("baseline", n), "interventions_per_lap", ignore)
             for k, (a, b) in enumerate(zip(x, y)):
                 per_seed[k].append(None if a is None or b is None else a - b)
-            words.append(verdict(x, y, higher_is_better=False)["verdict"])
+            words.append(verdict_text(verdict(x, y, higher_is_better=False), "per lap"))
         out.append(f"| decay {c} | " + " | ".join(words) + " |")
     # the seeds are the independent units: the cells of one seed share its weak start model and the
     # baseline's runs, and N = 4, 8, 12 are prefixes of one run, so a seed is its mean difference over

@@ -147,13 +147,13 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
                     "--iterations=4", "--seeds=0,1,2")
     assert seeded.returncode == 0, seeded.stderr
     assert "| incremental baseline | 1.10 +- 0.10 |" in seeded.stdout and "3 seeds (0, 1, 2)" in seeded.stdout
-    assert "| decay -0.05 | supported |" in seeded.stdout
+    assert "| decay -0.05 | supported, difference -0.80 [" in seeded.stdout
     kept, thesis = seeded.stdout.split("Table 3, the RC-car thesis's protocol")
     assert "Pooled over the grid (each seed's mean of every DAgger cell minus the baseline at its iteration count, " \
            "a t interval over the seeds): supported, difference -0.80" in kept
     # the same runs by the thesis's protocol: the policy after the N-th iteration (the baseline's is its kept one)
     assert "| incremental baseline | 1.10 +- 0.10 |" in thesis and "| DAgger, decay -0.02 | 1.60 +- 0.10 |" in thesis
-    assert "| decay -0.05 | contradicted |" in thesis and "difference +0.50" in thesis
+    assert "| decay -0.05 | contradicted, difference +0.50 [" in thesis and "difference +0.50" in thesis
     for seed in (0, 1, 2):  # Table 5 at 3 seeds: DAgger against each other arm, with its interval
         t5 = tmp_path / "dagger9" / f"seed={seed}" / "table5"
         for rel, rate in (("static/results.json", 6.0), ("incremental/N=4.json", 3.0 + seed),
