@@ -6,6 +6,7 @@
     python docs/dagger_tables.py results/seed002 results/dagger --tables=3 --iterations=4,8   # a smaller grid
     python docs/dagger_tables.py results/seed002 results/dagger --tables=4 --cell=4,-0.02     # Table 4 at a chosen cell
     python docs/dagger_tables.py results/seed002 results/dagger --tables=3 --runs=baseline    # one of Table 3's runs
+    python docs/dagger_tables.py results/seed002 results/dagger --table --tables=3 --plot=t3.png  # and a picture
 
 The first folder holds the initial models and recordings: the seed002 study's output
 (``runs/weak/seed=S``, ``runs/pilotnet/seed=S``, ``data/human10``) or the layout of
@@ -325,13 +326,46 @@ def seeds_note() -> str:
     return f"seed {SEEDS[0]}" if len(SEEDS) == 1 else f"{len(SEEDS)} seeds ({', '.join(map(str, SEEDS))})"
 
 
-def table3_text(root: Path, missing: list) -> list[str]:
+def protocols(root: Path) -> dict:
+    """Table 3's two protocols: each arm's result files at N, one a seed."""
     def kept_at(name: str, n: int) -> list[Path]:
         return [root / f"seed={s}" / "table3" / name / f"N={n}.json" for s in SEEDS]
 
     def last_at(name: str, n: int) -> list[Path]:
         return [last_result(root / f"seed={s}" / "table3" / name, n) for s in SEEDS]
 
+    return {"the iteration kept on seed002-val": kept_at, "the policy after the N-th iteration": last_at}
+
+
+def plot_table3(root: Path, path: Path) -> Path:
+    """Table 3 as a picture: each seed's run (a point, one marker a seed) and the mean over
+    seeds (a line) per arm against N, one panel a protocol."""
+    from drivelab.eval.plots import _pyplot, _save
+
+    plt = _pyplot()
+    arms = [("incremental baseline", "baseline", "black")] + \
+        [(f"DAgger, decay {c}", f"decay={c}", colour) for c, colour in zip(DECAYS, ("#1f77b4", "#2ca02c", "#d62728"))]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=100, sharey=True)
+    for ax, (title, at) in zip(axes, protocols(root).items()):
+        for k, (label, name, colour) in enumerate(arms):
+            x = np.array(ITERATIONS, dtype=float) + (k - 1.5) * 0.25  # arms side by side at each N
+            runs = np.array([[np.nan if v is None else v for v in values(at(name, n), "interventions_per_lap", [])]
+                             for n in ITERATIONS])  # N x seeds
+            ax.plot(x, np.nanmean(runs, axis=1), color=colour, label=label)
+            for j, marker in zip(range(runs.shape[1]), "os^Dv"):
+                ax.scatter(x, runs[:, j], color=colour, marker=marker, s=18, alpha=0.6)
+        ax.set_xticks(ITERATIONS)
+        shapes = ", ".join(f"{name} seed {seed}" for name, seed in
+                           zip(("circle", "square", "triangle", "diamond", "wedge"), SEEDS))
+        ax.set_xlabel(f"DAgger iterations N ({shapes})")
+        ax.set_title(title)
+    axes[0].set_ylabel("interventions per lap on seed002-laps")
+    axes[0].legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
+def table3_text(root: Path, missing: list) -> list[str]:
+    kept_at, last_at = protocols(root).values()
     head = f"interventions per lap on seed002-laps (in 25 laps), iteration length 800, {seeds_note()}"
     return grid_text(f"Table 3: {head}; the iteration kept on seed002-val", kept_at, missing) + ["", ""] + \
         grid_text(f"Table 3, the RC-car thesis's protocol (the policy after the N-th iteration, beta "
@@ -441,5 +475,7 @@ if __name__ == "__main__":
             {"3": table3, "4": table4, "5": table5}[part](seed002, root)
     text, missing = tables(root, parts)
     print(text)
+    if plot := option("plot", ""):
+        print(f"Table 3 drawn in {plot_table3(root, Path(plot))}")
     if missing:  # a partial table is printed, but a rebuild of the results page keeps the published one
         sys.exit(f"{len(missing)} cells have no result yet, e.g. {missing[0]}")

@@ -144,8 +144,9 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
                 (d / "last_N=4" / "results.json").write_text(json.dumps({"summary": {
                     "interventions_per_lap": 1.5 + seed / 10, "interventions": 9}}))
     seeded = script("dagger_tables.py", tmp_path / "seed002", tmp_path / "dagger9", "--table", "--tables=3",
-                    "--iterations=4", "--seeds=0,1,2")
+                    "--iterations=4", "--seeds=0,1,2", f"--plot={tmp_path / 't3.png'}")
     assert seeded.returncode == 0, seeded.stderr
+    assert (tmp_path / "t3.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # and Table 3 as a picture
     assert "| incremental baseline | 1.10 +- 0.10 |" in seeded.stdout and "3 seeds (0, 1, 2)" in seeded.stdout
     assert "| decay -0.05 | supported, difference -0.80 [" in seeded.stdout
     kept, thesis = seeded.stdout.split("Table 3, the RC-car thesis's protocol")
