@@ -28,12 +28,13 @@ validation score, the mean over every seed's complete Table 3), never on a suite
 report, and kept in ``best_cell.json`` by their first run, so their seeds can run apart
 (``--seeds=S``, one per core) at one cell; ``--cell`` runs
 Table 4 at another (kept in ``cell.json``), as a smaller grid where the best cell's iteration
-lengths take too long. Each DAgger cell states the iteration it kept and that iteration's
-beta. With 3 or more seeds a cell is the mean +- std over seeds, and each DAgger cell gets a
-verdict on the RC-car thesis's claim (fewer interventions than the baseline at the same
+lengths take too long. Each cell states the iteration its run kept (DAgger's with that
+iteration's beta; 0 is the start model). With 3 or more seeds a cell is the mean +- std
+over seeds, and each DAgger cell gets a verdict on the RC-car thesis's claim (fewer interventions than the baseline at the same
 iteration count; Welch's interval, drivelab.study.stats.verdict), as does the pooled grid
 (each seed's mean difference over the grid's cells, a t interval over the seeds:
-drivelab.study.stats.paired_verdict - the cells of one seed share its start model and runs).
+drivelab.study.stats.paired_verdict - the cells of one seed share its start model and runs);
+Table 4 gets one per iteration length, Table 5 one against each of its other two models.
 
 Table 3 is printed twice from the same runs: with the iteration each run kept on
 ``seed002-val`` (the protocol of drivelab's studies), and with the policy after the N-th
@@ -149,7 +150,8 @@ def best_cell(root: Path, run: bool = False) -> tuple[tuple[int, float], list[in
     complete; on a tie fewer iterations first, then the decay listed first), and those seeds.
     The first run of Table 4 or 5 keeps it in best_cell.json with its seeds, so every seed of
     those tables uses one cell - run together or one seed per core - and a seed added later
-    does not move it; it refuses while a seed's Table 3 is unfinished. Without one, a print shows the cell so far."""
+    does not move it; it refuses while a seed's Table 3 is unfinished. Without one, a print
+    shows the cell so far."""
     frozen = root / "best_cell.json"
     if frozen.exists():
         kept = json.loads(frozen.read_text())
@@ -345,19 +347,18 @@ def plot_table3(root: Path, path: Path) -> Path:
     plt = _pyplot()
     arms = [("incremental baseline", "baseline", "black")] + \
         [(f"DAgger, decay {c}", f"decay={c}", colour) for c, colour in zip(DECAYS, ("#1f77b4", "#2ca02c", "#d62728"))]
+    markers = list(zip("os^Dv", ("circle", "square", "triangle", "diamond", "wedge"), SEEDS))  # one a seed
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=100, sharey=True)
     for ax, (title, at) in zip(axes, protocols(root).items()):
         for k, (label, name, colour) in enumerate(arms):
-            x = np.array(ITERATIONS, dtype=float) + (k - 1.5) * 0.25  # arms side by side at each N
+            x = np.array(ITERATIONS, dtype=float) + (k - (len(arms) - 1) / 2) * 0.25  # arms side by side at each N
             runs = np.array([[np.nan if v is None else v for v in values(at(name, n), "interventions_per_lap", [])]
                              for n in ITERATIONS])  # N x seeds
             ax.plot(x, np.nanmean(runs, axis=1), color=colour, label=label)
-            for j, marker in zip(range(runs.shape[1]), "os^Dv"):
+            for j, (marker, _, _) in enumerate(markers):
                 ax.scatter(x, runs[:, j], color=colour, marker=marker, s=18, alpha=0.6)
         ax.set_xticks(ITERATIONS)
-        shapes = ", ".join(f"{name} seed {seed}" for name, seed in
-                           zip(("circle", "square", "triangle", "diamond", "wedge"), SEEDS))
-        ax.set_xlabel(f"DAgger iterations N ({shapes})")
+        ax.set_xlabel(f"DAgger iterations N ({', '.join(f'{shape} seed {seed}' for _, shape, seed in markers)})")
         ax.set_title(title)
     axes[0].set_ylabel("interventions per lap on seed002-laps")
     axes[0].legend(fontsize=8)

@@ -154,7 +154,7 @@ def test_the_table_scripts_name_what_is_missing_and_keep_a_chosen_cell(tmp_path)
            "a t interval over the seeds): supported, difference -0.80" in kept
     # the same runs by the thesis's protocol: the policy after the N-th iteration (the baseline's is its kept one)
     assert "| incremental baseline | 1.10 +- 0.10 |" in thesis and "| DAgger, decay -0.02 | 1.60 +- 0.10 |" in thesis
-    assert "| decay -0.05 | contradicted, difference +0.50 [" in thesis and "difference +0.50" in thesis
+    assert "| decay -0.05 | contradicted, difference +0.50 [" in thesis
     for seed in (0, 1, 2):  # Table 5 at 3 seeds: DAgger against each other arm, with its interval
         t5 = tmp_path / "dagger9" / f"seed={seed}" / "table5"
         for rel, rate in (("static/results.json", 6.0), ("incremental/N=4.json", 3.0 + seed),
