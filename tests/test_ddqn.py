@@ -107,11 +107,14 @@ def test_a_run_stopped_between_checkpoints_resumes_to_the_uninterrupted_numbers(
     assert without_timings(RunDir(tmp_path / "cut").metrics()) == without_timings(RunDir(tmp_path / "whole").metrics())
     assert cut.result["eval"]["seed001"]["summary"] == whole.result["eval"]["seed001"]["summary"]
     assert driver_fingerprint(load_driver(tmp_path / "cut")) == driver_fingerprint(load_driver(tmp_path / "whole"))
-    # each row's rate is its steps over its training time, across the resume too
+    # each row's rate is its steps over its training time, across the resume too; elapsed_s is
+    # rounded to 0.01 s, which is several per cent of a tiny run's row, so the rate is bounded by it
     rows = RunDir(tmp_path / "cut").metrics()
     for before, row in zip([{"steps": 0, "elapsed_s": 0.0}] + rows, rows):
-        rate = (row["steps"] - before["steps"]) / (row["elapsed_s"] - before["elapsed_s"])
-        assert row["steps_per_s"] == pytest.approx(rate, rel=0.05, abs=0.2), (row, before)
+        steps, seconds = row["steps"] - before["steps"], row["elapsed_s"] - before["elapsed_s"]
+        fastest = steps / max(seconds - 0.01, 1e-9)
+        slowest = steps / (seconds + 0.01)
+        assert slowest - 0.05 <= row["steps_per_s"] <= fastest + 0.05, (row, before)
 
 
 def test_grey_stacked_camera_frames_give_a_driver_that_stacks_the_same_way(tmp_path):
