@@ -180,6 +180,10 @@ def test_the_plan_resolves_references_and_orders_jobs(tmp_path):
     ({"suites": ["no/such"]}, "unknown suite"),
     ({"tables": [{"title": "T", "learners": ["zz"], "columns": [{"key": "steps"}]}]}, "no learner named 'zz'"),
     ({"claims": [{"text": "C", "key": "steps", "better": ["es"], "worse": ["zz"]}]}, "no learner named 'zz'"),
+    ({"tables": [{"title": "T", "learners": ["es"], "columns": [{"key": "steps"}], "paper": {"rs": [1.0]}}]},
+     "paper: 'rs' is not a learner of this table"),
+    ({"tables": [{"title": "T", "columns": [{"key": "steps"}], "paper": {"es": [1.0, 2.0]}}]},
+     "paper.es: 2 values for 1 columns"),
     ({"seeds": [-1]}, "seed: Input should be greater than or equal to 0"),
     # reported on tracks a run selects on (the study's selection: the first 3 validation circuits)
     ({"selection": {"tracks": "circuit/val", "episodes": 3},
@@ -331,6 +335,41 @@ def test_paper_tables_count_the_runs_that_have_a_value(tmp_path):
 
     assert rows({0: {"first_lap": 4}, 1: {"first_lap": None}}) == {"RS": "3.0, 5.0", "ES": "4.0 (1 of 2)"}
     assert rows({0: {}, 1: {}})["ES"] == "- (0 of 2)"  # no run has it (never lapped): still counted
+
+
+def test_a_table_sets_the_papers_values_beside_the_runs_with_the_interval_of_their_mean(tmp_path):
+    from scipy import stats as sps
+
+    from drivelab.study.report import Entry, markdown, paper_tables
+
+    columns = [{"key": "summary.mlhp_mean", "label": "Avg MLHP", "format": "{:.1%}"},
+               {"key": "summary.eval_mean", "label": "Avg Eval", "format": "{:.1f}"}]
+    path = tiny_study(tmp_path, tables=[{"title": "T1", "suite": "circuit/val", "columns": columns,
+                                         "paper_source": "the paper's Table 1",
+                                         "paper": {"es": [0.99, 100.0], "rs": [0.80, None]}}])
+    s = study.read_study(path)
+
+    def runs(pairs):
+        return {k: {"eval": {"circuit/val": {"summary": {"mlhp_mean": m, "eval_mean": e}}}}
+                for k, (m, e) in enumerate(pairs)}
+
+    es = [(0.80, 90.0), (0.85, 120.0), (0.90, 150.0)]
+    entries = [Entry("es", "es", "ES", results=runs(es)), Entry("rs", "rs", "RS", results=runs([(0.7, 5.0)]))]
+    table = paper_tables(s, entries)[0]
+    rows = {(r[0], r[1]): r[2:] for r in table["against"]}
+    assert set(rows) == {("ES", "Avg MLHP"), ("ES", "Avg Eval"), ("RS", "Avg MLHP")}  # no paper value, no row
+    low, high = sps.ttest_1samp([90.0, 120.0, 150.0], 0.0).confidence_interval(0.95)
+    assert rows["ES", "Avg Eval"] == ["100.0", "120.0 +- 30.0", f"20.0 [{low - 100:.1f}, {high - 100:.1f}]",
+                                      "inside the interval"]
+    assert rows["ES", "Avg MLHP"][0] == "99.0%" and rows["ES", "Avg MLHP"][3] == "above the interval"
+    assert rows["RS", "Avg MLHP"] == ["80.0%", "70.0% (n = 1)", "-10.0%", "n = 1: no interval"]
+    higher = paper_tables(s.model_copy(update={"tables": [s.tables[0].model_copy(update={"paper": {"es": [0.5, None]}})]}),
+                          entries)[0]["against"]
+    assert higher[0][5] == "below the interval"
+    context = {"study": s, "machine": {"drivelab": "x", "python": "3", "torch": "2", "cpus": 2, "gpu": "none",
+                                       "generated": "now"},
+               "selection": "none", "paper_tables": [table], "claims": [], "suites": [], "missing": []}
+    assert "Against the paper (the paper's Table 1), point by point" in markdown(context)
 
 
 def test_a_column_key_may_hold_dots_of_its_own():

@@ -99,6 +99,10 @@ class Table(BaseModel):
     learners: list[str] | None = Field(None, description="rows, in order (default: every learner)")
     columns: list[Column] = Field(min_length=1)
     note: str = ""
+    paper: dict[str, list[float | None]] = Field(
+        {}, description="the paper's own values, learner -> one per column in the column's units "
+                        "(null where the paper has none): the report sets each beside the runs'")
+    paper_source: str = Field("", description="where the paper's values come from (its table)")
 
 
 class Claim(BaseModel):
@@ -153,6 +157,14 @@ def read_study(path: str | Path) -> StudyConfig:
         if table.suite is not None and table.suite not in study.suites:
             raise ConfigError(f"{path}: tables[{k}] ({table.title}): suite {table.suite!r} is not among the "
                               f"study's suites ({', '.join(study.suites)})")
+        rows = table.learners or names
+        for name, values in table.paper.items():
+            if name not in rows:
+                raise ConfigError(f"{path}: tables[{k}] ({table.title}): paper: {name!r} is not a learner of "
+                                  f"this table ({', '.join(rows)})")
+            if len(values) != len(table.columns):
+                raise ConfigError(f"{path}: tables[{k}] ({table.title}): paper.{name}: {len(values)} values for "
+                                  f"{len(table.columns)} columns (null where the paper has none)")
     for k, claim in enumerate(study.claims):
         unknown = [n for n in claim.better + claim.worse if n not in names]
         if unknown:

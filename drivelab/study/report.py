@@ -4,7 +4,9 @@ in ``report_files/``) and ``report.md`` with the same tables.
 Per suite: every learner's runs (mean +- std over seeds from 3 runs, the values and
 "n = 1" / "n = 2" below that), and for learners with at least 3 runs the IQM and mean of
 per-episode scores (each run's, averaged over runs) with 95 % t intervals over runs, an
-interval plot per metric and the probability that one learner beats another. Then the
+interval plot per metric and the probability that one learner beats another. The study
+file's tables in a paper's layout (``tables:``), each set point by point beside the paper's
+own values where the file gives them (``paper:``). Then the
 paper's claimed orderings with their verdicts (``claims:`` in the study file), each
 learner's learning curve (its first seed), the tracks with the driven trajectories and the
 videos of the best and worst episode, and the machine, versions, budgets and seeds the
@@ -165,29 +167,48 @@ def lookup(result: dict, key: str, suite: str | None):
 
 
 def paper_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
-    """The study file's tables: learners as rows, mean +- std over seeds per column."""
+    """The study file's tables: learners as rows, mean +- std over seeds per column; where the
+    table has the paper's values, ``against`` sets each beside the runs' (:func:`against_paper`)."""
     by_name = {e.name: e for e in entries}
     titles = {lr.name: learner_title(lr) for lr in study.learners}
     out = []
     for t in study.tables:
-        rows = []
+        rows, against = [], []
         for name in t.learners or [lr.name for lr in study.learners]:
             e = by_name.get(name)
             if e is None:
                 rows.append([titles.get(name, name)] + ["not run"] * len(t.columns) + ["0"])
                 continue
             cells = []
-            for c in t.columns:
+            for c, paper in zip(t.columns, t.paper.get(name, [None] * len(t.columns))):
                 values = [lookup(r, c.key, t.suite) for r in e.results.values()]
                 have = [v for v in values if v is not None]
                 cell = stats.runs_text(have, c.format, count=False)
                 if len(have) < len(values):  # e.g. runs that never lapped: "- (0 of 5)"
                     cell += f" ({len(have)} of {len(values)})"
                 cells.append(cell)
+                if paper is not None and have:
+                    against.append([e.title, c.label or c.key, *against_paper(have, paper, c.format)])
             rows.append([e.title] + cells + [f"n = {len(e.results)}"])
         out.append({"title": t.title, "note": t.note, "rows": rows,
-                    "header": ["learner"] + [c.label or c.key for c in t.columns] + ["runs"]})
+                    "header": ["learner"] + [c.label or c.key for c in t.columns] + ["runs"],
+                    "against": against, "paper_source": t.paper_source,
+                    "against_header": ["learner", "measure", "the paper", "here", "here - the paper [95 % CI]",
+                                       "the paper's value lies"]})
     return out
+
+
+def against_paper(values: list[float], paper: float, spec: str) -> list[str]:
+    """The paper's value, the runs', their mean's difference from it with its t interval over
+    runs (from 3 runs), and where the paper's value lies: inside the interval, above or below
+    it. The paper's value is taken as exact: it is one number, with no spread published."""
+    here = stats.runs_text(values, spec)
+    if len(values) < stats.MIN_RUNS:
+        return [spec.format(paper), here, spec.format(float(np.mean(values)) - paper), f"n = {len(values)}: no interval"]
+    mean, low, high = stats.mean_interval(values)
+    where = "inside the interval" if low <= paper <= high else "above the interval" if paper > high else "below the interval"
+    return [spec.format(paper), here, f"{spec.format(mean - paper)} [{spec.format(low - paper)}, "
+                                      f"{spec.format(high - paper)}]", where]
 
 
 def claim_tables(study: StudyConfig, entries: list[Entry]) -> list[dict]:
@@ -347,6 +368,11 @@ def markdown(context: dict) -> str:
              f"GPU: {m['gpu']}; {m['generated']}.", "", f"Selection: {context['selection']}.", ""]
     for t in context["paper_tables"]:
         lines += [f"## {t['title']}", "", *md_table(t["header"], t["rows"]), ""] + ([t["note"], ""] if t["note"] else [])
+        if t["against"]:
+            source = f" ({t['paper_source']})" if t["paper_source"] else ""
+            lines += [f"Against the paper{source}, point by point: the paper's value is one number, so the "
+                      f"interval is of the runs' mean (from {stats.MIN_RUNS} runs).", "",
+                      *md_table(t["against_header"], t["against"]), ""]
     if context["claims"]:
         lines += ["## Claims", "", f"Each ordering a paper claims, pair by pair: the difference of the two learners' means "
                   f"over runs and its 95 % Welch t interval (unequal variances; a bootstrap over 3 runs covers "

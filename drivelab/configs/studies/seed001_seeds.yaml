@@ -40,6 +40,13 @@ tables:
       - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
       - {key: summary.eval_mean, label: Avg Eval, format: "{:.1f}"}
       - {key: summary.eval_best, label: Best Eval, format: "{:.1f}"}
+    # the paper's Table 1 (MLHP as fractions, the columns' units); it has no CMA-ES
+    paper_source: "the neuroevolution study's Table 1: 100 training episodes, 20 test episodes"
+    paper:
+      ga_eq1: [0.9479, 0.9566, 358.47, 910.02]
+      rs_eq1: [0.9593, 0.9787, 403.54, 592.89]
+      es_eq1: [0.9713, 0.9835, 154.87, 365.13]
+      ddqn_eq1: [0.8189, 0.9018, 141.23, 448.89]
   - title: "Table 2 over seeds: trained with Eq. 2, the seed001 suite (scored with Eq. 1)"
     suite: seed001
     learners: [ga_eq2, rs_eq2, es_eq2, cmaes_eq2, ddqn_eq2]
@@ -48,6 +55,12 @@ tables:
       - {key: summary.mlhp_best, label: Best MLHP, format: "{:.1%}"}
       - {key: summary.eval_mean, label: Avg Eval, format: "{:.1f}"}
       - {key: summary.eval_best, label: Best Eval, format: "{:.1f}"}
+    paper_source: "the neuroevolution study's Table 2: trained with Eq. 2, tested with Eq. 1"
+    paper:
+      ga_eq2: [0.8674, 0.9714, 100.55, 301.52]
+      rs_eq2: [0.9455, 0.9683, 223.2, 719.86]
+      es_eq2: [0.9384, 0.9729, 107.96, 357.55]
+      ddqn_eq2: [0.753, 0.8316, 242.006, 436.88]
 claims:
   - text: "Trained with Eq. 1, neuroevolution drives nearer the lane centre than Double DQN (Avg MLHP)"
     suite: seed001

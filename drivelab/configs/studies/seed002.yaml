@@ -36,12 +36,23 @@ tables:
       - {key: summary.lap_time_mean, label: lap time s, format: "{:.1f}"}
       - {key: summary.autonomy, label: autonomy}
       - {key: selection_offline.mae, label: "val MAE (chose the epoch)", format: "{:.3f}"}
+    # the thesis's Tables 1 and 2 (five laps of a real car on its one track; its lap times are
+    # that track's, so only the interventions compare)
+    paper_source: "the RC-car thesis's Tables 1 and 2: a real car, five laps of one track"
+    paper:
+      pilotnet: [0.6, null, null, null, null]
+      cnn_mlp: [10.8, null, null, null, null]
+      memory_2x2: [1.6, null, null, null, null]
   - title: "The RC-car thesis's Table 3's method: DAgger against the incremental baseline (N = 8, length 800)"
     suite: seed002-laps
     learners: [weak, incremental, dagger]
     columns:
       - {key: summary.interventions_per_lap, label: interventions / lap}
       - {key: summary.mlhp_mean, label: MLHP, format: "{:.1%}"}
+    paper_source: "the RC-car thesis's Table 3, N = 8, decay -0.02"
+    paper:
+      incremental: [3.6, null]
+      dagger: [2.4, null]
 # The orderings the RC-car thesis reports (Tables 1, 2 and 3); the report gives each a verdict from 3 runs a side.
 claims:
   - text: "Table 1: the simple CNN (PilotNet, steering) needs fewer interventions per lap than the CNN+MLP (steering + throttle)"
