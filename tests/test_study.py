@@ -239,7 +239,8 @@ def test_the_report_says_how_far_an_unfinished_run_has_come(tmp_path):
 # -- end to end ------------------------------------------------------------------------
 PAPER_TABLE = {"title": "A paper's table", "suite": "circuit/val", "learners": ["es", "rs"],
                "columns": [{"key": "summary.mlhp_mean", "label": "MLHP", "format": "{:.1%}"},
-                           {"key": "steps", "format": "{:,.0f}"}]}
+                           {"key": "steps", "format": "{:,.0f}"}],
+               "paper": {"rs": [0.5, None]}, "paper_source": "its Table 9"}
 
 
 def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
@@ -277,11 +278,13 @@ def test_a_study_runs_resumes_after_a_kill_and_reports(tmp_path):
     paper = md.split("## A paper's table")[1].split("##")[0]
     assert paper.index("es (rays)") < paper.index("rs (rays)")  # the table's row order
     assert f"| rs (rays) | {runs} |" in paper and "| n = 2 |" in paper
+    assert "Against the paper (its Table 9)" in paper and f"| rs (rays) | MLHP | 50.0% | {runs} (n = 2) |" in paper
     claims = md.split("## Claims")[1].split("##")[0]
     assert "| es (rays) vs rs (rays) |" in claims and "not resolved at n = 2 vs 2" in claims
     assert list((out / "runs" / "rs" / "seed=0" / "eval" / "circuit_val").glob("track_*.png"))  # eval_pictures' default
     html = Path(report["report"]).read_text()
     assert "<video" in html and "data:image/png;base64" in html
+    assert "Against the paper (its Table 9)" in html and "<td>50.0%</td>" in html
     assert not re.search(r'(src|href)="https?://', html)  # nothing to fetch: it opens offline
     # the report opens in a browser: every image and video loads, no console error
     if find_chromium() is None:
