@@ -330,3 +330,21 @@ def test_table5_evaluates_the_static_model_with_the_seed_its_tuned_arms_use(tmp_
     assert evals == ["1", "2"]
     assert staged == [("incremental", "1", "seed002-endurance"), ("decay=-0.02", "1", "seed002-endurance"),
                       ("incremental", "2", "seed002-endurance"), ("decay=-0.02", "2", "seed002-endurance")]
+
+
+@pytest.mark.parametrize("doc", ["README.md", "docs/results.md"])
+def test_every_picture_a_document_shows_is_in_the_repository(doc):
+    """A clean clone shows every picture: each one linked is a committed file, not one a run
+    left in the working tree (results/ ignores most of what a run writes)."""
+    import re
+
+    text = (ROOT / doc).read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text)
+    assert links
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout: the committed files cannot be listed")
+    committed = set(listed.stdout.splitlines())
+    for link in links:
+        path = (ROOT / doc).parent / link
+        assert path.resolve().relative_to(ROOT).as_posix() in committed, f"{doc} shows {link}, which is not committed"
