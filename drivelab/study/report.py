@@ -371,7 +371,7 @@ def markdown(context: dict) -> str:
         if t["against"]:
             source = f" ({t['paper_source']})" if t["paper_source"] else ""
             lines += [f"Against the paper{source}, point by point: the paper's value is one number, so the "
-                      f"interval is of the runs' mean (from {stats.MIN_RUNS} runs).", "",
+                      f"interval is that of the runs' mean (none from fewer than {stats.MIN_RUNS} runs).", "",
                       *md_table(t["against_header"], t["against"]), ""]
     if context["claims"]:
         lines += ["## Claims", "", f"Each ordering a paper claims, pair by pair: the difference of the two learners' means "
